@@ -1,0 +1,1 @@
+"""Command-line tools of anglenav_ros (each ``main(argv=None) -> int``)."""
