@@ -1,0 +1,362 @@
+"""``play``: publish a rosbag2 MCAP bag over DDS with its recorded timing and /clock.
+
+For machines without rosbag2; the flags follow ``ros2 bag play`` (Jazzy) where they
+exist there: ``-r/--rate``, ``--topics``, ``--exclude-topics``, ``-e/--regex``,
+``-x/--exclude-regex``, ``-m/--remap old:=new``, ``--clock [HZ]``, ``-l/--loop``,
+``-d/--delay``, ``--start-offset``, ``--playback-duration``,
+``--qos-profile-overrides-path``.  Two differences: /clock is published by default
+(40 Hz; ``--clock 0`` turns it off) and ``--wait-for-subscribers`` holds the start until
+each played topic has a subscriber.  The whole bag is checked before the first message
+goes out, so a corrupt or truncated bag is refused with the file and the fault named.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from anglenav_ros.errors import AnglenavError, BagError
+
+__all__ = ["PlayOptions", "Player", "build_parser", "main", "split_ros_args"]
+
+DEFAULT_CLOCK_HZ = 40.0
+
+
+@dataclass
+class PlayOptions:
+    """What to play and how (mirrors the command-line flags)."""
+
+    bag: Path
+    rate: float = 1.0
+    topics: list[str] = field(default_factory=list)
+    exclude_topics: list[str] = field(default_factory=list)
+    regex: str = ""
+    exclude_regex: str = ""
+    remap: dict[str, str] = field(default_factory=dict)
+    clock_hz: float = DEFAULT_CLOCK_HZ
+    clock_each_message: bool = False
+    loop: bool = False
+    delay: float = 0.0
+    start_offset: float = 0.0
+    playback_duration: float = -1.0
+    wait_for_subscribers: float = 0.0
+    qos_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    depth: int = 10
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = float(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``play``."""
+    parser = argparse.ArgumentParser(
+        prog="play", description=__doc__.split("\n\n")[0],
+        epilog="example: play bags/homing_run -r 2 --topics /image/compressed "
+               "--remap /image/compressed:=/camera/image/compressed")
+    parser.add_argument("bag_path", type=Path, help="rosbag2 directory (or its .mcap file)")
+    parser.add_argument("-r", "--rate", type=_positive, default=1.0,
+                        help="playback rate factor (> 0; 2 = twice as fast)")
+    parser.add_argument("--topics", nargs="+", default=[], metavar="topic",
+                        help="play only these topics")
+    parser.add_argument("--exclude-topics", nargs="+", default=[], metavar="topic",
+                        help="do not play these topics")
+    parser.add_argument("-e", "--regex", default="",
+                        help="play only topics matching this regular expression")
+    parser.add_argument("-x", "--exclude-regex", default="",
+                        help="do not play topics matching this regular expression")
+    parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="old:=new",
+                        help="publish topic old under the name new")
+    parser.add_argument("--clock", type=_non_negative, nargs="?", const=DEFAULT_CLOCK_HZ,
+                        default=DEFAULT_CLOCK_HZ, metavar="HZ",
+                        help="publish /clock at this rate in Hz (default 40; 0 = off)")
+    parser.add_argument("--clock-topics-all", action="store_true",
+                        help="also publish /clock right before each replayed message")
+    parser.add_argument("-l", "--loop", action="store_true", help="play the bag in a loop")
+    parser.add_argument("-d", "--delay", type=_non_negative, default=0.0,
+                        help="seconds to sleep before playing (each loop)")
+    parser.add_argument("--start-offset", type=_non_negative, default=0.0,
+                        help="start this many seconds into the bag")
+    parser.add_argument("--playback-duration", type=float, default=-1.0,
+                        help="play this many seconds of the bag (negative: all)")
+    parser.add_argument("--qos-profile-overrides-path", type=Path, default=None,
+                        help="YAML: {topic: {reliability: best_effort, durability: ..., "
+                             "history: keep_last, depth: N}} overriding the recorded QoS")
+    parser.add_argument("--wait-for-subscribers", type=_non_negative, default=0.0,
+                        metavar="SEC", help="wait up to SEC seconds until every played "
+                                            "topic has a subscriber before starting")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Return (own arguments, ``--ros-args ...`` arguments for rclpy.init).
+
+    Unlike ``rclpy.utilities.remove_ros_args`` this leaves ``old:=new`` words outside
+    ``--ros-args`` to the tool, so ``--remap old:=new`` reaches the bag player intact.
+    """
+    own: list[str] = []
+    ros: list[str] = []
+    inside = False
+    for word in argv:
+        if word == "--ros-args":
+            inside = True
+            ros.append(word)
+        elif inside and word == "--":
+            inside = False
+        elif inside:
+            ros.append(word)
+        else:
+            own.append(word)
+    return own, ros
+
+
+def _parse_remaps(items: Sequence[str]) -> dict[str, str]:
+    from anglenav_ros.bag import absolute_topic
+
+    remap: dict[str, str] = {}
+    for item in items:
+        old, sep, new = item.partition(":=")
+        if not sep or not old or not new:
+            raise AnglenavError(f"--remap {item!r}: expected old:=new")
+        remap[absolute_topic(old)] = absolute_topic(new)
+    return remap
+
+
+def _load_overrides(path: Path | None) -> dict[str, dict[str, Any]]:
+    import yaml
+
+    if path is None:
+        return {}
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise AnglenavError(f"{path}: cannot read QoS overrides: {exc}") from None
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise AnglenavError(f"{path}: QoS overrides must map topic names to mappings")
+    return {str(k): dict(v) for k, v in data.items()}
+
+
+def _apply_override(profile: Any, override: dict[str, Any], where: str) -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    enums = {"reliability": ReliabilityPolicy, "durability": DurabilityPolicy,
+             "history": HistoryPolicy}
+    for key, value in override.items():
+        if key in enums:
+            try:
+                setattr(profile, key, enums[key][str(value).upper()])
+            except KeyError:
+                raise AnglenavError(f"{where}: bad {key} {value!r}") from None
+        elif key == "depth":
+            profile.depth = int(value)
+        else:
+            raise AnglenavError(f"{where}: unsupported QoS key {key!r}")
+    return profile
+
+
+def select_topics(available: Sequence[str], options: PlayOptions) -> list[str]:
+    """Return the bag topics to play after --topics, --exclude-*, --regex filters."""
+    from anglenav_ros.bag import absolute_topic
+
+    chosen = list(available)
+    if options.topics:
+        wanted = {absolute_topic(t) for t in options.topics}
+        missing = sorted(wanted - set(available))
+        if missing:
+            raise BagError(f"{options.bag}: no topic {', '.join(missing)} in the bag "
+                           f"(it has {', '.join(sorted(available))})")
+        chosen = [t for t in chosen if t in wanted]
+    if options.regex:
+        chosen = [t for t in chosen if re.search(options.regex, t)]
+    excluded = {absolute_topic(t) for t in options.exclude_topics}
+    chosen = [t for t in chosen if t not in excluded]
+    if options.exclude_regex:
+        chosen = [t for t in chosen if not re.search(options.exclude_regex, t)]
+    return chosen
+
+
+class Player:
+    """Publish a checked bag's messages on DDS at the recorded pace (Sec. "Bags" of DESIGN)."""
+
+    def __init__(self, options: PlayOptions, context: Any = None, progress: bool = True) -> None:
+        from anglenav_ros import bag
+
+        self.options = options
+        self.info = bag.check_bag(options.bag, decode=False)
+        self.topics = select_topics(list(self.info.topics), options)
+        self.context = context
+        self.progress = progress
+        self.published: dict[str, int] = dict.fromkeys(self.topics, 0)
+        self.node: Any = None
+        self._publishers: dict[str, Any] = {}
+        self._clock_pub: Any = None
+
+    def _make_node(self) -> None:
+        from rclpy.node import Node
+
+        from anglenav_ros import bag
+
+        self.node = Node("anglenav_player", context=self.context)
+        for topic in self.topics:
+            topic_info = self.info.topics[topic]
+            cls = bag.message_class(topic_info.msgtype)
+            qos = bag.playback_qos(topic_info.offered_qos, depth=self.options.depth)
+            if topic in self.options.qos_overrides:
+                qos = _apply_override(qos, self.options.qos_overrides[topic],
+                                      f"QoS override for {topic}")
+            name = self.options.remap.get(topic, topic)
+            self._publishers[topic] = self.node.create_publisher(cls, name, qos)
+        played = {self.options.remap.get(t, t) for t in self.topics}
+        if (self.options.clock_hz > 0 or self.options.clock_each_message) and \
+                "/clock" not in played:
+            from rosgraph_msgs.msg import Clock
+
+            self._clock_pub = self.node.create_publisher(Clock, "/clock", 10)
+
+    def _publish_clock(self, t_ns: int) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        if self._clock_pub is None:
+            return
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
+        self._clock_pub.publish(msg)
+
+    def _wait_for_subscribers(self) -> None:
+        deadline = time.monotonic() + self.options.wait_for_subscribers
+        while time.monotonic() < deadline:
+            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+                return
+            time.sleep(0.02)
+        lonely = [t for t, p in self._publishers.items() if p.get_subscription_count() == 0]
+        if lonely and self.node is not None:
+            self.node.get_logger().warning(f"no subscriber on {', '.join(lonely)} after "
+                                           f"{self.options.wait_for_subscribers:.1f} s")
+
+    def _sleep_until(self, wall_target: float, bag_t0: int, wall_t0: float) -> None:
+        """Sleep to ``wall_target`` (monotonic), publishing /clock at the configured rate."""
+        period = 1.0 / self.options.clock_hz if self.options.clock_hz > 0 else None
+        while True:
+            now = time.monotonic()
+            if now >= wall_target:
+                return
+            step = wall_target - now
+            if period is not None:
+                step = min(step, period)
+                self._publish_clock(bag_t0 + int((now - wall_t0) * self.options.rate * 1e9))
+            time.sleep(step)
+
+    def play(self) -> dict[str, Any]:
+        """Play the bag (once, or until interrupted with --loop); return a summary."""
+        from anglenav_ros import bag
+        from anglenav_ros.progress import Progress
+
+        self._make_node()
+        options = self.options
+        if options.wait_for_subscribers > 0:
+            self._wait_for_subscribers()
+        start = self.info.start_ns + int(options.start_offset * 1e9)
+        stop = (start + int(options.playback_duration * 1e9)
+                if options.playback_duration >= 0 else None)
+        total = sum(self.info.topics[t].message_count for t in self.topics)
+        wall_begin = time.monotonic()
+        loops = 0
+        while True:
+            if options.delay > 0:
+                time.sleep(options.delay)
+            wall_t0 = time.monotonic()
+            with Progress(total, "play", enabled=self.progress) as bar:
+                for raw in bag.read_serialized(options.bag, self.topics):
+                    if raw.t_ns < start:
+                        continue
+                    if stop is not None and raw.t_ns > stop:
+                        break
+                    target = wall_t0 + (raw.t_ns - start) / 1e9 / options.rate
+                    self._sleep_until(target, start, wall_t0)
+                    if options.clock_each_message:
+                        self._publish_clock(raw.t_ns)
+                    self._publishers[raw.topic].publish(raw.data)
+                    self.published[raw.topic] += 1
+                    bar.advance()
+            loops += 1
+            if not options.loop:
+                break
+        self._publish_clock(stop if stop is not None else self.info.end_ns)
+        wall = time.monotonic() - wall_begin
+        return {"bag": str(self.info.path), "rate": options.rate, "loops": loops,
+                "published": {options.remap.get(t, t): n for t, n in self.published.items()},
+                "messages": sum(self.published.values()),
+                "bag_duration_s": self.info.duration_ns / 1e9, "wall_time_s": round(wall, 3)}
+
+    def close(self) -> None:
+        """Destroy the node (its publishers go with it)."""
+        if self.node is not None:
+            self.node.destroy_node()
+            self.node = None
+
+
+def options_from_args(args: argparse.Namespace) -> PlayOptions:
+    """Turn parsed arguments into :class:`PlayOptions` (validating remaps and overrides)."""
+    return PlayOptions(
+        bag=args.bag_path, rate=args.rate, topics=list(args.topics),
+        exclude_topics=list(args.exclude_topics), regex=args.regex,
+        exclude_regex=args.exclude_regex, remap=_parse_remaps(args.remap),
+        clock_hz=args.clock, clock_each_message=args.clock_topics_all, loop=args.loop,
+        delay=args.delay, start_offset=args.start_offset,
+        playback_duration=args.playback_duration,
+        wait_for_subscribers=args.wait_for_subscribers,
+        qos_overrides=_load_overrides(args.qos_profile_overrides_path))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``play``; print a JSON summary (messages per topic, wall time) on stdout."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    raw = ["play", *ros_args]
+    args = build_parser().parse_args(own)
+    try:
+        options = options_from_args(args)
+        player = Player(options, progress=not args.quiet)
+    except (AnglenavError, OSError) as exc:
+        print(f"play: error: {exc}", file=sys.stderr)
+        return 1
+    rclpy.init(args=raw)
+    player.context = None
+    summary: dict[str, Any] | None = None
+    try:
+        summary = player.play()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (AnglenavError, OSError) as exc:
+        print(f"play: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        player.close()
+        rclpy.try_shutdown()
+    if summary is not None:
+        print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
