@@ -491,7 +491,7 @@ class Renderer:
             seen_lo = np.maximum(lo, t_view_min)
             seen_hi = np.minimum(hi, t_view_max)
             seen = cov * np.maximum(np.arctan(seen_hi) - np.arctan(seen_lo), 0.0)
-            for d2, c2, _, _, cols2, cov2, lo2, hi2, _, _ in geometry[i + 1:]:
+            for _, _, _, _, cols2, cov2, lo2, hi2, _, _ in geometry[i + 1:]:
                 common, ia, ib = np.intersect1d(cols, cols2, assume_unique=True,
                                                 return_indices=True)
                 if common.size == 0:
