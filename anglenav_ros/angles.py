@@ -1,0 +1,92 @@
+"""Angle intervals and angular separations (paper, Sec. II-A); array-friendly."""
+
+from __future__ import annotations
+
+from typing import overload
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "TWO_PI",
+    "ccw_separation",
+    "cyclic_separations",
+    "largest_gap",
+    "smallest_angle",
+    "wrap_to_2pi",
+    "wrap_to_pi",
+]
+
+TWO_PI = 2.0 * np.pi
+
+FloatArray = NDArray[np.float64]
+
+
+@overload
+def wrap_to_pi(angle: float) -> float: ...
+@overload
+def wrap_to_pi(angle: ArrayLike) -> FloatArray | float: ...
+def wrap_to_pi(angle: ArrayLike) -> FloatArray | float:
+    """Normalise angles (rad) to the interval (-pi, pi].
+
+    ``-pi`` maps to ``pi``.  A scalar in gives a Python float out; an array
+    gives an array of the same shape.
+    """
+    a = np.asarray(angle, dtype=float)
+    out = np.pi - np.mod(np.pi - a, TWO_PI)
+    # np.mod may round a tiny negative argument up to exactly 2*pi.
+    out = np.where(out <= -np.pi, out + TWO_PI, out)
+    return float(out) if out.ndim == 0 else out
+
+
+@overload
+def wrap_to_2pi(angle: float) -> float: ...
+@overload
+def wrap_to_2pi(angle: ArrayLike) -> FloatArray | float: ...
+def wrap_to_2pi(angle: ArrayLike) -> FloatArray | float:
+    """Normalise angles (rad) to the interval [0, 2*pi).
+
+    A scalar in gives a Python float out; an array gives an array.
+    """
+    a = np.asarray(angle, dtype=float)
+    out = np.mod(a, TWO_PI)
+    out = np.where(out >= TWO_PI, out - TWO_PI, out)
+    return float(out) if out.ndim == 0 else out
+
+
+def ccw_separation(bearing_i: ArrayLike, bearing_j: ArrayLike) -> FloatArray | float:
+    """Angular separation theta_ij in [0, 2*pi): counter-clockwise from L_i to L_j (Sec. II-A)."""
+    return wrap_to_2pi(np.asarray(bearing_j, dtype=float) - np.asarray(bearing_i, dtype=float))
+
+
+def cyclic_separations(bearings: ArrayLike) -> FloatArray:
+    """Separations theta_{i,i+1 mod n} in [0, 2*pi) of bearings shaped (..., n).
+
+    Pairs are taken cyclically in the configured order: (0,1), (1,2), ..., (n-1,0).
+    Their sum is 2*pi*k where k is the winding of the configured order.
+    """
+    b = np.asarray(bearings, dtype=float)
+    return np.asarray(wrap_to_2pi(np.roll(b, -1, axis=-1) - b))
+
+
+def smallest_angle(separation: ArrayLike) -> FloatArray | float:
+    """Unsigned angle in [0, pi] subtended by a landmark pair (Sec. IV-B, rule 3).
+
+    This is ``min(theta, 2*pi - theta)`` of a separation in [0, 2*pi).
+    """
+    s = np.asarray(wrap_to_2pi(separation))
+    out = np.minimum(s, TWO_PI - s)
+    return float(out) if out.ndim == 0 else out
+
+
+def largest_gap(bearings: ArrayLike) -> FloatArray | float:
+    """Widest empty sector (rad, in (0, 2*pi]) between bearings shaped (..., n).
+
+    The observer is strictly inside the convex hull of the landmarks exactly when
+    this is below pi (paper, Sec. IV-B rule 1, written for any n).
+    """
+    b = np.sort(np.asarray(wrap_to_2pi(bearings)), axis=-1)
+    gaps = np.diff(b, axis=-1)
+    wrap_gap = b[..., 0] + TWO_PI - b[..., -1]
+    out = np.maximum(np.max(gaps, axis=-1, initial=0.0), wrap_gap)
+    return float(out) if np.ndim(out) == 0 else out

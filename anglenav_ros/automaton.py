@@ -1,0 +1,514 @@
+"""The hybrid automaton of Fig. 6 / Sec. IV-B: choose the basic or the complementary law.
+
+States (Fig. 6): *basic uncertain* (follow the basic law, test the rules),
+*basic certain* and *complementary* (terminal, follow that law), plus *reached*
+(goal test of Sec. II-B held ``reached_count`` times in a row), *idle* (before the
+first observation) and *lost* (the caller had no full snapshot).
+
+The rules, tested in the paper's order while basic uncertain, use bearings only:
+
+1. :func:`rule1_goal_in_triangle`: every separation of T in retinotopic order is
+   below pi (for n > 3: T inside the landmarks' convex hull).
+2. :func:`rule2_goal_in_h`: A is inside the triangle and T's retinotopic order
+   differs from A's.  Tested at every observation, so it fires as soon as the
+   robot, following the basic law, passes through the triangle.
+3. :func:`rule3_applicable` / :func:`rule3_goal_in_circle`: armed at the first
+   observation when A is across the NLP line from T, inside no landmark-goal
+   circle and T is not in the triangle; the robot then crosses the triangle and,
+   on leaving it, T is outside the circle exactly when the last landmark-goal
+   circle entered was the NLP one.  The paper compares unsigned angles to test
+   "inside a landmark-goal circle"; that test also fires inside the circle's
+   mirror image about the landmark line, so we use the exact oriented form
+   :func:`inside_landmark_goal_circle`.  A crossing with no circle entered
+   decides nothing (rule 4 still watches).
+4. :func:`rule4_unreachable`: once the NLP difference is under
+   ``nlp_threshold`` (the robot is at the NLP landmark-goal circle) the non-NLP
+   differences must keep falling; when their sum rises above its running minimum
+   by ``max(rise_margin, rise_ratio * minimum)`` for ``confirm_count``
+   observations, the goal is not reachable by the basic law: switch to the
+   complementary law.  Monitoring stops (and the minimum resets) when the NLP
+   difference grows past ``2 * nlp_threshold``.
+   Our addition (``rule4_no_progress``, the same predicate on the sum of all
+   differences, watched from the start): the basic law can run into a landmark
+   without ever reaching the NLP circle (e.g. from H towards a goal outside C
+   and H); a total error that keeps rising means the same thing, so it also
+   switches to the complementary law.
+
+Noise.  The rules and the goal test see exponentially filtered differences
+``e <- e + filter_alpha * wrap(e_new - e)`` (wrap-safe), membership tests on A
+use a margin (``hull_margin``, ``circle_margin``) as hysteresis, and every
+transition made from A's observations needs ``confirm_count`` consecutive
+agreeing observations.  The motion vector always uses the raw current bearings.
+
+The transition code is vectorised (:class:`BatchAutomaton`, used by the
+reachability study over thousands of goals); :class:`HybridAutomaton` is the
+per-robot wrapper (a batch of one) with history and lost-snapshot handling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from anglenav_ros.angles import TWO_PI, cyclic_separations, largest_gap, wrap_to_2pi
+from anglenav_ros.errors import ConfigError
+from anglenav_ros.laws import basic_motion, complementary_motion, nearest_pair_index
+from anglenav_ros.snapshot import Snapshot, check_compatible, retinotopic_key
+
+__all__ = [
+    "AutomatonConfig",
+    "BatchAutomaton",
+    "Decision",
+    "HybridAutomaton",
+    "State",
+    "inside_landmark_goal_circle",
+    "relative_bearings",
+    "rule1_goal_in_triangle",
+    "rule2_goal_in_h",
+    "rule3_applicable",
+    "rule3_goal_in_circle",
+    "rule4_unreachable",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+class State(str, Enum):
+    """Discrete states of the hybrid system (Fig. 6), with idle/reached/lost around them."""
+
+    IDLE = "idle"
+    BASIC_UNCERTAIN = "basic_uncertain"
+    BASIC_CERTAIN = "basic_certain"
+    COMPLEMENTARY = "complementary"
+    REACHED = "reached"
+    LOST = "lost"
+
+
+# Integer codes used by the vectorised automaton (index into _STATES).
+IDLE, BASIC_UNCERTAIN, BASIC_CERTAIN, COMPLEMENTARY, REACHED, LOST = range(6)
+_STATES = (State.IDLE, State.BASIC_UNCERTAIN, State.BASIC_CERTAIN, State.COMPLEMENTARY,
+           State.REACHED, State.LOST)
+#: Rule codes stored in :attr:`BatchAutomaton.decided_by` (0 = not decided by a rule).
+RULE_NAMES = ("", "rule1_goal_in_triangle", "rule2_goal_in_h", "rule3_goal_in_circle",
+              "rule4_unreachable", "rule4_no_progress")
+
+
+@dataclass
+class AutomatonConfig:
+    """Thresholds of the automaton (angles in rad).
+
+    goal_tolerance: goal test, every |Delta theta_ij| under it (Sec. II-B).
+    reached_count: consecutive observations under ``goal_tolerance`` to reach.
+    filter_alpha: weight of a new observation in the rule filter (1 = no filter).
+    confirm_count: consecutive observations a rule on A must hold before it fires.
+    hull_margin: A is in the triangle when its widest gap is < pi - margin and
+        leaves it when the gap is > pi + margin (hysteresis for rules 2-3).
+    circle_margin: hysteresis of "A inside a landmark-goal circle" (rule 3).
+    nlp_threshold: rule 4 starts watching when |Delta theta_nlp| is under it.
+    rise_margin, rise_ratio: rule 4 fires when the non-NLP error sum exceeds its
+        running minimum by max(rise_margin, rise_ratio * minimum).
+    progress_margin, progress_ratio: the no-progress check (our addition to rule 4)
+        fires when the total error sum exceeds its running minimum by
+        max(progress_margin, progress_ratio * minimum).
+    use_rule1 ... use_rule4, use_progress: switch rules off for studies.
+    """
+
+    goal_tolerance: float = float(np.deg2rad(0.3))
+    reached_count: int = 3
+    filter_alpha: float = 0.5
+    confirm_count: int = 3
+    hull_margin: float = float(np.deg2rad(0.5))
+    circle_margin: float = float(np.deg2rad(0.2))
+    nlp_threshold: float = float(np.deg2rad(2.0))
+    rise_margin: float = float(np.deg2rad(0.5))
+    rise_ratio: float = 0.05
+    progress_margin: float = float(np.deg2rad(60.0))
+    progress_ratio: float = 0.5
+    use_rule1: bool = True
+    use_rule2: bool = True
+    use_rule3: bool = True
+    use_rule4: bool = True
+    use_progress: bool = False
+
+    def __post_init__(self) -> None:
+        positive = ("goal_tolerance", "nlp_threshold")
+        non_negative = ("hull_margin", "circle_margin", "rise_margin", "rise_ratio",
+                        "progress_margin", "progress_ratio")
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"automaton {name} must be finite and > 0, got {value!r}")
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ConfigError(f"automaton {name} must be finite and >= 0, got {value!r}")
+        if not 0.0 < self.filter_alpha <= 1.0:
+            raise ConfigError(f"automaton filter_alpha must be in (0, 1], got {self.filter_alpha!r}")
+        for name in ("reached_count", "confirm_count"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Result of one automaton step: state, motion (2,) robot frame, error, law, rule."""
+
+    state: State
+    motion: FloatArray
+    error: float
+    law: str
+    rule: str = ""
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- predicates
+
+
+def relative_bearings(separations: ArrayLike) -> FloatArray:
+    """Bearings relative to landmark 0 rebuilt from cyclic separations, shape (..., n)."""
+    s = np.asarray(separations, dtype=float)
+    rel = np.zeros_like(s)
+    rel[..., 1:] = np.cumsum(s[..., :-1], axis=-1)
+    return rel
+
+
+def _in_hull(separations: ArrayLike, margin: float = 0.0) -> BoolArray:
+    return np.asarray(largest_gap(relative_bearings(separations)) < np.pi - margin)
+
+
+def rule1_goal_in_triangle(goal_separations: ArrayLike) -> BoolArray:
+    """Rule 1: T is in the triangle iff every separation of consecutive landmarks in T's
+    retinotopic order is below pi (for n > 3: T inside the convex hull)."""
+    return _in_hull(goal_separations)
+
+
+def rule2_goal_in_h(current_separations: ArrayLike, goal_separations: ArrayLike,
+                    hull_margin: float = 0.0) -> BoolArray:
+    """Rule 2: T is in H iff A is in the triangle and T's retinotopic order differs from A's."""
+    cur = np.asarray(current_separations, dtype=float)
+    order_a = retinotopic_key(relative_bearings(cur))
+    order_t = retinotopic_key(relative_bearings(goal_separations))
+    differs = np.any(order_a != order_t, axis=-1)
+    return np.asarray(_in_hull(cur, hull_margin) & differs)
+
+
+def inside_landmark_goal_circle(current_separations: ArrayLike, goal_separations: ArrayLike,
+                                margin: float = 0.0) -> BoolArray:
+    """A strictly inside the circle through L_i, L_j and T, per pair, shape (..., n).
+
+    Exact oriented test: with theta' on T's side, A is inside when its separation
+    lies between theta' and theta' + pi on the side that widens the angle, i.e.
+    ``wrap(theta - theta') * (pi - theta') > 0`` (by more than ``margin``).
+    """
+    cur = np.asarray(current_separations, dtype=float)
+    goal = np.asarray(goal_separations, dtype=float)
+    offset = np.pi - np.mod(np.pi - (cur - goal), TWO_PI)  # wrap to (-pi, pi]
+    return np.asarray(offset * np.sign(np.pi - goal) > margin)
+
+
+def rule3_applicable(current_separations: ArrayLike, goal_separations: ArrayLike,
+                     nlp: ArrayLike) -> BoolArray:
+    """Rule 3 preconditions: A across the NLP line from T, inside no landmark-goal circle,
+    and T not in the triangle."""
+    cur = np.asarray(current_separations, dtype=float)
+    goal = np.asarray(goal_separations, dtype=float)
+    k = np.asarray(nlp)[..., None]
+    side_a = np.take_along_axis(cur, k, axis=-1)[..., 0] < np.pi
+    side_t = np.take_along_axis(goal, k, axis=-1)[..., 0] < np.pi
+    inside_any = np.any(inside_landmark_goal_circle(cur, goal), axis=-1)
+    return np.asarray((side_a != side_t) & ~inside_any & ~rule1_goal_in_triangle(goal))
+
+
+def rule3_goal_in_circle(last_circle_entered: ArrayLike, nlp: ArrayLike) -> BoolArray:
+    """Rule 3 decision on leaving the triangle: T in the circle iff the last landmark-goal
+    circle entered is not the NLP one (``-1`` = none entered: undecided, False)."""
+    last = np.asarray(last_circle_entered)
+    return np.asarray((last >= 0) & (last != np.asarray(nlp)))
+
+
+def rule4_unreachable(non_nlp_error: ArrayLike, running_minimum: ArrayLike,
+                      rise_margin: float, rise_ratio: float) -> BoolArray:
+    """Rule 4: the non-NLP differences rose above their running minimum (not reachable)."""
+    err = np.asarray(non_nlp_error, dtype=float)
+    low = np.asarray(running_minimum, dtype=float)
+    return np.asarray(err > low + np.maximum(rise_margin, rise_ratio * low))
+
+
+# --------------------------------------------------------------------------- batch
+
+
+class BatchAutomaton:
+    """The Fig. 6 automaton for G goals at once (struct of arrays; no per-goal Python loop).
+
+    ``goal_separations`` is (G, n).  :meth:`step` takes current bearings (G, n)
+    (robot frame) and returns motion vectors (G, 2) in the same frame; ``state``
+    holds integer state codes (see ``_STATES``).  :meth:`select` drops rows.
+    """
+
+    def __init__(self, goal_separations: ArrayLike, config: AutomatonConfig | None = None,
+                 law: str = "hybrid") -> None:
+        if law not in ("hybrid", "basic", "complementary"):
+            raise ConfigError(f"law must be hybrid, basic or complementary, got {law!r}")
+        goal = np.array(goal_separations, dtype=float, ndmin=2)
+        self.config = config or AutomatonConfig()
+        self.law = law
+        self.goal = goal
+        g, n = goal.shape
+        self.n = n
+        self.nlp = nearest_pair_index(goal)
+        self.goal_in_triangle = rule1_goal_in_triangle(goal)
+        self.state = np.full(g, IDLE, dtype=np.int8)
+        self.decided_by = np.zeros(g, dtype=np.int8)
+        self.error_f = np.zeros((g, n))
+        self.error = np.full(g, np.inf)
+        self.fresh = np.ones(g, dtype=bool)
+        self.reached_streak = np.zeros(g, dtype=np.int32)
+        self.rule2_streak = np.zeros(g, dtype=np.int32)
+        self.rule3_armed = np.zeros(g, dtype=bool)
+        self.in_triangle = np.zeros(g, dtype=bool)
+        self.was_in_triangle = np.zeros(g, dtype=bool)
+        self.inside = np.zeros((g, n), dtype=bool)
+        self.last_circle = np.full(g, -1, dtype=np.int32)
+        self.monitoring = np.zeros(g, dtype=np.int32)
+        self.run_min = np.full(g, np.inf)
+        self.rise_streak = np.zeros(g, dtype=np.int32)
+        self.total_min = np.full(g, np.inf)
+        self.progress_streak = np.zeros(g, dtype=np.int32)
+        self._non_nlp = np.arange(n)[None, :] != self.nlp[:, None]
+
+    def __len__(self) -> int:
+        return int(self.state.shape[0])
+
+    _ROWS = ("goal", "nlp", "goal_in_triangle", "state", "decided_by", "error_f", "error",
+             "fresh", "reached_streak", "rule2_streak", "rule3_armed", "in_triangle",
+             "was_in_triangle", "inside", "last_circle", "monitoring", "run_min",
+             "rise_streak", "total_min", "progress_streak", "_non_nlp")
+
+    def select(self, keep: ArrayLike) -> None:
+        """Keep only the rows ``keep`` (boolean mask or indices), in place."""
+        for name in self._ROWS:
+            setattr(self, name, getattr(self, name)[keep])
+
+    def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:
+        """Re-seed the filters at the next observation (after a gap in the data)."""
+        if rows is None:
+            self.fresh[:] = True
+        else:
+            self.fresh[np.asarray(rows, dtype=np.intp)] = True
+
+    def step(self, bearings: ArrayLike) -> FloatArray:
+        """Advance every row by one observation; return motion vectors (G, 2)."""
+        cfg = self.config
+        b = np.asarray(bearings, dtype=float)
+        sep = cyclic_separations(b)
+        raw = self.goal - sep
+        raw = np.pi - np.mod(np.pi - raw, TWO_PI)  # wrapped differences, (-pi, pi]
+        fresh = self.fresh
+        if fresh.any():
+            self.error_f[fresh] = raw[fresh]
+            self.fresh[:] = False
+        upd = raw - self.error_f
+        upd = np.pi - np.mod(np.pi - upd, TWO_PI)
+        ef = self.error_f + cfg.filter_alpha * upd
+        self.error_f = np.pi - np.mod(np.pi - ef, TWO_PI)
+        abs_err = np.abs(self.error_f)
+        self.error = abs_err.max(axis=-1)
+
+        state = self.state
+        idle = state == IDLE
+        if idle.any():
+            start = {"hybrid": BASIC_UNCERTAIN, "basic": BASIC_CERTAIN,
+                     "complementary": COMPLEMENTARY}[self.law]
+            state[idle] = start
+            if self.law == "hybrid" and cfg.use_rule3:
+                sep_f = np.asarray(wrap_to_2pi(self.goal[idle] - self.error_f[idle]))
+                self.rule3_armed[idle] = rule3_applicable(sep_f, self.goal[idle],
+                                                          self.nlp[idle])
+                self.inside[idle] = inside_landmark_goal_circle(sep_f, self.goal[idle])
+                self.in_triangle[idle] = _in_hull(sep_f, cfg.hull_margin)
+
+        uncertain = state == BASIC_UNCERTAIN
+        if uncertain.any():
+            self._apply_rules(np.flatnonzero(uncertain))
+
+        moving = (state == BASIC_UNCERTAIN) | (state == BASIC_CERTAIN) | (state == COMPLEMENTARY)
+        under = moving & (self.error < cfg.goal_tolerance)
+        self.reached_streak = np.where(under, self.reached_streak + 1, 0)
+        done = under & (self.reached_streak >= cfg.reached_count)
+        state[done] = REACHED
+
+        motion = np.zeros((b.shape[0], 2))
+        basic_rows = (state == BASIC_UNCERTAIN) | (state == BASIC_CERTAIN)
+        comp_rows = state == COMPLEMENTARY
+        if basic_rows.all():
+            motion = basic_motion(b, self.goal)
+        elif basic_rows.any():
+            motion[basic_rows] = basic_motion(b[basic_rows], self.goal[basic_rows])
+        if comp_rows.all():
+            motion = complementary_motion(b, self.goal, self.nlp)
+        elif comp_rows.any():
+            motion[comp_rows] = complementary_motion(b[comp_rows], self.goal[comp_rows],
+                                                     self.nlp[comp_rows])
+        return motion
+
+    def _apply_rules(self, rows: NDArray[np.intp]) -> None:
+        """Rules 1-4 (Sec. IV-B) for the basic-uncertain ``rows``, in the paper's order."""
+        cfg = self.config
+        state = self.state
+        goal = self.goal[rows]
+        err = self.error_f[rows]
+        sep_f = np.asarray(wrap_to_2pi(goal - err))
+        undecided = np.ones(rows.shape[0], dtype=bool)
+
+        def decide(mask: BoolArray, new_state: int, rule: int) -> None:
+            hit = undecided & mask
+            if hit.any():
+                state[rows[hit]] = new_state
+                self.decided_by[rows[hit]] = rule
+                undecided[hit] = False
+
+        if cfg.use_rule1:
+            decide(self.goal_in_triangle[rows], BASIC_CERTAIN, 1)
+
+        # Triangle membership of A with hysteresis (shared by rules 2 and 3).
+        gap = largest_gap(relative_bearings(sep_f))
+        was_in = self.in_triangle[rows]
+        now_in = np.where(was_in, gap < np.pi + cfg.hull_margin, gap < np.pi - cfg.hull_margin)
+        self.in_triangle[rows] = now_in
+
+        if cfg.use_rule2:
+            order_a = retinotopic_key(relative_bearings(sep_f))
+            order_t = retinotopic_key(relative_bearings(goal))
+            hit2 = now_in & (gap < np.pi - cfg.hull_margin) & np.any(order_a != order_t, axis=-1)
+            streak = np.where(hit2, self.rule2_streak[rows] + 1, 0)
+            self.rule2_streak[rows] = streak
+            decide(streak >= cfg.confirm_count, BASIC_CERTAIN, 2)
+
+        if cfg.use_rule3:
+            armed = self.rule3_armed[rows] & undecided
+            if armed.any():
+                value = np.pi - np.mod(np.pi - (sep_f - goal), TWO_PI)
+                value = value * np.sign(np.pi - goal)
+                prev_inside = self.inside[rows]
+                inside = np.where(prev_inside, value > -cfg.circle_margin,
+                                  value > cfg.circle_margin)
+                entered = inside & ~prev_inside
+                last = self.last_circle[rows]
+                # Highest-index circle entered this step; several at once are rare.
+                any_entered = entered.any(axis=-1)
+                newest = self.n - 1 - np.argmax(entered[:, ::-1], axis=-1)
+                last = np.where(armed & any_entered, newest, last)
+                self.last_circle[rows] = last
+                self.inside[rows] = inside
+                was = self.was_in_triangle[rows] | now_in
+                self.was_in_triangle[rows] = was
+                leaving = armed & was & ~now_in & was_in
+                nlp = self.nlp[rows]
+                in_circle = rule3_goal_in_circle(last, nlp)
+                decide(leaving & in_circle, BASIC_CERTAIN, 3)
+                decide(leaving & (last == nlp), COMPLEMENTARY, 3)
+                self.rule3_armed[rows[leaving]] = False
+
+        if cfg.use_rule4:
+            abs_err = np.abs(err)
+            nlp_err = abs_err[np.arange(rows.shape[0]), self.nlp[rows]]
+            other = np.where(self._non_nlp[rows], abs_err, 0.0).sum(axis=-1)
+            # monitoring counts observations at the NLP circle; it starts to watch
+            # after confirm_count of them (a quick pass near a landmark is ignored).
+            mon = self.monitoring[rows]
+            near = np.where(mon > 0, nlp_err < 2.0 * cfg.nlp_threshold,
+                            nlp_err < cfg.nlp_threshold)
+            mon = np.where(near, np.minimum(mon + 1, cfg.confirm_count), 0)
+            watching = mon >= cfg.confirm_count
+            run_min = np.where(watching, np.minimum(self.run_min[rows], other), np.inf)
+            rising = watching & rule4_unreachable(other, run_min, cfg.rise_margin,
+                                                  cfg.rise_ratio)
+            streak = np.where(rising, self.rise_streak[rows] + 1, 0)
+            self.monitoring[rows] = mon
+            self.run_min[rows] = run_min
+            self.rise_streak[rows] = streak
+            decide(streak >= cfg.confirm_count, COMPLEMENTARY, 4)
+
+        if cfg.use_progress:
+            total = np.abs(err).sum(axis=-1)
+            total_min = np.minimum(self.total_min[rows], total)
+            rising = rule4_unreachable(total, total_min, cfg.progress_margin,
+                                       cfg.progress_ratio)
+            streak = np.where(rising, self.progress_streak[rows] + 1, 0)
+            self.total_min[rows] = total_min
+            self.progress_streak[rows] = streak
+            decide(streak >= cfg.confirm_count, COMPLEMENTARY, 5)
+
+
+# --------------------------------------------------------------------------- scalar
+
+
+class HybridAutomaton:
+    """Per-robot hybrid automaton (Fig. 6) for one goal snapshot.
+
+    ``step(current)`` takes the current snapshot (or ``None`` when the caller
+    has no complete, fresh snapshot: the state becomes LOST, the motion is zero
+    and the next full snapshot resumes where it left off).  No clock inside:
+    the caller handles time and staleness.  Raises SnapshotError when the
+    current snapshot holds other landmarks than the goal.
+    """
+
+    def __init__(self, goal: Snapshot, config: AutomatonConfig | None = None,
+                 law: str = "hybrid") -> None:
+        self.goal = goal
+        self.config = config or AutomatonConfig()
+        self.law = law
+        self._goal_separations = goal.separations()
+        self._zero = np.zeros(2)
+        self._zero.flags.writeable = False
+        self.reset()
+
+    @property
+    def nlp(self) -> int:
+        """Index k of the goal's nearest landmark pair (k, k+1 mod n)."""
+        return int(self._batch.nlp[0])
+
+    def reset(self) -> None:
+        """Forget everything but the goal: back to IDLE."""
+        self._batch = BatchAutomaton(self._goal_separations[None, :], self.config, self.law)
+        self._resume = State.IDLE
+        self.state = State.IDLE
+        self.history: list[State] = [State.IDLE]
+        self.last_error = float("nan")
+
+    def _enter(self, state: State) -> None:
+        self.state = state
+        if self.history[-1] != state:
+            self.history.append(state)
+
+    def step(self, current: Snapshot | None) -> Decision:
+        """Process one observation; return the state, motion vector and error."""
+        if current is None:
+            if self.state not in (State.LOST, State.IDLE, State.REACHED):
+                self._resume = self.state
+                self._batch.mark_stale()
+            if self.state != State.REACHED:
+                self._enter(State.LOST)
+            return Decision(self.state, self._zero.copy(), self.last_error, "none")
+        current = check_compatible(current, self.goal)
+        batch = self._batch
+        before = int(batch.state[0])
+        if before == IDLE and self.law == "hybrid":
+            self._enter(State.BASIC_UNCERTAIN)
+        elif self.state == State.LOST:
+            self._enter(self._resume)
+        motion = batch.step(current.bearings[None, :])[0]
+        self.last_error = float(batch.error[0])
+        state = _STATES[int(batch.state[0])]
+        self._enter(state)
+        if state == State.REACHED:
+            motion = self._zero.copy()
+        law = {State.BASIC_UNCERTAIN: "basic", State.BASIC_CERTAIN: "basic",
+               State.COMPLEMENTARY: "complementary"}.get(state, "none")
+        rule = RULE_NAMES[int(batch.decided_by[0])]
+        return Decision(state, motion, self.last_error, law, rule)
