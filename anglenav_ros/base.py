@@ -71,7 +71,8 @@ class ShaperGains:
     Attributes
     ----------
     k_linear : float
-        Forward speed per unit |M|, m/s (|M| is in radians: a sum of Delta theta, Eq. 1-2).
+        Forward speed per radian of error, m/s: of the largest |Delta theta| when the
+        caller gives it, else of |M| (in radians: a sum of Delta theta, Eq. 1-2).
     k_angular : float
         Rotational speed per radian of heading error between the robot's +x and M, 1/s.
     align_angle : float
@@ -133,9 +134,10 @@ class CommandShaper:
     """Turn motion vectors M (robot frame) into limited base commands, one period at a time.
 
     Unicycle mode: heading error ``phi = atan2(My, Mx)``; ``wz = k_angular * phi``;
-    ``vx = min(k_linear * |M|, max_linear) * a(phi)`` where ``a`` falls smoothly from 1 at
+    ``vx = min(k_linear * e, max_linear) * a(phi)`` with ``e`` the largest |Delta theta|
+    when the caller gives it (else |M|), where ``a`` falls smoothly from 1 at
     ``phi = 0`` to 0 at ``|phi| = align_angle`` (no forward motion beyond it).  Holonomic
-    mode: ``(vx, vy) = min(k_linear * |M|, max_linear) * M / |M|``, ``wz = 0``.  Every
+    mode: ``(vx, vy) = min(k_linear * e, max_linear) * M / |M|``, ``wz = 0``.  Every
     output is then acceleration-limited against the previous one and clipped to the
     speed limits, so it is always finite and within limits, even when the limits were
     just lowered.  A non-finite or tiny M commands a (ramped) stop.
@@ -157,8 +159,15 @@ class CommandShaper:
         """Forget the previous command: the next step accelerates from rest."""
         self._last = ZERO
 
-    def target(self, motion: ArrayLike) -> Velocity:
-        """Return the unconstrained-by-acceleration command for ``motion`` (speed-limited)."""
+    def target(self, motion: ArrayLike, error: float | None = None) -> Velocity:
+        """Return the speed-limited (not acceleration-limited) command for ``motion``.
+
+        ``error`` is the largest |Delta theta_ij| (rad).  When given, the speed follows
+        it and M only sets the direction: the complementary law's components nearly
+        cancel (Algorithm 1), so |M| can be orders of magnitude under the error.
+        Without it the speed follows |M| (the basic law's |M| is of the error's order).
+        A non-finite or negative ``error`` commands zero.
+        """
         m = np.asarray(motion, dtype=float).reshape(-1)
         if m.shape != (2,) or not np.all(np.isfinite(m)):
             return ZERO
@@ -166,7 +175,16 @@ class CommandShaper:
         norm = math.hypot(mx, my)
         if not math.isfinite(norm) or norm <= self.gains.min_motion:
             return ZERO
-        speed = min(self.gains.k_linear * norm, self.limits.max_linear)
+        if error is None:
+            size = norm
+        else:
+            try:
+                size = float(error)
+            except (TypeError, ValueError):
+                return ZERO
+            if not math.isfinite(size) or size < 0.0:
+                return ZERO
+        speed = min(self.gains.k_linear * size, self.limits.max_linear)
         if self.holonomic:
             return Velocity(speed * mx / norm, speed * my / norm, 0.0)
         heading = math.atan2(my, mx)
@@ -178,15 +196,18 @@ class CommandShaper:
             factor = (math.cos(heading) - math.cos(align)) / (1.0 - math.cos(align))
         return Velocity(speed * factor, 0.0, wz)
 
-    def step(self, motion: ArrayLike, dt: float) -> Velocity:
+    def step(self, motion: ArrayLike, dt: float, error: float | None = None) -> Velocity:
         """Return the command for one period of ``dt`` seconds toward ``motion`` (robot frame).
+
+        ``error`` (optional): the largest |Delta theta_ij| in rad, which then sets the
+        speed (see :meth:`target`).
 
         Raises
         ------
         ValueError
             If ``dt`` is not a finite positive number of seconds.
         """
-        return self._advance(self.target(motion), _check_dt(dt))
+        return self._advance(self.target(motion, error), _check_dt(dt))
 
     def stop(self, dt: float) -> Velocity:
         """Return the next command of a stop ramped down at the acceleration limits."""

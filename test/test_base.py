@@ -135,7 +135,8 @@ finite = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
 
 @settings(max_examples=300, deadline=None)
-@given(motions=st.lists(st.tuples(finite, finite), min_size=1, max_size=40),
+@given(motions=st.lists(st.tuples(finite, finite, st.one_of(st.none(), finite)),
+                        min_size=1, max_size=40),
        holonomic=st.booleans(),
        dt=st.floats(min_value=1e-3, max_value=1.0),
        max_linear=st.floats(min_value=0.01, max_value=2.0),
@@ -146,8 +147,8 @@ def test_every_command_is_finite_within_limits_and_acceleration_limited(
                         max_linear_accel=0.5, max_angular_accel=0.7)
     shaper = CommandShaper(limits, ShaperGains(k_linear=3.0, k_angular=2.0), holonomic)
     previous = Velocity()
-    for motion in motions:
-        command = shaper.step(motion, dt)
+    for mx, my, error in motions:
+        command = shaper.step((mx, my), dt, error)
         assert all(math.isfinite(c) for c in command)
         assert math.hypot(command.vx, command.vy) <= max_linear
         assert abs(command.wz) <= max_angular
@@ -173,3 +174,20 @@ def test_unicycle_following_a_fixed_goal_converges() -> None:
         y += command.vx * math.sin(yaw) * DT
         yaw += command.wz * DT
     assert math.hypot(*(goal - (x, y))) < 0.01
+
+
+def test_speed_follows_the_error_when_given() -> None:
+    """The complementary law's components nearly cancel: |M| << error must not crawl."""
+    shaper = CommandShaper()
+    assert shaper.target([0.01, 0.0], error=0.4).vx == pytest.approx(0.30)
+    assert shaper.target([0.01, 0.0], error=0.05).vx == pytest.approx(0.05)
+    assert shaper.target([0.01, 0.0]).vx == pytest.approx(0.01)
+    slow = [shaper.target([1.0, 0.0], error=e).vx for e in (0.2, 0.1, 0.01, 0.001)]
+    assert np.all(np.diff(slow) < 0)
+    held = shaper.target([0.0, 0.01], error=0.4)  # direction still from M: turn in place
+    assert held.vx == 0.0 and held.wz > 0
+
+
+@pytest.mark.parametrize("error", [math.nan, math.inf, -0.1, "big"])
+def test_bad_error_commands_zero(error) -> None:
+    assert CommandShaper().target([1.0, 0.0], error=error).is_zero

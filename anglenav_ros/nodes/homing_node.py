@@ -156,7 +156,8 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "max_angular_accel": (_LIMITS.max_angular_accel, _double(
         "largest angular acceleration, rad/s^2", 0.001, 100.0)),
     "k_linear": (_GAINS.k_linear, _double(
-        "forward speed per unit |M| (m/s per rad of angular-separation error)", 0.001, 100.0)),
+        "forward speed per rad of the largest |Delta theta|, m/s (slows down near the goal)",
+        0.001, 100.0)),
     "k_angular": (_GAINS.k_angular, _double(
         "turn rate per rad of heading error toward M, 1/s", 0.001, 100.0)),
     "align_angle": (_GAINS.align_angle, _double(
@@ -427,7 +428,9 @@ class HomingNode(Node):
                 self._publish_velocity(Velocity())
             else:
                 period = 1.0 / float(self._p["rate"])
-                self._publish_velocity(self.shaper.step(self._decision.motion, period))
+                decision = self._decision
+                self._publish_velocity(self.shaper.step(decision.motion, period,
+                                                        decision.error))
         elif now < self._stop_until_ns:
             self._publish_velocity(Velocity())
         self._publish_state()
