@@ -400,6 +400,7 @@ class BagWriter:
         if self._writer is None:
             raise BagError(f"{self.path}: bag is not open")
         typename = msgtype if isinstance(msgtype, str) else msgtype_of(msgtype)
+        message_class(typename)  # the rclpy class must exist to (de)serialize the topic
         if name in self._types:
             if self._types[name] != typename:
                 raise BagError(f"{self.path}: topic {name!r} already has type "
