@@ -279,10 +279,12 @@ class Player:
         total = sum(self.info.topics[t].message_count for t in self.topics)
         wall_begin = time.monotonic()
         loops = 0
+        last = start
         while True:
             if options.delay > 0:
                 time.sleep(options.delay)
             wall_t0 = time.monotonic()
+            self._publish_clock(start)
             with Progress(total, "play", enabled=self.progress) as bar:
                 for raw in bag.read_serialized(options.bag, self.topics):
                     if raw.t_ns < start:
@@ -295,11 +297,12 @@ class Player:
                         self._publish_clock(raw.t_ns)
                     self._publishers[raw.topic].publish(raw.data)
                     self.published[raw.topic] += 1
+                    last = raw.t_ns
                     bar.advance()
             loops += 1
             if not options.loop:
                 break
-        self._publish_clock(stop if stop is not None else self.info.end_ns)
+        self._publish_clock(last)
         wall = time.monotonic() - wall_begin
         return {"bag": str(self.info.path), "rate": options.rate, "loops": loops,
                 "published": {options.remap.get(t, t): n for t, n in self.published.items()},
