@@ -1,0 +1,161 @@
+"""``reachability``: map of the goals a law reaches from one start (paper, Fig. 1 and 5)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from anglenav_ros.errors import ConfigError
+from anglenav_ros.progress import Progress
+from anglenav_ros.reachability import (
+    LAB_EXTENT,
+    LAB_LANDMARKS,
+    LAB_START,
+    SimConfig,
+    goal_grid,
+    region_summary,
+    simulate,
+    simulate_paths,
+)
+
+LAB_GOALS = {"A": (6.0, 4.3), "F": (6.0, 5.8), "C": (6.0, 1.2), "D": (2.5, 6.5),
+             "B": (10.0, 2.0), "E": (2.0, 2.0)}
+
+
+def _floats(text: str, what: str, count: int | None = None, even: bool = False) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} {text!r} is not a comma-separated number list")
+    if count is not None and len(values) != count:
+        raise argparse.ArgumentTypeError(f"{what} {text!r} needs {count} numbers")
+    if even and (len(values) < 6 or len(values) % 2):
+        raise argparse.ArgumentTypeError(
+            f"{what} {text!r} needs x1,y1,x2,y2,x3,y3[,x4,y4...] (at least three points)")
+    if not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"{what} {text!r} has non-finite values")
+    return values
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Argument parser of the tool."""
+    lab = ",".join(f"{v:g}" for v in LAB_LANDMARKS.ravel())
+    p = argparse.ArgumentParser(
+        prog="anglenav_ros reachability",
+        description="Simulate a point robot following a control law (basic: Eq. 1-2, "
+                    "complementary: Algorithm 1, hybrid: the Fig. 6 automaton) from one "
+                    "start to every goal of a grid; write map.npy, map.png, summary.json.")
+    p.add_argument("--landmarks", default=lab,
+                   type=lambda s: _floats(s, "--landmarks", even=True),
+                   help=f"x1,y1,x2,y2,x3,y3[,x4,y4...] (default: lab scene {lab})")
+    p.add_argument("--start", default=",".join(map(str, LAB_START)),
+                   type=lambda s: _floats(s, "--start", 2), help="x,y of the start (default 2,2)")
+    p.add_argument("--extent", default=",".join(f"{v:g}" for v in LAB_EXTENT),
+                   type=lambda s: _floats(s, "--extent", 4),
+                   help="xmin,xmax,ymin,ymax of the goal grid (default: the lab room)")
+    p.add_argument("--grid", type=int, default=100, help="N: N x N goals (default 100)")
+    p.add_argument("--law", choices=("basic", "complementary", "hybrid"), default="hybrid")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--precision", action="store_true",
+                   help="also write precision.npy / precision.png (error per bearing noise)")
+    p.add_argument("--paths", default=None,
+                   help="also write paths.png for goals 'x,y;x,y;...' or 'lab' (A..F)")
+    p.add_argument("--max-iterations", type=int, default=SimConfig.max_iterations)
+    p.add_argument("--position-tolerance", type=float, default=SimConfig.position_tolerance,
+                   help="reached if the final position is within this * circumradius")
+    p.add_argument("--goal-tolerance", type=float, default=SimConfig.goal_tolerance,
+                   help="angular goal test of the simulation (rad, tight on purpose)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def run(args: argparse.Namespace) -> dict[str, object]:
+    """Run the study described by parsed ``args``; return the summary written."""
+    if args.grid < 2 or args.grid > 2000:
+        raise ConfigError(f"--grid must be in [2, 2000], got {args.grid}")
+    if args.max_iterations < 1:
+        raise ConfigError(f"--max-iterations must be >= 1, got {args.max_iterations}")
+    landmarks = np.array(args.landmarks, dtype=float).reshape(-1, 2)
+    start = np.array(args.start, dtype=float)
+    extent = tuple(args.extent)
+    cfg = SimConfig(goal_tolerance=args.goal_tolerance,
+                    position_tolerance=args.position_tolerance,
+                    max_iterations=args.max_iterations)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    goals = goal_grid(extent, args.grid)
+    with Progress(goals.shape[0], f"reachability {args.law}", enabled=not args.quiet) as bar:
+        result = simulate(landmarks, start, goals, args.law, cfg, progress=bar.set)
+    reached = result.reached.reshape(args.grid, args.grid)
+    np.save(out / "map.npy", reached)
+    from anglenav_ros import nav_plots
+
+    summary: dict[str, object] = {
+        "law": args.law, "grid": args.grid, "extent": list(extent),
+        "landmarks": landmarks.tolist(), "start": start.tolist(),
+        **region_summary(result, landmarks),
+        "reach_tolerance": {"goal_tolerance_rad": cfg.goal_tolerance,
+                            "position_tolerance_circumradius": cfg.position_tolerance},
+        "iteration_budget": cfg.max_iterations,
+        "iterations_run": result.total_iterations,
+        "exits": result.exit_counts(),
+        "seconds": round(result.seconds, 3),
+        "goals_per_second": round(goals.shape[0] / max(result.seconds, 1e-9), 1),
+    }
+    if args.law == "hybrid":
+        summary["decided_by"] = result.rule_counts()
+    frac = summary["outside_circle_band_fraction"]
+    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start,
+                       title=f"{args.law} law: reached {frac:.1%} of goals off the circle band"
+                       if frac is not None else f"{args.law} law")
+    if args.precision:
+        from anglenav_ros.precision import position_error_per_noise
+
+        values = position_error_per_noise(landmarks, goals).reshape(args.grid, args.grid)
+        np.save(out / "precision.npy", values)
+        nav_plots.plot_precision(out / "precision.png", values, extent, landmarks, start)
+        lab = {k: float(position_error_per_noise(landmarks, np.array(v)) * np.deg2rad(1) * 100)
+               for k, v in LAB_GOALS.items()}
+        summary["precision_cm_per_deg_at_lab_goals"] = {k: round(v, 3) for k, v in lab.items()}
+    if args.paths:
+        names, pts = _path_goals(args.paths)
+        records = simulate_paths(landmarks, start, pts, args.law, cfg)
+        nav_plots.plot_paths(out / "paths.png", records, extent, landmarks, start, names,
+                             background=reached, title=f"{args.law} law: paths from the start")
+        summary["paths"] = {n: {"goal": list(map(float, r.goal)), "reached": r.reached,
+                                "laws": sorted({int(s) for s in r.states.tolist()})}
+                            for n, r in zip(names, records)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _path_goals(text: str) -> tuple[list[str], np.ndarray]:
+    if text.strip().lower() == "lab":
+        return list(LAB_GOALS), np.array(list(LAB_GOALS.values()))
+    pts = [_floats(item, "--paths", 2) for item in text.split(";") if item.strip()]
+    return [f"T{k + 1}" for k in range(len(pts))], np.array(pts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: ``python -m anglenav_ros reachability --out DIR [...]``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        summary = run(args)
+    except ConfigError as exc:
+        print(f"reachability: {exc}", file=sys.stderr)
+        return 2
+    except argparse.ArgumentTypeError as exc:
+        print(f"reachability: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps({k: summary[k] for k in ("law", "grid", "reached_fraction",
+                                              "outside_circle_band_fraction", "seconds")}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
