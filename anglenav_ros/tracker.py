@@ -1,0 +1,456 @@
+"""Colour-blob landmark tracker: panoramic images to landmark bearings (paper, Sec. V).
+
+:class:`BlobTracker` turns each frame into ``{landmark id: Detection}``.  Per frame:
+the camera model gives the standard forward panorama (:mod:`anglenav_ros.camera`),
+:class:`anglenav_ros.blobs.BandDetector` finds every blob of a landmark colour with a
+sub-pixel bearing, and a per-landmark track chooses among them:
+
+* *prediction*: a constant-rate (alpha-beta) track of each bearing predicts where the
+  landmark is now; the search gate around it grows with the time since it was last seen
+  (``gate_margin + max_rate_change * dt``, the bearing cannot jump faster than the robot
+  can turn and move);
+* *choice*: inside the gate, the blob most consistent with the prediction, the track's
+  width and its own cleanliness wins; when several blobs compete, or the track is young,
+  blob shapes are checked (tall, filled, on the horizon) so a distractor of similar hue is
+  rejected;
+* *occlusion*: nothing in the gate means the landmark is reported missing, never
+  guessed; when it reappears inside the widened gate it is recaptured (the paper's person
+  walking in front of the landmarks);  after ``forget_after`` seconds unseen, the track is
+  dropped and the landmark must be found afresh: the single blob of its colour with a
+  landmark's shape, or nothing when two such blobs are equally good.
+
+Confidence in [0, 1] is the product of the blob's colour vote, the fraction of rows
+that gave both edges, the agreement of those rows, its width agreement with the track
+and its closeness to the prediction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import yaml
+
+from anglenav_ros.blobs import BandDetector, Candidate, DetectionSettings
+from anglenav_ros.camera import (
+    CatadioptricCamera,
+    CylindricalCamera,
+    PanoramicCamera,
+    camera_from_config,
+)
+from anglenav_ros.colour import ColourClassifier, ColourModel
+from anglenav_ros.errors import ConfigError, ImageError
+
+__all__ = [
+    "BlobTracker",
+    "Detection",
+    "TrackerConfig",
+    "TrackingSettings",
+    "draw_detections",
+    "flatten_parameters",
+    "nest_parameters",
+]
+
+
+def _wrap(angle: float) -> float:
+    r = math.remainder(angle, 2.0 * math.pi)
+    return math.pi if r <= -math.pi else r
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """Temporal tracking parameters (config/tracker.yaml ``tracking.*``).
+
+    ``frame_period`` (s) is assumed between frames that carry no time stamp;
+    ``gate_margin`` (rad) and ``max_rate_change`` (rad/s) size the search gate around the
+    prediction; ``width_tolerance`` is the standard deviation of log(width ratio) a blob
+    may differ from its track by; ``forget_after`` (s) unseen drops a track;
+    ``ambiguity`` (0..1): with no track, a second landmark-shaped blob scoring at least
+    this fraction of the best makes the landmark missing; ``min_confidence``: weaker
+    detections are reported missing.
+    """
+
+    frame_period: float = 0.1
+    gate_margin: float = 0.05
+    max_rate_change: float = 0.6
+    width_tolerance: float = 0.5
+    forget_after: float = 3.0
+    ambiguity: float = 0.8
+    min_confidence: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, low, high in (("frame_period", 1e-4, 10.0), ("gate_margin", 1e-4, math.pi),
+                                ("max_rate_change", 0.0, 100.0),
+                                ("width_tolerance", 0.01, 10.0), ("forget_after", 0.0, 1e6),
+                                ("ambiguity", 0.0, 1.0), ("min_confidence", 0.0, 1.0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(float(value)) or not low <= float(value) <= high:
+                raise ConfigError(f"tracking.{name}: expected a number in [{low}, {high}], "
+                                  f"got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One landmark seen in one frame.
+
+    ``bearing`` (rad, (-pi, pi]), ``confidence`` in [0, 1], angular ``width`` (rad),
+    ``column`` (continuous column of the centre in the tracked panorama) and
+    ``recaptured`` (first detection after the landmark was missing).
+    """
+
+    bearing: float
+    confidence: float
+    width: float
+    column: float
+    recaptured: bool = False
+
+
+def _sub(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    value = data.get(key, {})
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{key}: expected a mapping, got {value!r}")
+    return value
+
+
+def _settings(cls: type, data: Mapping[str, Any], where: str) -> Any:
+    names = set(cls.__dataclass_fields__)
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown} (allowed: {sorted(names)})")
+    return cls(**dict(data))
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Everything the tracker needs: landmark order, colour models, camera, settings."""
+
+    landmark_ids: tuple[str, ...]
+    models: tuple[ColourModel, ...]
+    camera: PanoramicCamera
+    detection: DetectionSettings = field(default_factory=DetectionSettings)
+    tracking: TrackingSettings = field(default_factory=TrackingSettings)
+
+    KEYS = ("landmark_ids", "camera", "landmarks", "detection", "tracking")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<config>",
+                  ignore: Iterable[str] = ()) -> TrackerConfig:
+        """Build from a mapping: the ``ros__parameters`` of tracker.yaml, or a bare one.
+
+        Top-level keys other than :attr:`KEYS` raise ConfigError unless in ``ignore``
+        (the node's own parameters).  Messages name ``source``.
+        """
+        try:
+            return cls._from_dict(data, set(ignore))
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+
+    @classmethod
+    def _from_dict(cls, data: Mapping[str, Any], ignore: set[str]) -> TrackerConfig:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"expected a mapping, got {type(data).__name__}")
+        unknown = sorted(set(data) - set(cls.KEYS) - ignore)
+        if unknown:
+            raise ConfigError(f"unknown key(s) {unknown} (allowed: {list(cls.KEYS)})")
+        landmarks = _sub(data, "landmarks")
+        ids = data.get("landmark_ids", list(landmarks))
+        if isinstance(ids, str) or not isinstance(ids, (list, tuple)) or not ids:
+            raise ConfigError(f"landmark_ids: expected a non-empty list of ids, got {ids!r}")
+        ids = tuple(str(i) for i in ids)
+        if len(set(ids)) != len(ids):
+            raise ConfigError(f"landmark_ids: duplicate ids in {list(ids)}")
+        missing = [i for i in ids if i not in landmarks]
+        if missing:
+            raise ConfigError(f"landmarks: no colour model for {missing} "
+                              "(run 'python -m anglenav_ros calibrate')")
+        models = tuple(ColourModel.from_dict(i, landmarks[i]) for i in ids)
+        if "camera" not in data:
+            raise ConfigError("camera: missing (model, width, height, ...)")
+        camera = camera_from_config(_sub(data, "camera"))
+        return cls(landmark_ids=ids, models=models, camera=camera,
+                   detection=_settings(DetectionSettings, _sub(data, "detection"), "detection"),
+                   tracking=_settings(TrackingSettings, _sub(data, "tracking"), "tracking"))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, node_name: str = "tracker",
+                  ignore: Iterable[str] = ()) -> TrackerConfig:
+        """Read tracker.yaml (``/tracker: ros__parameters:`` form, or a bare mapping)."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"{path}: cannot read tracker config: {exc.strerror}") from None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        return cls.from_dict(ros_parameters(data, node_name, str(path)), str(path), ignore)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested mapping in the form :meth:`from_dict` reads (tracker.yaml's parameters)."""
+        return {"landmark_ids": list(self.landmark_ids),
+                "camera": camera_to_dict(self.camera),
+                "landmarks": {m.ident: m.to_dict() for m in self.models},
+                "detection": asdict(self.detection),
+                "tracking": asdict(self.tracking)}
+
+    def to_yaml(self, path: str | Path, node_name: str = "tracker") -> None:
+        """Write tracker.yaml in the ``/<node>: ros__parameters:`` form (atomically)."""
+        path = Path(path)
+        text = ("# Landmark tracker configuration (python -m anglenav_ros calibrate writes it).\n"
+                + yaml.safe_dump({f"/{node_name}": {"ros__parameters": self.to_dict()}},
+                                 sort_keys=False, default_flow_style=None))
+        tmp = path.with_name(path.name + ".tmp")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            tmp.replace(path)
+        except OSError as exc:
+            raise ConfigError(f"{path}: cannot write tracker config: {exc.strerror}") from None
+
+
+def ros_parameters(data: object, node_name: str, source: str) -> Mapping[str, Any]:
+    """Return the parameter mapping of a params file: ``/<node>`` (or ``/**``) ``ros__parameters``."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: expected a YAML mapping, got {type(data).__name__}")
+    for key in (f"/{node_name}", node_name, "/**"):
+        if key in data:
+            block = data[key]
+            if not isinstance(block, Mapping) or "ros__parameters" not in block:
+                raise ConfigError(f"{source}: '{key}' has no 'ros__parameters' mapping")
+            params = block["ros__parameters"]
+            if not isinstance(params, Mapping):
+                raise ConfigError(f"{source}: '{key}.ros__parameters' is not a mapping")
+            return params
+    if any(isinstance(v, Mapping) and "ros__parameters" in v for v in data.values()):
+        raise ConfigError(f"{source}: no parameters for node '/{node_name}' "
+                          f"(found {sorted(map(str, data))})")
+    return data
+
+
+def camera_to_dict(camera: PanoramicCamera) -> dict[str, Any]:
+    """Config mapping of a camera model (inverse of :func:`camera_from_config`)."""
+    if isinstance(camera, CylindricalCamera):
+        return {"model": "cylindrical", "width": camera.width, "height": camera.height,
+                "offset": camera.offset, "direction": camera.direction,
+                "horizon_row": float(camera.horizon_row if camera.horizon_row is not None
+                                     else -1.0)}
+    out: dict[str, Any] = {"model": "catadioptric", "cx": camera.cx, "cy": camera.cy,
+                           "r_inner": camera.r_inner, "r_outer": camera.r_outer,
+                           "offset": camera.offset, "direction": camera.direction,
+                           "unwrap_width": camera.unwrap_width,
+                           "unwrap_height": camera.unwrap_height}
+    if camera.image_width is not None:
+        out["image_width"] = camera.image_width
+    if camera.image_height is not None:
+        out["image_height"] = camera.image_height
+    return out
+
+
+def flatten_parameters(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mapping -> ROS parameter names with dots (``camera.width``: 1024)."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten_parameters(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def nest_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """ROS parameter names with dots -> nested mapping (inverse of :func:`flatten_parameters`)."""
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        node = out
+        parts = name.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"parameter {name!r} clashes with a value at {part!r}")
+        node[parts[-1]] = value
+    return out
+
+
+@dataclass
+class _Track:
+    bearing: float
+    rate: float
+    width: float
+    time: float
+    seen: int = 1
+    missing: bool = False
+
+
+class BlobTracker:
+    """Per-frame landmark detection with temporal tracking (see the module docstring)."""
+
+    def __init__(self, config: TrackerConfig) -> None:
+        self.config = config
+        self.classifier = ColourClassifier(config.models)
+        camera = config.camera
+        self.panorama_camera = camera.panorama_camera \
+            if isinstance(camera, CatadioptricCamera) else camera
+        self.detector = BandDetector(self.panorama_camera, self.classifier, config.detection)
+        self._tracks: dict[int, _Track] = {}
+        self._time: float | None = None
+        self.last_panorama: np.ndarray | None = None
+        self.last_candidates: list[Candidate] = []
+
+    def reset(self) -> None:
+        """Forget every track (the next frame is searched afresh)."""
+        self._tracks.clear()
+        self._time = None
+
+    def process(self, image_bgr: np.ndarray, stamp: float | None = None) -> dict[str, Detection]:
+        """Detect the landmarks in one frame; missing landmarks are absent.
+
+        ``stamp`` (s) is the frame's time; without it frames are ``frame_period`` apart.
+        Raises ImageError (and changes no track) when the image does not fit the camera.
+        """
+        if not isinstance(image_bgr, np.ndarray):
+            raise ImageError(f"expected a numpy image, got {type(image_bgr).__name__}")
+        panorama, _ = self.config.camera.to_panorama(image_bgr)
+        settings = self.config.tracking
+        if stamp is None:
+            now = 0.0 if self._time is None else self._time + settings.frame_period
+        else:
+            now = float(stamp)
+            if not math.isfinite(now):
+                raise ImageError(f"frame stamp {stamp!r} is not finite")
+            if self._time is not None and now < self._time:
+                self.reset()  # time went backwards (a bag looped): start afresh
+        self._time = now
+        candidates = self.detector.detect(panorama)
+        self.last_panorama = panorama
+        self.last_candidates = candidates
+        by_label: dict[int, list[Candidate]] = {}
+        for c in candidates:
+            by_label.setdefault(c.label, []).append(c)
+        out: dict[str, Detection] = {}
+        for k, ident in enumerate(self.config.landmark_ids, start=1):
+            track = self._tracks.get(k)
+            if track is not None and now - track.time > settings.forget_after:
+                del self._tracks[k]
+                track = None
+            detection = self._choose(k, by_label.get(k, []), track, now, panorama)
+            if detection is not None:
+                out[ident] = detection
+            elif track is not None:
+                track.missing = True
+        return out
+
+    # -- choice of a blob per landmark ------------------------------------------------------
+
+    def _blob_quality(self, c: Candidate) -> float:
+        agreement = math.exp(-(c.edge_spread / 0.5) ** 2)
+        return max(0.0, min(1.0, c.vote)) * c.edge_support * agreement
+
+    def _landmark_shaped(self, panorama: np.ndarray, c: Candidate) -> float:
+        """Fill of the blob when it has a landmark's shape, else 0."""
+        shape = self.detector.shape(panorama, c)
+        settings = self.config.detection
+        if shape is None or shape.aspect < settings.min_aspect or shape.fill < settings.min_fill:
+            return 0.0
+        return shape.fill
+
+    def _choose(self, label: int, candidates: list[Candidate], track: _Track | None,
+                now: float, panorama: np.ndarray) -> Detection | None:
+        settings = self.config.tracking
+        if not candidates:
+            return None
+        if track is None:
+            scored = []
+            for c in candidates:
+                shaped = self._landmark_shaped(panorama, c)
+                if shaped > 0:
+                    scored.append((shaped * self._blob_quality(c), c))
+            if not scored:
+                return None
+            scored.sort(key=lambda item: -item[0])
+            best_score, best = scored[0]
+            if len(scored) > 1 and scored[1][0] >= settings.ambiguity * best_score:
+                return None  # two equally good blobs of this colour: do not guess
+            ambiguity = scored[1][0] / best_score if len(scored) > 1 and best_score > 0 else 0.0
+            confidence = best_score * (1.0 - ambiguity)
+            if confidence < settings.min_confidence:
+                return None
+            self._tracks[label] = _Track(best.bearing, 0.0, best.width, now)
+            return self._detection(best, confidence, recaptured=False)
+        dt = max(now - track.time, 1e-6)
+        predicted = _wrap(track.bearing + track.rate * dt)
+        gate = settings.gate_margin + 0.5 * track.width + settings.max_rate_change * dt
+        in_gate = []
+        for c in candidates:
+            miss = abs(_wrap(c.bearing - predicted))
+            if miss <= gate:
+                ratio = math.log(max(c.width, 1e-9) / max(track.width, 1e-9))
+                size = math.exp(-0.5 * (ratio / settings.width_tolerance) ** 2)
+                near = math.exp(-0.5 * (miss / (0.5 * gate)) ** 2)
+                in_gate.append((self._blob_quality(c) * size, near, c))
+        if not in_gate:
+            return None
+        if len(in_gate) > 1 or track.seen < 3 or track.missing:
+            # Competing blobs, a young track or a recapture: only landmark shapes count.
+            in_gate = [(q * self._landmark_shaped(panorama, c), near, c)
+                       for q, near, c in in_gate]
+            in_gate = [item for item in in_gate if item[0] > 0]
+            if not in_gate:
+                return None
+        in_gate.sort(key=lambda item: -(item[0] * item[1]))
+        quality, near, best = in_gate[0]
+        confidence = quality * (0.5 + 0.5 * near)
+        if len(in_gate) > 1:
+            second = in_gate[1][0] * in_gate[1][1]
+            confidence *= 1.0 - 0.5 * second / max(quality * near, 1e-12)
+        if confidence < settings.min_confidence:
+            return None
+        recaptured = track.missing
+        innovation = _wrap(best.bearing - predicted)
+        rate = 0.0 if dt > 0.5 or recaptured else track.rate + 0.5 * innovation / dt
+        occluded = best.width < 0.7 * track.width
+        gain = 0.05 if occluded else 0.3
+        self._tracks[label] = _Track(best.bearing, rate, track.width + gain * (best.width -
+                                                                              track.width),
+                                     now, track.seen + 1, False)
+        return self._detection(best, max(0.0, min(1.0, confidence)), recaptured)
+
+    def _detection(self, c: Candidate, confidence: float, recaptured: bool) -> Detection:
+        column = 0.5 * (c.left + c.right) % self.panorama_camera.width
+        return Detection(bearing=c.bearing, confidence=float(max(0.0, min(1.0, confidence))),
+                         width=c.width, column=column, recaptured=recaptured)
+
+
+def draw_detections(image: np.ndarray, detections: Mapping[str, Detection],
+                    config: TrackerConfig) -> np.ndarray:
+    """Copy of ``image`` with each detection drawn (line at its bearing, id, confidence)."""
+    out = image.copy()
+    colours = {m.ident: tuple(int(c) for c in m.display_bgr) for m in config.models}
+    camera = config.camera
+    h, w = out.shape[:2]
+    for ident, d in detections.items():
+        colour = colours.get(ident, (255, 255, 255))
+        label = f"{ident} {math.degrees(d.bearing):.2f} ({d.confidence:.2f})"
+        if isinstance(camera, CatadioptricCamera):
+            (u0, u1), (v0, v1) = camera.pixel_of([d.bearing, d.bearing],
+                                                 [camera.r_inner, camera.r_outer])
+            p0, p1 = (int(round(u0)), int(round(v0))), (int(round(u1)), int(round(v1)))
+        else:
+            u = int(round(float(camera.column_of_bearing(d.bearing))))
+            p0, p1 = (u, 0), (u, h - 1)
+        cv2.line(out, p0, p1, (255, 255, 255), 3)
+        cv2.line(out, p0, p1, colour, 1)
+        text_at = (min(max(p1[0] + 3, 0), w - 90), max(min(p1[1], h - 4) if p1[1] > 12 else 12,
+                                                       12))
+        cv2.putText(out, label, text_at, cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 2)
+        cv2.putText(out, label, text_at, cv2.FONT_HERSHEY_SIMPLEX, 0.35, colour, 1)
+    return out
