@@ -1,0 +1,92 @@
+"""``bench reachability``: goals/s of the study vs a plain fixed-step vectorised integrator.
+
+Both runs use the same law code (the vectorised automaton) on the same goals in
+the same process; the baseline moves every goal by ``dt * M`` every iteration for
+the whole budget (no adaptive step, no dropping of finished goals).  Reached
+fractions and map agreement are printed too, so the speed-up is not bought with
+accuracy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from anglenav_ros.reachability import (
+    LAB_EXTENT,
+    LAB_LANDMARKS,
+    LAB_START,
+    SimConfig,
+    goal_grid,
+    region_summary,
+    simulate,
+    simulate_fixed_step,
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print figures; optionally write them as JSON."""
+    p = argparse.ArgumentParser(prog="anglenav_ros bench reachability", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--grid", type=int, default=80, help="N x N goals of the lab scene (80)")
+    p.add_argument("--law", choices=("basic", "complementary", "hybrid"), default="hybrid")
+    p.add_argument("--dt", type=float, default=0.1,
+                   help="baseline Euler step (m per unit of M, default 0.1)")
+    p.add_argument("--baseline-iterations", type=int, default=3000,
+                   help="baseline iterations (default: the study's budget, 3000)")
+    p.add_argument("--repeat", type=int, default=1, help="timed runs of the study (best kept)")
+    p.add_argument("--json", type=Path, default=None, help="write the figures to this file")
+    args = p.parse_args(argv)
+    if args.grid < 2 or args.dt <= 0 or args.baseline_iterations < 1 or args.repeat < 1:
+        p.error("--grid >= 2, --dt > 0, --baseline-iterations >= 1 and --repeat >= 1")
+    goals = goal_grid(LAB_EXTENT, args.grid)
+    cfg = SimConfig()
+    best = None
+    for _ in range(args.repeat):
+        run = simulate(LAB_LANDMARKS, LAB_START, goals, args.law, cfg)
+        if best is None or run.seconds < best.seconds:
+            best = run
+    assert best is not None
+    base = simulate_fixed_step(LAB_LANDMARKS, LAB_START, goals, args.law, cfg, dt=args.dt,
+                               iterations=args.baseline_iterations)
+    ours_s = region_summary(best, LAB_LANDMARKS)
+    base_s = region_summary(base, LAB_LANDMARKS)
+    valid = ~best.excluded
+    figures = {
+        "benchmark": "reachability", "law": args.law, "grid": args.grid,
+        "goals": int(goals.shape[0]), "machine": platform.machine(),
+        "adaptive_seconds": round(best.seconds, 4),
+        "adaptive_goals_per_second": round(goals.shape[0] / best.seconds, 1),
+        "adaptive_reached_outside_band": ours_s["outside_circle_band_fraction"],
+        "baseline_seconds": round(base.seconds, 4),
+        "baseline_goals_per_second": round(goals.shape[0] / base.seconds, 1),
+        "baseline_reached_outside_band": base_s["outside_circle_band_fraction"],
+        "baseline_dt": args.dt, "baseline_iterations": args.baseline_iterations,
+        "speedup": round(base.seconds / best.seconds, 2),
+        "reached_goals_per_second_ratio": round(
+            (best.reached.sum() / best.seconds) / max(base.reached.sum() / base.seconds, 1e-9), 2),
+        "map_agreement": float(np.mean(best.reached[valid] == base.reached[valid])),
+    }
+    print(f"reachability {args.law}, lab scene, {goals.shape[0]} goals")
+    print(f"  adaptive+drop : {figures['adaptive_seconds']:8.3f} s "
+          f"{figures['adaptive_goals_per_second']:10.1f} goals/s  reached off band "
+          f"{figures['adaptive_reached_outside_band']:.4f}")
+    print(f"  fixed-step    : {figures['baseline_seconds']:8.3f} s "
+          f"{figures['baseline_goals_per_second']:10.1f} goals/s  reached off band "
+          f"{figures['baseline_reached_outside_band']:.4f}  (dt {args.dt}, "
+          f"{args.baseline_iterations} it)")
+    print(f"  speed-up {figures['speedup']:.2f}x at the same budget, "
+          f"{figures['reached_goals_per_second_ratio']:.2f}x in reached goals/s; maps agree "
+          f"on {figures['map_agreement']:.2%} of goals")
+    if args.json is not None:
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
