@@ -36,8 +36,7 @@ def test_package_xml_parses_without_warnings() -> None:
 
 
 def test_colcon_identifies_an_ament_python_package() -> None:
-    from colcon_core.package_identification import identify
-    from colcon_core.package_identification import get_package_identification_extensions
+    from colcon_core.package_identification import get_package_identification_extensions, identify
 
     descriptor = identify(get_package_identification_extensions(), REPO)
     assert descriptor is not None and descriptor is not False
@@ -106,7 +105,7 @@ def test_share_directory_holds_config(colcon_install: Path,
 
 
 def _installed_env(install: Path) -> dict[str, str]:
-    """What sourcing install/setup.bash gives: the installed copy only, not the source."""
+    """Return the environment sourcing install/setup.bash gives: the installed copy only."""
     prefix = install / "anglenav_ros"
     site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}"
     env = _env_without_ros_network()
