@@ -45,13 +45,16 @@ from anglenav_ros.camera import (
 )
 from anglenav_ros.colour import ColourClassifier, ColourModel
 from anglenav_ros.errors import ConfigError, ImageError
+from anglenav_ros.paths import share_path
 
 __all__ = [
     "BlobTracker",
     "Detection",
     "TrackerConfig",
     "TrackingSettings",
+    "default_config_path",
     "draw_detections",
+    "NODE_KEYS",
     "flatten_parameters",
     "nest_parameters",
 ]
@@ -110,6 +113,18 @@ class Detection:
     width: float
     column: float
     recaptured: bool = False
+
+
+def default_config_path() -> Path:
+    """Path of the packaged config/tracker.yaml (installed share dir, else the checkout)."""
+    try:
+        return share_path("config/tracker.yaml")
+    except OSError:  # ament index present but unconfigured: use the source checkout
+        return Path(__file__).resolve().parent.parent / "config" / "tracker.yaml"
+
+
+#: Parameters of the ``tracker`` node itself that may share tracker.yaml (ignored here).
+NODE_KEYS = ("marker_frame", "marker_length", "diagnostic_period", "use_sim_time")
 
 
 def _sub(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
@@ -182,7 +197,7 @@ class TrackerConfig:
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = "tracker",
-                  ignore: Iterable[str] = ()) -> TrackerConfig:
+                  ignore: Iterable[str] = NODE_KEYS) -> TrackerConfig:
         """Read tracker.yaml (``/tracker: ros__parameters:`` form, or a bare mapping)."""
         path = Path(path)
         try:
@@ -218,7 +233,7 @@ class TrackerConfig:
 
 
 def ros_parameters(data: object, node_name: str, source: str) -> Mapping[str, Any]:
-    """Return the parameter mapping of a params file: ``/<node>`` (or ``/**``) ``ros__parameters``."""
+    """Return the ``ros__parameters`` mapping of ``/<node>`` (or ``/**``) in a params file."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: expected a YAML mapping, got {type(data).__name__}")
     for key in (f"/{node_name}", node_name, "/**"):
