@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -360,8 +360,21 @@ class BlobTracker:
             detection = self._choose(k, by_label.get(k, []), track, now, panorama)
             if detection is not None:
                 out[ident] = detection
-            elif track is not None:
-                track.missing = True
+        if not out and len(self._tracks) >= 2 and candidates:
+            # Every tracked landmark left its gate at once: the view jumped (a still image
+            # from elsewhere, a kidnapped robot), not a few occlusions.  Search afresh and
+            # accept only if all of them are found again.
+            saved = dict(self._tracks)
+            self._tracks.clear()
+            fresh = {ident: d for k, ident in enumerate(self.config.landmark_ids, start=1)
+                     if (d := self._choose(k, by_label.get(k, []), None, now, panorama))}
+            if all(self.config.landmark_ids[k - 1] in fresh for k in saved):
+                out = {ident: replace(d, recaptured=True) for ident, d in fresh.items()}
+            else:
+                self._tracks = saved
+        for k, ident in enumerate(self.config.landmark_ids, start=1):
+            if ident not in out and k in self._tracks:
+                self._tracks[k].missing = True
         return out
 
     # -- choice of a blob per landmark ------------------------------------------------------
