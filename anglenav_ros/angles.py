@@ -36,6 +36,7 @@ def wrap_to_pi(angle: ArrayLike) -> FloatArray | float:
     out = np.pi - np.mod(np.pi - a, TWO_PI)
     # np.mod may round a tiny negative argument up to exactly 2*pi.
     out = np.where(out <= -np.pi, out + TWO_PI, out)
+    out = np.where((a > -np.pi) & (a <= np.pi), a, out)  # in range: returned exactly
     return float(out) if out.ndim == 0 else out
 
 
@@ -51,6 +52,7 @@ def wrap_to_2pi(angle: ArrayLike) -> FloatArray | float:
     a = np.asarray(angle, dtype=float)
     out = np.mod(a, TWO_PI)
     out = np.where(out >= TWO_PI, out - TWO_PI, out)
+    out = np.where((a >= 0.0) & (a < TWO_PI), a, out)  # in range: returned exactly
     return float(out) if out.ndim == 0 else out
 
 
