@@ -1,0 +1,182 @@
+"""Fig. 6 automaton: every rule on hand-built configurations, noise, lost, batch = scalar."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from anglenav_ros.angles import cyclic_separations
+from anglenav_ros.automaton import (
+    AutomatonConfig,
+    BatchAutomaton,
+    HybridAutomaton,
+    State,
+    inside_landmark_goal_circle,
+    rule1_goal_in_triangle,
+    rule2_goal_in_h,
+    rule3_applicable,
+    rule3_goal_in_circle,
+    rule4_unreachable,
+)
+from anglenav_ros.errors import ConfigError, SnapshotError
+from anglenav_ros.laws import basic_law, complementary_law
+from anglenav_ros.snapshot import Snapshot, bearings_at, snapshot_at
+
+LAB = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0]])
+GOALS = {"A": (6.0, 4.3), "F": (6.0, 5.8), "C": (6.0, 1.2), "D": (2.5, 6.5),
+         "B": (10.0, 2.0), "E": (2.0, 2.0)}
+
+
+def seps(p: tuple) -> np.ndarray:
+    return cyclic_separations(bearings_at(LAB, p))
+
+
+def test_rule1_triangle_only() -> None:
+    assert rule1_goal_in_triangle(seps(GOALS["A"]))
+    for name in "FCDBE":
+        assert not rule1_goal_in_triangle(seps(GOALS[name])), name
+
+
+def test_rule2_needs_a_in_triangle_and_flags_h() -> None:
+    a_in = seps((6.0, 4.0))
+    assert rule2_goal_in_h(a_in, seps(GOALS["C"])) and rule2_goal_in_h(a_in, seps(GOALS["D"]))
+    for name in "FBE":
+        assert not rule2_goal_in_h(a_in, seps(GOALS[name])), name
+    assert not rule2_goal_in_h(seps((11.0, 1.0)), seps(GOALS["D"]))  # A outside: undecided
+
+
+def test_inside_landmark_goal_circle_matches_geometry() -> None:
+    rng = np.random.default_rng(5)
+    t = np.array(GOALS["B"])
+    gs = seps(tuple(t))
+    pts = rng.uniform(-2, 14, (3000, 2))
+    inside = inside_landmark_goal_circle(cyclic_separations(bearings_at(LAB, pts)), gs)
+    for k in range(3):
+        p1, p2 = LAB[k], LAB[(k + 1) % 3]
+        # circle through p1, p2, t
+        a = np.array([p2 - p1, t - p1]) * 2
+        rhs = np.array([p2 @ p2 - p1 @ p1, t @ t - p1 @ p1])
+        c = np.linalg.solve(a, rhs)
+        r = np.linalg.norm(p1 - c)
+        d = np.linalg.norm(pts - c, axis=1)
+        clear = np.abs(d - r) > 1e-6
+        assert np.array_equal(inside[clear, k], (d < r)[clear])
+
+
+def test_rule3_preconditions_and_decision() -> None:
+    # A (11, 1) across L2-L3 (B's NLP) from B?  B and (11, 1) are on the same side: no.
+    b = seps(GOALS["B"])
+    assert not rule3_applicable(seps((11.0, 1.0)), b, 1)
+    # A (1, 7) is across line L2-L3 from B, inside no landmark-goal circle.
+    assert rule3_applicable(seps((1.0, 7.0)), b, 1)
+    # never for a goal in the triangle
+    assert not rule3_applicable(seps((11.0, 7.0)), seps(GOALS["A"]), 0)
+    assert rule3_goal_in_circle(0, 1) and not rule3_goal_in_circle(1, 1)
+    assert not rule3_goal_in_circle(-1, 1)
+
+
+def test_rule4_predicate() -> None:
+    assert rule4_unreachable(0.2, 0.1, 0.01, 0.05)
+    assert not rule4_unreachable(0.104, 0.1, 0.01, 0.05)
+    assert_allclose(rule4_unreachable([0.3, 0.1], [0.1, 0.1], 0.01, 0.5), [True, False])
+
+
+def run(goal_xy: tuple, start: tuple, cfg: AutomatonConfig | None = None,
+        noise: float = 0.0, steps: int = 4000) -> tuple[HybridAutomaton, np.ndarray]:
+    """Closed loop on a point robot (positions only make the bearings)."""
+    rng = np.random.default_rng(11)
+    aut = HybridAutomaton(snapshot_at(LAB, goal_xy), cfg)
+    p = np.array(start, dtype=float)
+    for _ in range(steps):
+        b = bearings_at(LAB, p) + rng.normal(0.0, noise, 3)
+        d = aut.step(Snapshot(("L1", "L2", "L3"), b))
+        if d.state == State.REACHED:
+            break
+        m = d.motion
+        r = np.linalg.norm(LAB - p, axis=1).min()
+        step = min(0.03, 0.2 * r, 0.3 * np.linalg.norm(m) * r)
+        p = p + step * m / max(np.linalg.norm(m), 1e-12)
+    return aut, p
+
+
+@pytest.mark.parametrize(("goal", "start", "rule", "final"), [
+    ("A", (1.0, 7.0), "rule1_goal_in_triangle", State.BASIC_CERTAIN),
+    ("D", (6.0, 4.0), "rule2_goal_in_h", State.BASIC_CERTAIN),
+    ("F", (11.0, 1.0), "rule3_goal_in_circle", State.BASIC_CERTAIN),
+    ("B", (6.0, 4.0), "rule4_unreachable", State.COMPLEMENTARY),
+])
+def test_each_rule_fires_in_closed_loop(goal: str, start: tuple, rule: str,
+                                        final: State) -> None:
+    aut, p = run(GOALS[goal], start)
+    assert aut.history[:2] == [State.IDLE, State.BASIC_UNCERTAIN]
+    assert final in aut.history and aut.history[-1] == State.REACHED
+    assert aut.step(snapshot_at(LAB, p)).state == State.REACHED
+    assert np.linalg.norm(p - GOALS[goal]) < 0.1
+    assert aut._batch.decided_by[0] == [
+        "", "rule1_goal_in_triangle", "rule2_goal_in_h", "rule3_goal_in_circle",
+        "rule4_unreachable"].index(rule)
+
+
+def test_rule4_with_noisy_bearings() -> None:
+    """0.1 deg bearing noise: the filter and hysteresis keep the decision right."""
+    aut, p = run(GOALS["B"], (6.0, 4.0), AutomatonConfig(goal_tolerance=np.deg2rad(0.5)),
+                 noise=np.deg2rad(0.1))
+    assert State.COMPLEMENTARY in aut.history and aut.history[-1] == State.REACHED
+    assert np.linalg.norm(p - GOALS["B"]) < 0.3
+
+
+def test_decision_motion_matches_laws() -> None:
+    goal = snapshot_at(LAB, GOALS["A"])
+    aut = HybridAutomaton(goal)
+    cur = snapshot_at(LAB, (1.0, 7.0), heading=0.4)
+    d = aut.step(cur)
+    assert d.law == "basic" and d.state == State.BASIC_CERTAIN
+    assert_allclose(d.motion, basic_law(cur, goal))
+    aut_c = HybridAutomaton(snapshot_at(LAB, GOALS["B"]), law="complementary")
+    dc = aut_c.step(cur)
+    assert dc.law == "complementary"
+    assert_allclose(dc.motion, complementary_law(cur, snapshot_at(LAB, GOALS["B"])))
+
+
+def test_lost_resume_reset_and_errors() -> None:
+    goal = snapshot_at(LAB, GOALS["B"])
+    aut = HybridAutomaton(goal)
+    assert aut.state == State.IDLE and aut.history == [State.IDLE]
+    aut.step(snapshot_at(LAB, (6.0, 4.0)))
+    lost = aut.step(None)
+    assert lost.state == State.LOST and not np.any(lost.motion) and lost.law == "none"
+    again = aut.step(snapshot_at(LAB, (6.0, 4.0)))
+    assert again.state == State.BASIC_UNCERTAIN
+    assert aut.history == [State.IDLE, State.BASIC_UNCERTAIN, State.LOST,
+                           State.BASIC_UNCERTAIN]
+    with pytest.raises(SnapshotError, match="differ"):
+        aut.step(Snapshot(("L1", "L2", "X"), np.zeros(3)))
+    aut.reset()
+    assert aut.state == State.IDLE and aut.history == [State.IDLE]
+
+
+def test_config_validation() -> None:
+    with pytest.raises(ConfigError, match="goal_tolerance"):
+        AutomatonConfig(goal_tolerance=0.0)
+    with pytest.raises(ConfigError, match="filter_alpha"):
+        AutomatonConfig(filter_alpha=1.5)
+    with pytest.raises(ConfigError, match="confirm_count"):
+        AutomatonConfig(confirm_count=0)
+
+
+def test_batch_agrees_with_scalar_automata() -> None:
+    rng = np.random.default_rng(2)
+    goals = rng.uniform(0, 12, (12, 2)) * [1, 8 / 12]
+    starts = rng.uniform(0, 12, (30, 2)) * [1, 8 / 12]
+    gs = cyclic_separations(bearings_at(LAB, goals))
+    batch = BatchAutomaton(gs)
+    scalars = [HybridAutomaton(snapshot_at(LAB, g)) for g in goals]
+    for s in starts:  # a jumpy observation sequence exercises every rule's bookkeeping
+        b = bearings_at(LAB, np.repeat(s[None], len(goals), 0))
+        motion = batch.step(b)
+        for k, aut in enumerate(scalars):
+            d = aut.step(Snapshot(("L1", "L2", "L3"), b[k]))
+            assert d.state.value == ["idle", "basic_uncertain", "basic_certain",
+                                     "complementary", "reached", "lost"][batch.state[k]]
+            assert_allclose(d.motion, motion[k], atol=1e-12)
