@@ -443,18 +443,40 @@ class BlobTracker:
         if confidence < settings.min_confidence:
             return None
         recaptured = track.missing
-        innovation = _wrap(best.bearing - predicted)
+        occluded = best.width < 0.85 * track.width and track.seen >= 5
+        bearing = best.bearing
+        if occluded and not recaptured:
+            bearing = self._occluded_centre(best, predicted, track.width)
+        innovation = _wrap(bearing - predicted)
         rate = 0.0 if dt > 0.5 or recaptured else track.rate + 0.5 * innovation / dt
-        occluded = best.width < 0.7 * track.width
         gain = 0.05 if occluded else 0.3
-        self._tracks[label] = _Track(best.bearing, rate, track.width + gain * (best.width -
-                                                                              track.width),
+        self._tracks[label] = _Track(bearing, rate,
+                                     track.width + gain * (best.width - track.width),
                                      now, track.seen + 1, False)
-        return self._detection(best, max(0.0, min(1.0, confidence)), recaptured)
+        return self._detection(best, max(0.0, min(1.0, confidence)), recaptured, bearing)
 
-    def _detection(self, c: Candidate, confidence: float, recaptured: bool) -> Detection:
+    def _occluded_centre(self, c: Candidate, predicted: float, width: float) -> float:
+        """Centre of a partly hidden landmark from its unhidden edge and the track's width.
+
+        The edge that stays where the prediction puts it is the landmark's own; the
+        other is the occluder's.  Falls back to the visible blob's centre when neither
+        edge agrees with the prediction.
+        """
+        cam = self.panorama_camera
+        e1 = float(cam.bearing_of_column(c.left - 0.5))
+        e2 = float(cam.bearing_of_column(c.right - 0.5))
+        side = 1.0 if _wrap(e1 - e2) > 0 else -1.0
+        half = 0.5 * width
+        d1 = abs(_wrap(e1 - (predicted + side * half)))
+        d2 = abs(_wrap(e2 - (predicted - side * half)))
+        if min(d1, d2) > 0.25 * width + 2.0 * cam.radians_per_pixel:
+            return c.bearing
+        return _wrap(e1 - side * half) if d1 < d2 else _wrap(e2 + side * half)
+
+    def _detection(self, c: Candidate, confidence: float, recaptured: bool,
+                   bearing: float | None = None) -> Detection:
         column = 0.5 * (c.left + c.right) % self.panorama_camera.width
-        return Detection(bearing=c.bearing, confidence=float(max(0.0, min(1.0, confidence))),
+        return Detection(bearing=c.bearing if bearing is None else bearing, confidence=float(max(0.0, min(1.0, confidence))),
                          width=c.width, column=column, recaptured=recaptured)
 
 

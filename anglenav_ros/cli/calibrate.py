@@ -1,4 +1,4 @@
-"""``calibrate``: learn landmark colours from labelled image regions; write tracker YAML.
+r"""``calibrate``: learn landmark colours from labelled image regions; write tracker YAML.
 
     python -m anglenav_ros calibrate IMAGE --region L1:x0,y0,x1,y1 [--region ...] \\
         --out tracker.yaml
