@@ -147,7 +147,8 @@ class AutomatonConfig:
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError(f"automaton {name} must be finite and >= 0, got {value!r}")
         if not 0.0 < self.filter_alpha <= 1.0:
-            raise ConfigError(f"automaton filter_alpha must be in (0, 1], got {self.filter_alpha!r}")
+            raise ConfigError(
+                f"automaton filter_alpha must be in (0, 1], got {self.filter_alpha!r}")
         for name in ("reached_count", "confirm_count"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
@@ -182,8 +183,10 @@ def _in_hull(separations: ArrayLike, margin: float = 0.0) -> BoolArray:
 
 
 def rule1_goal_in_triangle(goal_separations: ArrayLike) -> BoolArray:
-    """Rule 1: T is in the triangle iff every separation of consecutive landmarks in T's
-    retinotopic order is below pi (for n > 3: T inside the convex hull)."""
+    """Rule 1: T is in the triangle iff every consecutive separation (retinotopic order) < pi.
+
+    For n > 3 this is "T inside the landmarks' convex hull".
+    """
     return _in_hull(goal_separations)
 
 
@@ -213,8 +216,10 @@ def inside_landmark_goal_circle(current_separations: ArrayLike, goal_separations
 
 def rule3_applicable(current_separations: ArrayLike, goal_separations: ArrayLike,
                      nlp: ArrayLike) -> BoolArray:
-    """Rule 3 preconditions: A across the NLP line from T, inside no landmark-goal circle,
-    and T not in the triangle."""
+    """Rule 3 preconditions (A across the NLP line from T, in no landmark-goal circle).
+
+    T must also not be in the triangle.
+    """
     cur = np.asarray(current_separations, dtype=float)
     goal = np.asarray(goal_separations, dtype=float)
     k = np.asarray(nlp)[..., None]
@@ -225,8 +230,10 @@ def rule3_applicable(current_separations: ArrayLike, goal_separations: ArrayLike
 
 
 def rule3_goal_in_circle(last_circle_entered: ArrayLike, nlp: ArrayLike) -> BoolArray:
-    """Rule 3 decision on leaving the triangle: T in the circle iff the last landmark-goal
-    circle entered is not the NLP one (``-1`` = none entered: undecided, False)."""
+    """Rule 3 decision on leaving the triangle: T in the circle iff last circle is not the NLP's.
+
+    ``-1`` (no landmark-goal circle entered) decides nothing: False.
+    """
     last = np.asarray(last_circle_entered)
     return np.asarray((last >= 0) & (last != np.asarray(nlp)))
 

@@ -18,7 +18,7 @@ __all__ = ["bearing_jacobian", "position_error_per_noise"]
 
 
 def bearing_jacobian(landmarks: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
-    """d phi_k / d(x, y) of the world bearings of landmarks (n, 2) at points (..., 2): (..., n, 2)."""
+    """Gradient d phi_k / d(x, y) of landmark bearings at points (..., 2); shape (..., n, 2)."""
     lm = np.asarray(landmarks, dtype=float)
     p = np.asarray(points, dtype=float)
     d = lm - p[..., None, :]

@@ -1,4 +1,4 @@
-"""Reachability study (paper, Sec. II-C-2, Fig. 1 and 5): which goals does a law reach?
+"""Reachability study (paper, Sec. II-C-2, Fig. 1 and 5): the goals a law reaches.
 
 For a landmark configuration, a start and a grid of goals, a point robot follows
 the law (through the same :class:`~anglenav_ros.automaton.BatchAutomaton` the
@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from anglenav_ros.angles import cyclic_separations
 from anglenav_ros.automaton import REACHED, RULE_NAMES, AutomatonConfig, BatchAutomaton
 from anglenav_ros.errors import ConfigError
 from anglenav_ros.snapshot import bearings_at
-from anglenav_ros.angles import cyclic_separations
 
 __all__ = [
     "LAB_EXTENT",
@@ -129,7 +129,7 @@ def circumcircle(landmarks: ArrayLike) -> tuple[FloatArray, float]:
 
 
 def _cross(o: FloatArray, a: FloatArray, p: FloatArray) -> FloatArray:
-    """z of (a - o) x (p - o) for points p (..., 2)."""
+    """Z of (a - o) x (p - o) for points p (..., 2)."""
     return (a[0] - o[0]) * (p[..., 1] - o[1]) - (a[1] - o[1]) * (p[..., 0] - o[0])
 
 

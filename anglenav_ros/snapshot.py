@@ -45,7 +45,8 @@ class Snapshot:
             raise SnapshotError(f"duplicate landmark ids {dup} in snapshot {list(ids)}")
         if len(ids) < MIN_LANDMARKS:
             raise SnapshotError(
-                f"a snapshot needs at least {MIN_LANDMARKS} landmarks, got {len(ids)}: {list(ids)}")
+                f"a snapshot needs at least {MIN_LANDMARKS} landmarks, got {len(ids)}: "
+                f"{list(ids)}")
         try:
             b = np.array(self.bearings, dtype=float).reshape(-1)
         except (TypeError, ValueError) as exc:

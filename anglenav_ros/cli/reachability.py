@@ -30,7 +30,8 @@ def _floats(text: str, what: str, count: int | None = None, even: bool = False) 
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{what} {text!r} is not a comma-separated number list")
+        raise argparse.ArgumentTypeError(
+            f"{what} {text!r} is not a comma-separated number list") from None
     if count is not None and len(values) != count:
         raise argparse.ArgumentTypeError(f"{what} {text!r} needs {count} numbers")
     if even and (len(values) < 6 or len(values) % 2):
