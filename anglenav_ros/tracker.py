@@ -380,7 +380,7 @@ class BlobTracker:
     # -- choice of a blob per landmark ------------------------------------------------------
 
     def _blob_quality(self, c: Candidate) -> float:
-        agreement = math.exp(-(c.edge_spread / 0.5) ** 2)
+        agreement = 1.0 / (1.0 + c.edge_spread ** 2)  # rows disagreeing by 1 px: halved
         return max(0.0, min(1.0, c.vote)) * c.edge_support * agreement
 
     def _landmark_shaped(self, panorama: np.ndarray, c: Candidate) -> float:
@@ -476,8 +476,8 @@ class BlobTracker:
     def _detection(self, c: Candidate, confidence: float, recaptured: bool,
                    bearing: float | None = None) -> Detection:
         column = 0.5 * (c.left + c.right) % self.panorama_camera.width
-        return Detection(bearing=c.bearing if bearing is None else bearing, confidence=float(max(0.0, min(1.0, confidence))),
-                         width=c.width, column=column, recaptured=recaptured)
+        return Detection(bearing=c.bearing if bearing is None else bearing,
+                         confidence=float(max(0.0, min(1.0, confidence))), width=c.width, column=column, recaptured=recaptured)
 
 
 def draw_detections(image: np.ndarray, detections: Mapping[str, Detection],

@@ -1,0 +1,242 @@
+"""Tracker core: colour models, band detection, sub-pixel bearing, confidence, tracking."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from tracker_scenes import (
+    CAMERA,
+    Bar,
+    Effects,
+    angle_error,
+    lab_config,
+    landmark_bars,
+    render_bars,
+)
+
+from anglenav_ros.blobs import find_runs
+from anglenav_ros.camera import CylindricalCamera
+from anglenav_ros.colour import ColourClassifier, ColourModel, chromaticity, learn_colour_model
+from anglenav_ros.errors import ConfigError, ImageError
+from anglenav_ros.synthetic_panorama import LAB_BGR
+from anglenav_ros.tracker import BlobTracker, TrackerConfig, default_config_path
+
+DEG = math.pi / 180
+
+
+def test_chromaticity_ignores_brightness() -> None:
+    pixel = np.array([40.0, 30.0, 200.0])
+    assert np.allclose(chromaticity(pixel), chromaticity(0.6 * pixel))
+    assert np.allclose(chromaticity([0, 0, 0]), [1 / 3, 1 / 3])
+
+
+def test_classifier_table_agrees_with_the_models() -> None:
+    config = lab_config()
+    classifier = ColourClassifier(config.models)
+    rng = np.random.default_rng(2)
+    pixels = rng.integers(0, 256, (5000, 3)).astype(np.uint8)
+    pixels[:300] = np.clip(np.array(LAB_BGR["L1"]) * rng.uniform(0.7, 1.3, (300, 1)), 0, 255)
+    labels = classifier.classify(pixels)
+    centres = (pixels >> 2).astype(float) * 4 + 1.5  # the table's bin centres
+    distances = np.stack([m.distance(centres) for m in config.models])
+    bright = centres.max(axis=1) >= 25
+    inside = (distances <= 3.0) & bright
+    expected = np.where(inside.any(axis=0), np.argmin(np.where(inside, distances, np.inf),
+                                                      axis=0) + 1, 0)
+    np.testing.assert_array_equal(labels, expected)
+    assert np.all(labels[:300] == 1)  # +-30 % brightness stays red
+
+
+def test_colour_model_validation() -> None:
+    with pytest.raises(ConfigError, match="positive definite"):
+        ColourModel("L1", (0.7, 0.1), (1e-3, 2e-3, 1e-3))
+    with pytest.raises(ConfigError, match="chromaticity"):
+        ColourModel("L1", (0.9, 0.5), (1e-3, 0.0, 1e-3))
+    with pytest.raises(ConfigError, match="only 0 pixels"):
+        learn_colour_model("L1", np.zeros((50, 3)))
+    with pytest.raises(ConfigError, match="unknown key"):
+        ColourModel.from_dict("L1", {"chromaticity": [0.7, 0.1], "covariance": [1, 0, 1],
+                                     "hue": 3})
+
+
+def test_find_runs_wraps_and_cleans() -> None:
+    on = np.zeros(20, bool)
+    on[[0, 1, 2, 18, 19]] = True
+    on[[8, 10, 11]] = True
+    assert sorted(find_runs(on, max_gap=1, min_length=2)) == [(8, 11), (18, 22)]
+    assert find_runs(on, max_gap=0, min_length=3) == [(18, 22)]
+    assert find_runs(np.ones(8, bool)) == [] and find_runs(np.zeros(8, bool)) == []
+
+
+@pytest.mark.parametrize("bearing", [0.0, 1.0, -2.0, math.pi, -math.pi + 0.002,
+                                     math.pi - 0.002, 179.9 * DEG, -179.95 * DEG])
+@pytest.mark.parametrize("direction", [1, -1])
+def test_subpixel_bearing_both_seam_sides(bearing: float, direction: int) -> None:
+    camera = CylindricalCamera(1024, 256, direction=direction, offset=0.3 * (direction < 0))
+    config = lab_config(camera)
+    bearings = {"L1": bearing, "L2": bearing + 2.0, "L3": bearing - 2.1}
+    image, truth = render_bars(camera, landmark_bars(bearings, {"L1": 3.0, "L2": 6.0,
+                                                                "L3": 9.5}, camera))
+    found = BlobTracker(config).process(image)
+    for ident, t in truth.items():
+        # within 1/6 px (0.06 deg), even where a dark door edge touches the landmark
+        assert angle_error(found[ident].bearing, t.bearing) < 0.06 * DEG, ident
+        assert 0.8 < found[ident].confidence <= 1.0
+
+
+def test_accuracy_and_robustness_over_random_scenes() -> None:
+    """+-30 % brightness, white balance, noise, blur and JPEG: median and p99 errors."""
+    config = lab_config()
+    rng = np.random.default_rng(11)
+    errors = []
+    for trial in range(60):
+        bearings = {i: rng.uniform(-math.pi, math.pi) for i in LAB_BGR}
+        distances = {i: rng.uniform(1.0, 10.0) for i in LAB_BGR}
+        effects = Effects(brightness=rng.uniform(0.7, 1.3),
+                          white_balance=tuple(rng.uniform(0.9, 1.1, 3)),
+                          noise_sigma=rng.uniform(0, 4), motion_blur_px=int(rng.integers(0, 4)),
+                          jpeg_quality=int(rng.integers(60, 96)))
+        image, truth = render_bars(CAMERA, landmark_bars(bearings, distances), effects, trial)
+        found = BlobTracker(config).process(image)
+        for ident, t in truth.items():
+            if t.visible_fraction >= 0.99:
+                assert ident in found, (trial, ident)
+                errors.append(angle_error(found[ident].bearing, t.bearing) / DEG)
+    assert np.median(errors) <= 0.05
+    assert np.percentile(errors, 99) <= 0.3
+
+
+def test_confidence_falls_with_noise_and_occlusion() -> None:
+    config = lab_config()
+    bars = landmark_bars({"L1": 0.5, "L2": 2.0, "L3": -1.5}, {"L1": 3, "L2": 4, "L3": 5})
+    clean, _ = render_bars(CAMERA, bars)
+    noisy, _ = render_bars(CAMERA, bars, Effects(noise_sigma=25.0), seed=3)
+    c_clean = BlobTracker(config).process(clean)["L1"].confidence
+    c_noisy = BlobTracker(config).process(noisy).get("L1")
+    assert c_clean > 0.9
+    assert c_noisy is None or c_noisy.confidence < c_clean
+
+
+def _sequence(config: TrackerConfig, frames: list[list[Bar]]) -> list[dict]:
+    tracker = BlobTracker(config)
+    return [tracker.process(render_bars(CAMERA, bars, seed=k)[0], stamp=0.1 * k)
+            for k, bars in enumerate(frames)]
+
+
+def test_occlusion_reports_missing_then_recaptures() -> None:
+    """A person (grey bar, nearer) walks over L2: missing while hidden, found again after."""
+    config = lab_config()
+    frames = []
+    for k in range(40):
+        bars = landmark_bars({"L1": 0.8 + 0.004 * k, "L2": -0.4 + 0.004 * k, "L3": 2.5},
+                             {"L1": 4.0, "L2": 5.0, "L3": 3.0})
+        person = Bar("person", -0.4 + 0.004 * k + (k - 20) * 0.012, 0.12, 40, 250,
+                     (60, 80, 110), depth=2.0, shading=0.2)
+        frames.append([*bars, person])
+    truths = [render_bars(CAMERA, bars, seed=k)[1] for k, bars in enumerate(frames)]
+    results = _sequence(config, frames)
+    hidden = [k for k, t in enumerate(truths) if t["L2"].visible_fraction == 0.0]
+    assert hidden, "the person must hide L2 completely in some frames"
+    for k, (found, truth) in enumerate(zip(results, truths)):
+        if truth["L2"].visible_fraction == 0.0:
+            assert "L2" not in found, k  # never a bearing for a fully hidden landmark
+        elif truth["L2"].visible_fraction >= 0.5:
+            assert "L2" in found, k
+        assert "L1" in found and "L3" in found
+    after = hidden[-1] + 1
+    while truths[after]["L2"].visible_fraction < 0.5:
+        after += 1
+    assert results[after]["L2"].recaptured or results[after - 1].get("L2") is not None
+    assert angle_error(results[-1]["L2"].bearing, truths[-1]["L2"].bearing) < 0.05 * DEG
+
+
+def test_distractor_of_similar_hue_is_rejected() -> None:
+    """While L1 is hidden, an orange-red pillar elsewhere must not be reported as L1."""
+    config = lab_config()
+    frames = []
+    for k in range(30):
+        bars = landmark_bars({"L1": 1.0, "L2": -0.5, "L3": 2.5}, {"L1": 4.0, "L2": 5, "L3": 3})
+        # From frame 5 on, a red pillar as tall and wide as L1 stands elsewhere.
+        distractor = Bar("D", -2.2, 0.07, 60, 200, (50, 45, 190), depth=4.5)
+        frames.append([*bars, distractor] if k >= 5 else bars)
+        if 10 <= k < 20:  # L1 hidden behind a near grey panel
+            frames[-1].append(Bar("panel", 1.0, 0.3, 0, 256, (120, 120, 120), depth=1.0))
+    results = _sequence(config, frames)
+    for k, found in enumerate(results):
+        if 10 <= k < 20:
+            assert "L1" not in found, k
+        else:
+            assert angle_error(found["L1"].bearing, 1.0) < 0.05 * DEG, k
+
+
+def test_cold_start_with_two_equal_candidates_reports_missing() -> None:
+    config = lab_config()
+    bars = landmark_bars({"L1": 1.0, "L2": -0.5, "L3": 2.5}, {"L1": 4.0, "L2": 5, "L3": 3})
+    twin = bars[0]
+    bar_like = Bar("L1b", -2.0, twin.width, twin.top, twin.bottom, twin.bgr, depth=4.0)
+    image, _ = render_bars(CAMERA, [*bars, bar_like])
+    found = BlobTracker(config).process(image)
+    assert "L1" not in found and "L2" in found and "L3" in found
+
+
+def test_short_blob_below_the_horizon_is_not_a_landmark() -> None:
+    """A red box on the floor (does not reach the camera height) never becomes L1."""
+    config = lab_config()
+    box = Bar("box", 0.3, 0.2, 150, 200, LAB_BGR["L1"], depth=2.0)
+    image, _ = render_bars(CAMERA, [box, *landmark_bars({"L2": -0.5, "L3": 2.5},
+                                                         {"L2": 5, "L3": 3})])
+    assert "L1" not in BlobTracker(config).process(image)
+
+
+def test_bad_image_raises_and_keeps_tracks() -> None:
+    tracker = BlobTracker(lab_config())
+    with pytest.raises(ImageError, match="expects 1024x256"):
+        tracker.process(np.zeros((128, 512, 3), np.uint8))
+    with pytest.raises(ImageError, match="uint8"):
+        tracker.process(np.zeros((256, 1024), np.float32))
+
+
+def test_packaged_config_round_trips(tmp_path) -> None:
+    config = TrackerConfig.from_yaml(default_config_path())
+    assert config.landmark_ids == ("L1", "L2", "L3")
+    path = tmp_path / "t.yaml"
+    config.to_yaml(path)
+    again = TrackerConfig.from_yaml(path)
+    assert again.to_dict() == config.to_dict()
+    path.write_text("/tracker:\n  ros__parameters:\n    landmark_ids: [L1, L9]\n")
+    with pytest.raises(ConfigError, match=r"no colour model for \['L1', 'L9'\]"):
+        TrackerConfig.from_yaml(path)
+    path.write_text("/other:\n  ros__parameters: {}\n")
+    with pytest.raises(ConfigError, match="no parameters for node '/tracker'"):
+        TrackerConfig.from_yaml(path)
+
+
+def test_lab_render_accuracy() -> None:
+    """On the simulator's lab panoramas (default camera effects), with the packaged config."""
+    from anglenav_ros.render import Renderer
+    from anglenav_ros.world import load_lab_world
+
+    world = load_lab_world()
+    renderer = Renderer(world, CAMERA, seed=4)
+    tracker = BlobTracker(TrackerConfig.from_yaml(default_config_path()))
+    rng = np.random.default_rng(8)
+    errors, visible, found_count = [], 0, 0
+    while visible < 60:
+        x, y, yaw = rng.uniform(0.5, 11.5), rng.uniform(0.5, 7.5), rng.uniform(-3, 3)
+        if world.collides(x, y):
+            continue
+        frame = renderer.render(x, y, yaw)
+        tracker.reset()
+        found = tracker.process(frame.image)
+        for ident, t in frame.truth.items():
+            if t.visible_fraction == 0.0:
+                assert ident not in found
+            if t.visible_fraction >= 0.99:
+                visible += 1
+                found_count += ident in found
+                if ident in found:
+                    errors.append(angle_error(found[ident].bearing, t.bearing) / DEG)
+    assert found_count == visible
+    assert np.median(errors) <= 0.05 and np.percentile(errors, 99) <= 0.3
