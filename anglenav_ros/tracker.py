@@ -477,7 +477,8 @@ class BlobTracker:
                    bearing: float | None = None) -> Detection:
         column = 0.5 * (c.left + c.right) % self.panorama_camera.width
         return Detection(bearing=c.bearing if bearing is None else bearing,
-                         confidence=float(max(0.0, min(1.0, confidence))), width=c.width, column=column, recaptured=recaptured)
+                         confidence=float(max(0.0, min(1.0, confidence))), width=c.width,
+                         column=column, recaptured=recaptured)
 
 
 def draw_detections(image: np.ndarray, detections: Mapping[str, Detection],
