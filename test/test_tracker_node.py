@@ -1,0 +1,221 @@
+"""The tracker node over real DDS: images in, bearings out with the image's stamp."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+DEG = math.pi / 180
+
+
+@pytest.fixture(scope="module")
+def lab_frame():
+    from anglenav_ros.camera import CylindricalCamera
+    from anglenav_ros.render import Renderer
+    from anglenav_ros.world import load_lab_world
+
+    renderer = Renderer(load_lab_world(), CylindricalCamera(1024, 256), seed=2)
+    return renderer.render(6.0, 1.2, 1.4)
+
+
+class Harness:
+    """The node under test, a peer node publishing images and collecting bearings."""
+
+    def __init__(self, context) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import CompressedImage, Image, JointState
+
+        from anglenav_ros.nodes.tracker_node import TrackerNode
+
+        self.node = TrackerNode(context=context)
+        self.peer = rclpy.create_node("tracker_test_peer", context=context)
+        self.raw = self.peer.create_publisher(Image, "image", qos_profile_sensor_data)
+        self.compressed = self.peer.create_publisher(CompressedImage, "image/compressed",
+                                                     qos_profile_sensor_data)
+        self.received: list[JointState] = []
+        self.debug: list[Image] = []
+        self.peer.create_subscription(JointState, "bearings", self.received.append, 10)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.peer)
+        self.spin_until(lambda: self.raw.get_subscription_count() > 0
+                        and self.compressed.get_subscription_count() > 0)
+
+    def spin_until(self, done, timeout: float = 5.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return done()
+
+    def image_msg(self, image: np.ndarray, sec: int, nanosec: int, encoding: str = "bgr8"):
+        from sensor_msgs.msg import Image
+
+        msg = Image(height=image.shape[0], width=image.shape[1], encoding=encoding,
+                    step=image.shape[1] * (image.shape[2] if image.ndim == 3 else 1),
+                    data=image.tobytes())
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.header.frame_id = "camera"
+        return msg
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.peer.destroy_node()
+
+
+@pytest.fixture
+def harness(ros_context):
+    h = Harness(ros_context)
+    yield h
+    h.close()
+
+
+def _check_bearings(msg, truth) -> None:
+    assert list(msg.name) == ["L1", "L2", "L3"]
+    for name, position, effort in zip(msg.name, msg.position, msg.effort):
+        assert abs(math.remainder(position - truth[name].bearing, 2 * math.pi)) < 0.1 * DEG
+        assert 0.0 <= effort <= 1.0
+
+
+def test_raw_and_compressed_images_give_stamped_bearings(harness, lab_frame) -> None:
+    from sensor_msgs.msg import CompressedImage
+
+    harness.raw.publish(harness.image_msg(lab_frame.image, 1700000000, 123456789))
+    assert harness.spin_until(lambda: len(harness.received) == 1)
+    msg = harness.received[0]
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1700000000, 123456789)
+    assert msg.header.frame_id == "camera"
+    _check_bearings(msg, lab_frame.truth)
+    rgb = cv2.cvtColor(lab_frame.image, cv2.COLOR_BGR2RGB)
+    harness.raw.publish(harness.image_msg(rgb, 1700000000, 223456789, encoding="rgb8"))
+    assert harness.spin_until(lambda: len(harness.received) == 2)
+    _check_bearings(harness.received[1], lab_frame.truth)
+    ok, jpeg = cv2.imencode(".jpg", lab_frame.image, [cv2.IMWRITE_JPEG_QUALITY, 90])
+    assert ok
+    compressed = CompressedImage(format="jpeg", data=jpeg.tobytes())
+    compressed.header.stamp.sec, compressed.header.stamp.nanosec = 1700000001, 5
+    harness.compressed.publish(compressed)
+    assert harness.spin_until(lambda: len(harness.received) == 3)
+    msg = harness.received[2]
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1700000001, 5)
+    _check_bearings(msg, lab_frame.truth)
+
+
+def test_bad_frames_are_dropped_and_the_node_keeps_going(harness, lab_frame) -> None:
+    from sensor_msgs.msg import CompressedImage
+
+    image = lab_frame.image
+    bad = harness.image_msg(image, 1, 0, encoding="yuv422")  # unknown encoding
+    short = harness.image_msg(image, 2, 0)
+    short.data = short.data[:1000]  # fewer bytes than step * height
+    small = harness.image_msg(np.ascontiguousarray(image[::2, ::2]), 3, 0)  # wrong size
+    ok, jpeg = cv2.imencode(".jpg", image)
+    corrupt = CompressedImage(format="jpeg", data=jpeg.tobytes()[: len(jpeg) // 2])
+    garbage = CompressedImage(format="png", data=b"\x00\x01 not an image")
+    problems: list[str] = []
+    drop = harness.node._drop
+    harness.node._drop = lambda problem: (problems.append(problem), drop(problem))
+    for msg in (bad, short, small):
+        harness.raw.publish(msg)
+    for msg in (corrupt, garbage):
+        harness.compressed.publish(msg)
+    assert harness.spin_until(lambda: harness.node._dropped == 5)
+    assert harness.received == []
+    text = "\n".join(problems)
+    for reason in ("unsupported image encoding 'yuv422'", "needs 786432",
+                   "expects 1024x256", "('jpeg', ", "neither JPEG nor PNG"):
+        assert reason in text, (reason, text)
+    harness.raw.publish(harness.image_msg(image, 4, 0))
+    assert harness.spin_until(lambda: len(harness.received) == 1)
+    _check_bearings(harness.received[0], lab_frame.truth)
+
+
+def test_debug_image_only_while_subscribed(harness, lab_frame) -> None:
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+
+    harness.raw.publish(harness.image_msg(lab_frame.image, 5, 0))
+    assert harness.spin_until(lambda: len(harness.received) == 1)
+    debug: list[Image] = []
+    harness.peer.create_subscription(Image, "debug_image", debug.append,
+                                     qos_profile_sensor_data)
+    assert harness.spin_until(lambda: harness.node._debug.get_subscription_count() > 0)
+    harness.raw.publish(harness.image_msg(lab_frame.image, 6, 0))
+    assert harness.spin_until(lambda: len(debug) >= 1)
+    assert (debug[0].width, debug[0].height, debug[0].encoding) == (1024, 256, "bgr8")
+    assert debug[0].header.stamp.sec == 6
+
+
+def test_parameters_are_validated(harness) -> None:
+    from rclpy.parameter import Parameter
+
+    node = harness.node
+    results = node.set_parameters([Parameter("camera.direction", value=2)])
+    assert not results[0].successful
+    results = node.set_parameters([Parameter("landmarks.L1.covariance",
+                                             value=[1e-3, 2e-3, 1e-3])])
+    assert not results[0].successful and "positive definite" in results[0].reason
+    results = node.set_parameters([Parameter("landmark_ids", value=["L1", "L7"])])
+    assert not results[0].successful and "L7" in results[0].reason
+    results = node.set_parameters([Parameter("camera.model", value="fisheye")])
+    assert not results[0].successful
+    results = node.set_parameters([Parameter("tracking.gate_margin", value=0.1)])
+    assert results[0].successful
+    descriptor = node.describe_parameter("camera.width")
+    assert "width" in descriptor.description and descriptor.integer_range
+
+
+def test_node_process_with_params_file_and_remap(ros_env, lab_frame, tmp_path) -> None:
+    """``python -m anglenav_ros tracker --ros-args --params-file config/tracker.yaml``."""
+    import subprocess
+    import sys
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image, JointState
+
+    from anglenav_ros.tracker import default_config_path
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "tracker", "--ros-args", "--params-file",
+         str(default_config_path()), "-r", "image:=/cam/image", "-r", "__ns:=/robot"],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        peer = rclpy.create_node("tracker_process_peer", context=context)
+        publisher = peer.create_publisher(Image, "/cam/image", qos_profile_sensor_data)
+        received: list[JointState] = []
+        peer.create_subscription(JointState, "/robot/bearings", received.append, 10)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(peer)
+        image = lab_frame.image
+        msg = Image(height=256, width=1024, encoding="bgr8", step=3072, data=image.tobytes())
+        msg.header.stamp.sec = 42
+        end = time.monotonic() + 15.0
+        while not received and time.monotonic() < end and process.poll() is None:
+            if publisher.get_subscription_count() > 0:
+                publisher.publish(msg)
+            executor.spin_once(timeout_sec=0.2)
+        assert received, "no bearings from the node process"
+        assert received[0].header.stamp.sec == 42
+        assert list(received[0].name) == ["L1", "L2", "L3"]
+        executor.shutdown()
+        peer.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+        process.terminate()
+        output = process.communicate(timeout=10)[0]
+    assert "Traceback" not in output, output
