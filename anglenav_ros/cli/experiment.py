@@ -1,0 +1,257 @@
+"""``experiment``: the paper's Table I/II protocol in simulation, in-process (no DDS).
+
+    python -m anglenav_ros experiment --runs 30 --json table2.json --md table2.md
+    python -m anglenav_ros experiment --sweep 0,0.1,0.3,1 --sweep-runs 10 --sweep-plot n.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from anglenav_ros.automaton import AutomatonConfig
+from anglenav_ros.base import BaseLimits, ShaperGains
+from anglenav_ros.episode import EpisodeConfig, EpisodeResult
+from anglenav_ros.errors import AnglenavError, ConfigError
+from anglenav_ros.experiment import (
+    TABLE2_ORDER,
+    ExperimentSettings,
+    markdown_report,
+    run_experiment,
+)
+from anglenav_ros.progress import Progress
+from anglenav_ros.render import Effects
+from anglenav_ros.world import World, load_lab_world, scene_path
+
+_SUMMARY_KEYS = ("mean_error_cm", "std_error_cm", "success_rate", "mean_time_s", "path_ratio")
+
+
+def homing_parameters(path: Path) -> dict[str, Any]:
+    """Read the homing node's ``ros__parameters`` (gains, limits, goal test) from YAML."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path}: cannot read homing parameters ({exc})") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of node names")
+    for node in data.values():
+        if isinstance(node, dict) and isinstance(node.get("ros__parameters"), dict):
+            return dict(node["ros__parameters"])
+    raise ConfigError(f"{path}: no '<node>: ros__parameters:' section")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="anglenav_ros experiment",
+        description="The paper's experiment (Sec. V, Tables I-II) in simulation: for each "
+                    "goal A-F, N homing runs from random starts, in-process (renderer -> "
+                    "tracker -> hybrid automaton -> shaper -> base).  Gains, limits and "
+                    "the goal test come from the homing node's config unless overridden.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--runs", type=int, default=30, help="runs per goal")
+    p.add_argument("--goals", default=",".join(TABLE2_ORDER),
+                   help="comma-separated goal names of the scene")
+    p.add_argument("--seed", type=int, default=0, help="seed of starts, noise and effects")
+    p.add_argument("--scene", default=None, help="scene YAML (default: config/lab.yaml)")
+    p.add_argument("--homing-config", default=None,
+                   help="homing parameters YAML (default: config/homing.yaml)")
+    p.add_argument("--tracker-config", default=None,
+                   help="tracker YAML (default: config/tracker.yaml)")
+    p.add_argument("--sensing", choices=("tracker", "truth"), default="tracker",
+                   help="bearings from the real tracker on rendered images, or ideal truth")
+    p.add_argument("--bearing-noise", type=float, default=0.0, metavar="DEG",
+                   help="extra Gaussian noise on every bearing, degrees")
+    p.add_argument("--camera-rate", type=float, default=10.0, help="frames (and steps) per s")
+    p.add_argument("--max-time", type=float, default=600.0, help="simulated s per run")
+    p.add_argument("--k-linear", type=float, default=None, help="override shaper k_linear")
+    p.add_argument("--k-angular", type=float, default=None, help="override shaper k_angular")
+    p.add_argument("--goal-tolerance", type=float, default=None, metavar="DEG",
+                   help="override the goal test tolerance, degrees")
+    p.add_argument("--ideal-camera", action="store_true",
+                   help="no exposure drift, noise or blur in the rendered images")
+    p.add_argument("--success-radius", type=float, default=0.10,
+                   help="reached within this distance (m) counts as success")
+    p.add_argument("--json", default=None, metavar="OUT", help="write the results as JSON")
+    p.add_argument("--md", default=None, metavar="OUT", help="write the tables as Markdown")
+    p.add_argument("--plot", default=None, metavar="OUT", help="PNG of every run's path")
+    p.add_argument("--sweep", default=None, metavar="DEGS",
+                   help="also sweep bearing noise over these levels, e.g. 0,0.1,0.3,1")
+    p.add_argument("--sweep-runs", type=int, default=10, help="runs per goal per noise level")
+    p.add_argument("--sweep-plot", default=None, metavar="OUT", help="PNG of the sweep")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
+    """Build the experiment settings: homing config first, then command-line overrides."""
+    path = Path(args.homing_config) if args.homing_config else scene_path("homing")
+    params = homing_parameters(path) if path.exists() else {}
+    limits = BaseLimits(**{k: float(params[k]) for k in
+                           ("max_linear", "max_angular", "max_linear_accel",
+                            "max_angular_accel") if k in params})
+    gains = ShaperGains(**{k: float(params[k]) for k in ("k_linear", "k_angular", "align_angle")
+                           if k in params})
+    if args.k_linear is not None:
+        gains = replace(gains, k_linear=args.k_linear)
+    if args.k_angular is not None:
+        gains = replace(gains, k_angular=args.k_angular)
+    automaton = AutomatonConfig(**{k: params[k] for k in ("goal_tolerance", "reached_count")
+                                   if k in params})
+    if args.goal_tolerance is not None:
+        automaton = replace(automaton, goal_tolerance=math.radians(args.goal_tolerance))
+    return ExperimentSettings(
+        runs=args.runs, seed=args.seed, sensing=args.sensing,
+        bearing_noise_deg=args.bearing_noise, success_radius=args.success_radius,
+        effects=Effects.none() if args.ideal_camera else Effects(),
+        episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time),
+        automaton=automaton, gains=gains, limits=limits, tracker_config=args.tracker_config)
+
+
+def _run(world: World, settings: ExperimentSettings, goals: list[str], label: str,
+         quiet: bool) -> dict[str, Any]:
+    with Progress(settings.runs * len(goals), label, enabled=not quiet) as bar:
+        def on_run(name: str, result: EpisodeResult) -> None:
+            bar.advance()
+
+        return run_experiment(world, settings, goals, on_run=on_run)
+
+
+def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
+    """Draw every run's path per goal: green reached, red failed; the circle and goals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(result["goals"])
+    cols = min(3, len(names))
+    rows = int(math.ceil(len(names) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    cx, cy, r = world.circumcircle()
+    room = world.room
+    for ax, name in zip(axes.flat, names):
+        ax.add_patch(plt.Circle((cx, cy), r, fill=False, ls="--", color="grey"))
+        lm = world.landmark_xy()
+        ax.fill(lm[:, 0], lm[:, 1], color="0.9")
+        for run in result["runs"][name]:
+            sx, sy = run["start"][:2]
+            fx, fy = run["final_pose"][:2]
+            good = run["reached"] and run["final_error_m"] <= 0.1
+            ax.plot([sx], [sy], ".", color="tab:green" if good else "tab:red", ms=4)
+            ax.plot([sx, fx], [sy, fy], "-", color="tab:green" if good else "tab:red",
+                    lw=0.4, alpha=0.5)
+        for lmk in world.landmarks:
+            b, g, rr = lmk.colour
+            ax.plot(lmk.x, lmk.y, "o", color=(rr / 255, g / 255, b / 255), ms=7)
+        gx, gy = world.goals[name]
+        ax.plot(gx, gy, "k*", ms=12)
+        g = result["goals"][name]
+        ax.set_title(f"goal {name}: {100 * g['success_rate']:.0f} % reached, "
+                     f"{g['mean_error_cm']:.2f} cm")
+        ax.set_xlim(room.x_min, room.x_max)
+        ax.set_ylim(room.y_min, room.y_max)
+        ax.set_aspect("equal")
+    for ax in list(axes.flat)[len(names):]:
+        ax.axis("off")
+    fig.suptitle("starts (dots) joined to final poses; green = reached")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_sweep(path: str, sweep: dict[str, Any]) -> None:
+    """Success rate and mean error per goal against the bearing-noise level."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    levels = sorted(float(k) for k in sweep)
+    goals = list(next(iter(sweep.values())))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for goal in goals:
+        rate = [100 * sweep[f"{lv:g}"][goal]["success_rate"] for lv in levels]
+        err = [sweep[f"{lv:g}"][goal]["mean_error_cm"] for lv in levels]
+        a1.plot(levels, rate, "o-", label=goal)
+        a2.plot(levels, err, "o-", label=goal)
+    a1.set_xlabel("bearing noise (deg, 1 sigma)")
+    a1.set_ylabel("success rate (%)")
+    a1.set_ylim(-5, 105)
+    a2.set_xlabel("bearing noise (deg, 1 sigma)")
+    a2.set_ylabel("mean final error (cm)")
+    a2.set_yscale("log")
+    for ax in (a1, a2):
+        ax.grid(True, alpha=0.3)
+        ax.legend(title="goal")
+    fig.suptitle("Homing under sensing uncertainty (simulated lab scene)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the experiment; print the tables; write JSON/Markdown/PNG on request."""
+    args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        world = World.from_yaml(args.scene) if args.scene else load_lab_world()
+        settings = settings_from_args(args)
+        goals = [g.strip() for g in args.goals.split(",") if g.strip()]
+        started = time.perf_counter()
+        result = _run(world, settings, goals, "experiment", args.quiet)
+        report = markdown_report(result, f"Simulated Table II ({settings.runs} runs per goal, "
+                                         f"sensing: {settings.sensing}, bearing noise "
+                                         f"{settings.bearing_noise_deg:g} deg)")
+        sweep: dict[str, Any] = {}
+        if args.sweep:
+            levels = [float(v) for v in args.sweep.split(",") if v.strip()]
+            for level in levels:
+                s = replace(settings, runs=args.sweep_runs, bearing_noise_deg=level)
+                res = _run(world, s, goals, f"noise {level:g} deg", args.quiet)
+                sweep[f"{level:g}"] = {n: {k: g[k] for k in (*_SUMMARY_KEYS, "failures")}
+                                       for n, g in res["goals"].items()}
+            report += "\n## Bearing-noise sweep\n\n| noise (deg) | " + " | ".join(
+                f"{g} success / err (cm)" for g in goals) + " |\n|---|" + "---|" * len(goals)
+            report += "\n" + "\n".join(
+                f"| {lv} | " + " | ".join(
+                    f"{100 * v[g]['success_rate']:.0f} % / "
+                    f"{v[g]['mean_error_cm']:.2f}" for g in goals) + " |"
+                for lv, v in sweep.items()) + "\n"
+            if args.sweep_plot:
+                plot_sweep(args.sweep_plot, sweep)
+    except (AnglenavError, ValueError) as exc:
+        print(f"experiment: {exc}", file=sys.stderr)
+        return 2
+    print(report)
+    out: dict[str, Any] = {name: {k: g[k] for k in g if k != "by_start_region"}
+                           for name, g in result["goals"].items()}
+    out["table1"] = {name: g["by_start_region"] for name, g in result["goals"].items()}
+    out["speed"] = result["speed"]
+    out["settings"] = {"runs": settings.runs, "seed": settings.seed,
+                       "sensing": settings.sensing,
+                       "bearing_noise_deg": settings.bearing_noise_deg,
+                       "camera_rate_hz": settings.episode.camera_rate,
+                       "k_linear": settings.gains.k_linear,
+                       "goal_tolerance_deg": math.degrees(settings.automaton.goal_tolerance),
+                       "wall_time_s": time.perf_counter() - started}
+    if sweep:
+        out["sweep"] = sweep
+    out["runs"] = result["runs"]
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1, allow_nan=True) + "\n")
+    if args.md:
+        Path(args.md).write_text(report)
+    if args.plot:
+        plot_runs(args.plot, world, result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
