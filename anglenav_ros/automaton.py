@@ -70,6 +70,7 @@ __all__ = [
     "rule2_goal_in_h",
     "rule3_applicable",
     "rule3_goal_in_circle",
+    "rule4_landmark_loop",
     "rule4_unreachable",
 ]
 
@@ -94,7 +95,7 @@ _STATES = (State.IDLE, State.BASIC_UNCERTAIN, State.BASIC_CERTAIN, State.COMPLEM
            State.REACHED, State.LOST)
 #: Rule codes stored in :attr:`BatchAutomaton.decided_by` (0 = not decided by a rule).
 RULE_NAMES = ("", "rule1_goal_in_triangle", "rule2_goal_in_h", "rule3_goal_in_circle",
-              "rule4_unreachable", "rule4_no_progress")
+              "rule4_unreachable", "rule4_no_progress", "rule4_landmark_loop")
 
 
 @dataclass
@@ -114,7 +115,9 @@ class AutomatonConfig:
     progress_margin, progress_ratio: the no-progress check (our addition to rule 4)
         fires when the total error sum exceeds its running minimum by
         max(progress_margin, progress_ratio * minimum).
-    use_rule1 ... use_rule4, use_progress: switch rules off for studies.
+    loop_count: passes through the same landmark (basic uncertain) that mean the
+        basic law's trajectory ends on that landmark (rule4_landmark_loop).
+    use_rule1 ... use_rule4, use_progress, use_loop: switch rules off for studies.
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -124,8 +127,8 @@ class AutomatonConfig:
     hull_margin: float = float(np.deg2rad(0.5))
     circle_margin: float = float(np.deg2rad(0.2))
     nlp_threshold: float = float(np.deg2rad(2.0))
-    rise_margin: float = float(np.deg2rad(0.5))
-    rise_ratio: float = 0.05
+    rise_margin: float = float(np.deg2rad(3.0))
+    rise_ratio: float = 0.5
     progress_margin: float = float(np.deg2rad(60.0))
     progress_ratio: float = 0.5
     use_rule1: bool = True
@@ -133,6 +136,8 @@ class AutomatonConfig:
     use_rule3: bool = True
     use_rule4: bool = True
     use_progress: bool = False
+    loop_count: int = 3
+    use_loop: bool = True
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
@@ -149,7 +154,7 @@ class AutomatonConfig:
         if not 0.0 < self.filter_alpha <= 1.0:
             raise ConfigError(
                 f"automaton filter_alpha must be in (0, 1], got {self.filter_alpha!r}")
-        for name in ("reached_count", "confirm_count"):
+        for name in ("reached_count", "confirm_count", "loop_count"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")
@@ -238,6 +243,18 @@ def rule3_goal_in_circle(last_circle_entered: ArrayLike, nlp: ArrayLike) -> Bool
     return np.asarray((last >= 0) & (last != np.asarray(nlp)))
 
 
+def rule4_landmark_loop(passes: ArrayLike, loop_count: int) -> BoolArray:
+    """Rule 4, landmark case (our addition): the basic law keeps returning to a landmark.
+
+    ``passes`` (..., n) counts, per landmark, the observations where its bearing
+    turned by more than pi/2 relative to its neighbours (the robot went through or
+    right past it).  The basic law's trajectory for a goal outside C and H can end
+    on a landmark instead of the NLP circle (paper, Sec. II-C-1: T5, T6 "reach one
+    of the landmarks"); ``loop_count`` passes of one landmark mean exactly that.
+    """
+    return np.asarray(np.any(np.asarray(passes) >= loop_count, axis=-1))
+
+
 def rule4_unreachable(non_nlp_error: ArrayLike, running_minimum: ArrayLike,
                       rise_margin: float, rise_ratio: float) -> BoolArray:
     """Rule 4: the non-NLP differences rose above their running minimum (not reachable)."""
@@ -286,6 +303,8 @@ class BatchAutomaton:
         self.rise_streak = np.zeros(g, dtype=np.int32)
         self.total_min = np.full(g, np.inf)
         self.progress_streak = np.zeros(g, dtype=np.int32)
+        self.prev_sep = np.zeros((g, n))
+        self.passes = np.zeros((g, n), dtype=np.int32)
         self._non_nlp = np.arange(n)[None, :] != self.nlp[:, None]
 
     def __len__(self) -> int:
@@ -294,7 +313,8 @@ class BatchAutomaton:
     _ROWS = ("goal", "nlp", "goal_in_triangle", "state", "decided_by", "error_f", "error",
              "fresh", "reached_streak", "rule2_streak", "rule3_armed", "in_triangle",
              "was_in_triangle", "inside", "last_circle", "monitoring", "run_min",
-             "rise_streak", "total_min", "progress_streak", "_non_nlp")
+             "rise_streak", "total_min", "progress_streak", "prev_sep", "passes",
+             "_non_nlp")
 
     def select(self, keep: ArrayLike) -> None:
         """Keep only the rows ``keep`` (boolean mask or indices), in place."""
@@ -318,6 +338,7 @@ class BatchAutomaton:
         fresh = self.fresh
         if fresh.any():
             self.error_f[fresh] = raw[fresh]
+            self.prev_sep[fresh] = sep[fresh]
             self.fresh[:] = False
         upd = raw - self.error_f
         upd = np.pi - np.mod(np.pi - upd, TWO_PI)
@@ -341,7 +362,8 @@ class BatchAutomaton:
 
         uncertain = state == BASIC_UNCERTAIN
         if uncertain.any():
-            self._apply_rules(np.flatnonzero(uncertain))
+            self._apply_rules(np.flatnonzero(uncertain), sep)
+        self.prev_sep = sep
 
         moving = (state == BASIC_UNCERTAIN) | (state == BASIC_CERTAIN) | (state == COMPLEMENTARY)
         under = moving & (self.error < cfg.goal_tolerance)
@@ -363,7 +385,7 @@ class BatchAutomaton:
                                                      self.nlp[comp_rows])
         return motion
 
-    def _apply_rules(self, rows: NDArray[np.intp]) -> None:
+    def _apply_rules(self, rows: NDArray[np.intp], sep: FloatArray) -> None:
         """Rules 1-4 (Sec. IV-B) for the basic-uncertain ``rows``, in the paper's order."""
         cfg = self.config
         state = self.state
@@ -450,6 +472,16 @@ class BatchAutomaton:
             self.total_min[rows] = total_min
             self.progress_streak[rows] = streak
             decide(streak >= cfg.confirm_count, COMPLEMENTARY, 5)
+
+        if cfg.use_loop:
+            # A pass through (or right next to) landmark k turns its bearing by ~pi
+            # between two observations: theta_{k-1,k} and theta_{k,k+1} both jump.
+            jump = np.abs(np.pi - np.mod(np.pi - (sep[rows] - self.prev_sep[rows]), TWO_PI))
+            big = jump > 0.5 * np.pi
+            passed = big & np.roll(big, 1, axis=-1)  # pairs k-1 and k: landmark k
+            passes = self.passes[rows] + passed
+            self.passes[rows] = passes
+            decide(rule4_landmark_loop(passes, cfg.loop_count), COMPLEMENTARY, 6)
 
 
 # --------------------------------------------------------------------------- scalar

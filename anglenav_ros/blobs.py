@@ -128,9 +128,8 @@ class Shape:
 
 def band_row_indices(camera: CylindricalCamera, settings: DetectionSettings) -> NDArray[np.intp]:
     """Image rows of the horizon band (unique, inside the image)."""
-    assert camera.horizon_row is not None
     half = settings.band_half_height * camera.height
-    rows = np.rint(np.linspace(camera.horizon_row - half, camera.horizon_row + half,
+    rows = np.rint(np.linspace(camera.horizon - half, camera.horizon + half,
                                settings.band_rows)).astype(np.intp)
     return np.unique(np.clip(rows, 0, camera.height - 1))
 
@@ -327,8 +326,7 @@ def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
     count, comp, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if count < 2:
         return None
-    assert camera.horizon_row is not None
-    horizon = int(np.argmin(np.abs(strip_rows - camera.horizon_row)))
+    horizon = int(np.argmin(np.abs(strip_rows - camera.horizon)))
     inside = (strip_cols >= candidate.start) & (strip_cols <= candidate.end)
     ids = comp[max(horizon - 1, 0):horizon + 2][:, inside].ravel()
     ids = ids[ids > 0]

@@ -67,7 +67,7 @@ def circular_mean(angles: ArrayLike, weights: ArrayLike | None = None) -> float:
 def _check_direction(direction: object, where: str) -> int:
     if isinstance(direction, bool) or direction not in (1, -1, 1.0, -1.0):
         raise ConfigError(f"{where}: direction must be +1 or -1, got {direction!r}")
-    return int(direction)  # type: ignore[call-overload]
+    return int(direction)
 
 
 def _finite(value: object, where: str) -> float:
@@ -109,6 +109,12 @@ class CylindricalCamera:
                 raise ConfigError(f"camera.horizon_row: must lie in [0, {self.height - 1}], "
                                   f"got {self.horizon_row!r}")
             object.__setattr__(self, "horizon_row", row)
+
+    @property
+    def horizon(self) -> float:
+        """Image row (continuous) of the horizon: ``horizon_row`` as resolved."""
+        return float(self.horizon_row if self.horizon_row is not None
+                     else (self.height - 1) / 2.0)
 
     @property
     def image_shape(self) -> tuple[int, int]:
@@ -264,7 +270,7 @@ def camera_from_config(config: Mapping[str, Any]) -> PanoramicCamera:
     if model == "cylindrical":
         allowed = {"width", "height", "offset", "direction", "horizon_row"}
         cls: type = CylindricalCamera
-        required = ("width", "height")
+        required: tuple[str, ...] = ("width", "height")
     elif model == "catadioptric":
         allowed = {"cx", "cy", "r_inner", "r_outer", "offset", "direction", "image_width",
                    "image_height", "unwrap_width", "unwrap_height"}

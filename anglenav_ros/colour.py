@@ -223,7 +223,7 @@ class ColourClassifier:
         idx = ((word >> (16 + _SHIFT)) & (_LEVELS - 1)) \
             | ((word >> (8 + _SHIFT - BITS)) & ((_LEVELS - 1) << BITS)) \
             | ((word << (2 * BITS - _SHIFT)) & ((_LEVELS - 1) << (2 * BITS)))
-        return idx.reshape(bgr.shape[:-1])
+        return np.asarray(idx, dtype=np.uint32).reshape(bgr.shape[:-1])
 
     def classify(self, bgr: np.ndarray) -> NDArray[np.uint8]:
         """Labels (uint8, 0 = background) of a uint8 BGR array shaped (..., 3)."""

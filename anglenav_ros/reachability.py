@@ -68,7 +68,13 @@ class SimConfig:
     position_tolerance: reached when the final position is within this * R.
     max_iterations: iteration budget per goal.
     max_step: longest step, as a fraction of the distance r to the nearest landmark.
-    hit_radius: a robot this close (* R) to a landmark has hit it.
+    error_gain: the step is also at most error_gain * max|Delta theta| * r.
+    pass_landmarks, max_transits: landmarks are points; a path that runs into one
+        is carried through it (the law then decides where it goes), at most
+        max_transits times per automaton state, after which the robot counts
+        as stuck on it.  With
+        pass_landmarks False any contact ends the run (a solid landmark).
+    hit_radius: a robot this close (* R) to a landmark has met it.
     escape_radius: a robot this far (* R) from the circle centre has escaped.
     automaton: rule thresholds (goal_tolerance and reached_count are overridden).
     """
@@ -77,6 +83,9 @@ class SimConfig:
     position_tolerance: float = 0.01
     max_iterations: int = 3000
     max_step: float = 0.2
+    error_gain: float = 1.0
+    pass_landmarks: bool = True
+    max_transits: int = 5
     hit_radius: float = 1e-3
     escape_radius: float = 200.0
     automaton: AutomatonConfig = field(default_factory=AutomatonConfig)
@@ -204,20 +213,32 @@ class _Stepper:
     cos_small, cos_large = float(np.cos(np.deg2rad(4.0))), float(np.cos(np.deg2rad(25.0)))
     h_min, h_start = 1e-9, 0.02
 
-    def __init__(self, count: int, cfg: SimConfig) -> None:
+    def __init__(self, count: int, cfg: SimConfig, hit: float) -> None:
         self.cfg = cfg
+        self.hit = hit
         self.h = np.full(count, self.h_start)
         self.prev = np.zeros((count, 2))
+        self.transits = np.zeros(count, dtype=np.int32)
 
     def select(self, keep: NDArray[np.bool_]) -> None:
         self.h = self.h[keep]
         self.prev = self.prev[keep]
+        self.transits = self.transits[keep]
 
-    def step(self, positions: FloatArray, motion: FloatArray, landmarks: FloatArray
-             ) -> tuple[FloatArray, FloatArray]:
-        """Return new positions and the distance to the nearest landmark."""
+    def step(self, positions: FloatArray, motion: FloatArray, landmarks: FloatArray,
+             error: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Return new positions and which robots are stuck on a landmark.
+
+        ``error`` (max |Delta theta|, rad) caps the step at ``error_gain * error * r``:
+        a displacement d changes the bearings by about d / r, so the robot does not
+        jump far past the goal (as a real base slows near it).  A robot closer than
+        ``hit`` to a landmark is carried through it (mirrored to the far side) when
+        ``pass_landmarks`` allows, at most ``max_transits`` times; otherwise stuck.
+        """
         d = landmarks[None, :, :] - positions[:, None, :]
-        r = np.sqrt((d * d).sum(axis=-1)).min(axis=-1)
+        dist = np.sqrt((d * d).sum(axis=-1))
+        nearest = dist.argmin(axis=-1)
+        r = dist[np.arange(dist.shape[0]), nearest]
         norm = np.sqrt((motion * motion).sum(axis=-1))
         direction = motion / np.where(norm > 0, norm, 1.0)[:, None]
         cos = (direction * self.prev).sum(axis=-1)
@@ -227,7 +248,21 @@ class _Stepper:
         h = np.where(norm > 0, h, self.h)
         self.h = h
         self.prev = direction
-        return positions + (h * r)[:, None] * direction, r
+        length = np.minimum(h, self.cfg.error_gain * error) * r
+        new = positions + length[:, None] * direction
+        close = r < self.hit
+        if not close.any():
+            return new, close
+        if not self.cfg.pass_landmarks:
+            return new, close
+        self.transits[close] += 1
+        lm_close = landmarks[nearest[close]]
+        away = lm_close - positions[close]
+        away /= np.maximum(np.linalg.norm(away, axis=1), 1e-300)[:, None]
+        new[close] = lm_close + 2.0 * self.hit * away  # just past the landmark
+        self.h[close] = self.h_start
+        self.prev[close] = 0.0
+        return new, close & (self.transits > self.cfg.max_transits)
 
 
 def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str = "hybrid",
@@ -259,8 +294,8 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     goal_sep = cyclic_separations(bearings_at(lm, all_goals[idx]))
     auto = BatchAutomaton(goal_sep, cfg.automaton_config(), law)
     pos = np.repeat(p0[None], idx.size, axis=0)
-    stepper = _Stepper(idx.size, cfg)
     hit = cfg.hit_radius * radius
+    stepper = _Stepper(idx.size, cfg, hit)
     escape2 = (cfg.escape_radius * radius) ** 2
     total_iter = 0
     finished = int(excluded.sum())
@@ -268,11 +303,13 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
         if idx.size == 0:
             break
         total_iter += 1
+        before = auto.state.copy()
         motion = auto.step(bearings_at(lm, pos))
-        new_pos, r = stepper.step(pos, motion, lm)
+        stepper.transits[auto.state != before] = 0  # a new law gets its own transits
+        new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
         code = np.zeros(idx.size, dtype=np.int8)
         code[auto.state == REACHED] = 1
-        code[(code == 0) & (r < hit)] = 2
+        code[(code == 0) & stuck] = 2
         off = new_pos - centre
         code[(code == 0) & ((off * off).sum(-1) > escape2)] = 3
         pos = np.where((code == 0)[:, None], new_pos, pos)
@@ -356,14 +393,16 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
     auto = BatchAutomaton(cyclic_separations(bearings_at(lm, gs)), cfg.automaton_config(), law)
     pos = np.repeat(p0[None], gs.shape[0], axis=0)
     active = np.ones(gs.shape[0], dtype=bool)
-    stepper = _Stepper(gs.shape[0], cfg)
+    stepper = _Stepper(gs.shape[0], cfg, cfg.hit_radius * radius)
     track = [pos.copy()]
     states = [np.ones(gs.shape[0], dtype=np.int8)]
     for _ in range(cfg.max_iterations):
+        before = auto.state.copy()
         motion = auto.step(bearings_at(lm, pos))
-        new_pos, r = stepper.step(pos, motion, lm)
+        stepper.transits[auto.state != before] = 0
+        new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
         off = new_pos - centre
-        stop = (auto.state == REACHED) | (r < cfg.hit_radius * radius) | (
+        stop = (auto.state == REACHED) | stuck | (
             (off * off).sum(-1) > (cfg.escape_radius * radius) ** 2)
         active &= ~stop
         pos = np.where(active[:, None], new_pos, pos)

@@ -76,8 +76,8 @@ def bar_for_cylinder(ident: str, bgr: tuple[int, int, int], distance: float, bea
     focal = camera.width / (2.0 * math.pi)
     width = 2.0 * math.asin(min(radius / max(distance, radius * 1.0001), 1.0))
     near = max(distance - radius, 1e-3)
-    top = camera.horizon_row + 0.5 - focal * (base + height - camera_height) / near
-    bottom = camera.horizon_row + 0.5 - focal * (base - camera_height) / near
+    top = camera.horizon + 0.5 - focal * (base + height - camera_height) / near
+    bottom = camera.horizon + 0.5 - focal * (base - camera_height) / near
     return Bar(ident, bearing, width, top, bottom, bgr, depth=distance)
 
 
@@ -87,7 +87,7 @@ def _background(camera: CylindricalCamera, rng: np.random.Generator) -> np.ndarr
     cols = np.arange(w, dtype=float)[None, :]
     wall = np.array([185.0, 195.0, 200.0])
     floor = np.array([95.0, 110.0, 125.0])
-    horizon = camera.horizon_row
+    horizon = camera.horizon
     floor_start = horizon + 0.25 * (h - horizon)
     # Wall: soft vertical panels and a low-frequency texture; floor below.
     panels = 12.0 * np.sin(cols * 2 * np.pi / w * 7 + 1.3) + 6.0 * np.sin(cols / 9.0)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -137,7 +137,7 @@ def _sub(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
 
 
 def _settings(cls: type, data: Mapping[str, Any], where: str) -> Any:
-    names = set(cls.__dataclass_fields__)
+    names = {f.name for f in fields(cls)}
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {unknown} (allowed: {sorted(names)})")

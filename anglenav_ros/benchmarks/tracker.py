@@ -63,7 +63,7 @@ class HsvBaseline:
         for ident, spans in self.ranges:
             mask = cv2.inRange(hsv, spans[0][0], spans[0][1])
             for lo, hi in spans[1:]:
-                mask |= cv2.inRange(hsv, lo, hi)
+                mask = cv2.bitwise_or(mask, cv2.inRange(hsv, lo, hi))
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
             if not contours:
                 continue

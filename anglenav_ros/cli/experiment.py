@@ -1,7 +1,7 @@
 """``experiment``: the paper's Table I/II protocol in simulation, in-process (no DDS).
 
-    python -m anglenav_ros experiment --runs 30 --json table2.json --md table2.md
-    python -m anglenav_ros experiment --sweep 0,0.1,0.3,1 --sweep-runs 10 --sweep-plot n.png
+python -m anglenav_ros experiment --runs 30 --json table2.json --md table2.md
+python -m anglenav_ros experiment --sweep 0,0.1,0.3,1 --sweep-runs 10 --sweep-plot n.png
 """
 
 from __future__ import annotations
