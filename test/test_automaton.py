@@ -17,6 +17,7 @@ from anglenav_ros.automaton import (
     rule2_goal_in_h,
     rule3_applicable,
     rule3_goal_in_circle,
+    rule4_landmark_loop,
     rule4_unreachable,
 )
 from anglenav_ros.errors import ConfigError, SnapshotError
@@ -80,6 +81,18 @@ def test_rule4_predicate() -> None:
     assert rule4_unreachable(0.2, 0.1, 0.01, 0.05)
     assert not rule4_unreachable(0.104, 0.1, 0.01, 0.05)
     assert_allclose(rule4_unreachable([0.3, 0.1], [0.1, 0.1], 0.01, 0.5), [True, False])
+
+
+def test_rule4_landmark_loop_counts_passes_through_one_landmark() -> None:
+    assert rule4_landmark_loop([0, 3, 1], 3) and not rule4_landmark_loop([2, 2, 2], 3)
+    # E from above L1: the robot crosses L1 back and forth (as the basic law does when
+    # its trajectory ends on L1); every crossing flips L1's bearing by ~pi.
+    aut = HybridAutomaton(snapshot_at(LAB, GOALS["E"]))
+    above, below = (4.5, 5.0 + 1e-3), (4.5 + 1e-4, 5.0 - 1e-3)
+    states = [aut.step(snapshot_at(LAB, p)).state for p in [above, below] * 3]
+    assert states[:3] == [State.BASIC_UNCERTAIN] * 3
+    assert states[-1] == State.COMPLEMENTARY
+    assert aut._batch.decided_by[0] == 6
 
 
 def run(goal_xy: tuple, start: tuple, cfg: AutomatonConfig | None = None,

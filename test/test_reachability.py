@@ -70,14 +70,17 @@ def test_regression_complementary_law(maps: dict) -> None:
 def test_regression_hybrid(maps: dict) -> None:
     """The hybrid combines both laws.
 
-    The bounds pin today's measured 41 x 41 fractions (triangle 1.0, circle-triangle
-    0.986, H 0.871, rest 0.786): see the study notes.
+    Measured at 41 x 41 from E: triangle, circle-triangle and H 1.0, rest 0.970,
+    0.983 of all goals off the 3% band.  This grid puts goals on the lines through
+    two landmarks (where Eq. 1 makes the complementary law very slow) and just
+    outside the circle (where rule 3 can misjudge): the misses are there.
     """
     f = fractions(maps["hybrid"])
     assert f["triangle"] == 1.0
-    assert f["circle_minus_triangle"] >= 0.97
-    assert f["h"] >= 0.85
-    assert f["rest"] >= 0.76
+    assert f["circle_minus_triangle"] >= 0.99
+    assert f["h"] >= 0.99
+    assert f["rest"] >= 0.96
+    assert maps["hybrid"]["outside_circle_band_fraction"] >= 0.98
     assert maps["hybrid"]["reached_fraction"] > max(maps["basic"]["reached_fraction"],
                                                     maps["complementary"]["reached_fraction"])
 
