@@ -126,36 +126,58 @@ def _bar_alpha(bar: Bar, camera: CylindricalCamera) -> tuple[np.ndarray, np.ndar
     return cov, shade
 
 
+_BACKGROUNDS: dict[tuple[int, int, float], np.ndarray] = {}
+
+
+def _cached_background(camera: CylindricalCamera) -> np.ndarray:
+    key = (camera.width, camera.height, camera.horizon)
+    if key not in _BACKGROUNDS:
+        _BACKGROUNDS[key] = _background(camera, np.random.default_rng(12345))
+    return _BACKGROUNDS[key]
+
+
 def render_bars(camera: CylindricalCamera, bars: Sequence[Bar], effects: Effects | None = None,
                 seed: int = 0) -> tuple[np.ndarray, dict[str, Truth]]:
-    """Render ``bars`` into a BGR uint8 panorama; return it with each bar's :class:`Truth`."""
+    """Render ``bars`` into a BGR uint8 panorama; return it with each bar's :class:`Truth`.
+
+    The background (walls with panels and door frames, floor) is the same for every
+    frame of a camera; ``seed`` drives the sensor noise.
+    """
     rng = np.random.default_rng(seed)
     effects = effects or Effects()
-    img = _background(camera, rng)
+    img = _cached_background(camera).copy()
     h, w = camera.height, camera.width
-    alphas: list[np.ndarray] = []
     ordered = sorted(bars, key=lambda b: -b.depth)
+    footprints: list[tuple[np.ndarray, np.ndarray]] = []  # (columns, alpha (h, n))
     for bar in ordered:
         cov_cols, shade = _bar_alpha(bar, camera)
-        cov_rows = _coverage(bar.top, bar.bottom, h)
-        alpha = cov_rows[:, None] * cov_cols[None, :]
-        colour = np.asarray(bar.bgr, dtype=float)[None, None, :] * shade[None, :, None]
-        img = img * (1 - alpha[..., None]) + colour * alpha[..., None]
-        alphas.append(alpha)
+        cols = np.flatnonzero(cov_cols > 0)
+        alpha = _coverage(bar.top, bar.bottom, h)[:, None] * cov_cols[None, cols]
+        colour = np.asarray(bar.bgr, dtype=float)[None, None, :] * shade[None, cols, None]
+        img[:, cols] = img[:, cols] * (1 - alpha[..., None]) + colour * alpha[..., None]
+        footprints.append((cols, alpha))
     truth: dict[str, Truth] = {}
     for k, bar in enumerate(ordered):
-        own = alphas[k]
+        cols, own = footprints[k]
         total = float(own.sum())
         visible = own.copy()
-        for nearer in alphas[k + 1:]:
-            visible *= 1.0 - nearer
+        for near_cols, near_alpha in footprints[k + 1:]:
+            common, mine, theirs = np.intersect1d(cols, near_cols, return_indices=True)
+            if common.size:
+                visible[:, mine] *= 1.0 - near_alpha[:, theirs]
         truth[bar.ident] = Truth(bar.bearing, float(visible.sum()) / total if total > 0 else 0.0)
     gains = effects.brightness * np.asarray(effects.white_balance, dtype=float)
     img = img * gains[None, None, :]
     if effects.motion_blur_px > 1:
+        # A box of length k centred on the pixel (odd taps; half-weight ends when k is
+        # even), so that the blur does not shift the image.
         k = int(effects.motion_blur_px)
+        kernel = np.ones(k + 1 - k % 2)
+        if k % 2 == 0:
+            kernel[[0, -1]] = 0.5
+        kernel = (kernel / kernel.sum()).reshape(1, -1)
         pad = np.concatenate([img[:, -k:], img, img[:, :k]], axis=1)
-        pad = cv2.blur(pad, (k, 1), borderType=cv2.BORDER_REPLICATE)
+        pad = cv2.filter2D(pad, -1, kernel, borderType=cv2.BORDER_REPLICATE)
         img = pad[:, k:k + w]
     if effects.noise_sigma > 0:
         img = img + rng.normal(0.0, effects.noise_sigma, img.shape)

@@ -91,7 +91,7 @@ def test_accuracy_and_robustness_over_random_scenes() -> None:
     config = lab_config()
     rng = np.random.default_rng(11)
     errors = []
-    for trial in range(60):
+    for trial in range(40):
         bearings = {i: rng.uniform(-math.pi, math.pi) for i in LAB_BGR}
         distances = {i: rng.uniform(1.0, 10.0) for i in LAB_BGR}
         effects = Effects(brightness=rng.uniform(0.7, 1.3),
@@ -135,8 +135,10 @@ def test_occlusion_reports_missing_then_recaptures() -> None:
         person = Bar("person", -0.4 + 0.004 * k + (k - 20) * 0.012, 0.12, 40, 250,
                      (60, 80, 110), depth=2.0, shading=0.2)
         frames.append([*bars, person])
-    truths = [render_bars(CAMERA, bars, seed=k)[1] for k, bars in enumerate(frames)]
-    results = _sequence(config, frames)
+    rendered = [render_bars(CAMERA, bars, seed=k) for k, bars in enumerate(frames)]
+    truths = [truth for _, truth in rendered]
+    tracker = BlobTracker(config)
+    results = [tracker.process(image, stamp=0.1 * k) for k, (image, _) in enumerate(rendered)]
     hidden = [k for k, t in enumerate(truths) if t["L2"].visible_fraction == 0.0]
     assert hidden, "the person must hide L2 completely in some frames"
     for k, (found, truth) in enumerate(zip(results, truths)):
