@@ -102,8 +102,12 @@ def _error_stats(errors: list[float]) -> dict[str, float]:
 
 
 def run_resolution(width: int, height: int, frames: int, config: TrackerConfig,
-                   scene: str, show_progress: bool = True) -> dict[str, Any]:
-    """Render the frames, then time and score tracker and baseline on them."""
+                   scene: str, show_progress: bool = True,
+                   raw: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Render the frames, then time and score tracker and baseline on them.
+
+    ``raw``, when given, receives the per-frame times and per-detection errors (rad).
+    """
     from anglenav_ros.render import Renderer
     from anglenav_ros.world import load_lab_world
 
@@ -152,6 +156,8 @@ def run_resolution(width: int, height: int, frames: int, config: TrackerConfig,
                             errors["tracker_unoccluded" if truth.visible_fraction >= 0.99
                                    else "tracker_partly_hidden"].append(error)
             bar.advance()
+    if raw is not None:
+        raw.update(ms=ours_ms, baseline_ms=base_ms, errors=errors)
     ms_median = float(np.median(ours_ms))
     baseline_median = float(np.median(base_ms))
     return {
@@ -171,6 +177,44 @@ def run_resolution(width: int, height: int, frames: int, config: TrackerConfig,
     }
 
 
+def plot(results: list[dict[str, Any]], raws: list[dict[str, Any]], path: str) -> None:
+    """Error CDFs (tracker, baseline) and frame-time histograms per resolution (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(results), figsize=(6 * len(results), 7), squeeze=False)
+    for col, (result, raw) in enumerate(zip(results, raws)):
+        ax = axes[0][col]
+        for name, style in (("tracker_unoccluded", "-"), ("tracker", "--"),
+                            ("baseline", ":")):
+            e = np.sort(np.degrees(np.asarray(raw["errors"][name])))
+            if e.size:
+                ax.plot(np.maximum(e, 1e-4), np.arange(1, e.size + 1) / e.size, style,
+                        label=name.replace("_", " "))
+        ax.set_xscale("log")
+        ax.axvline(0.05, color="grey", lw=0.8)
+        ax.axvline(0.3, color="grey", lw=0.8)
+        ax.set_xlabel("bearing error (deg)")
+        ax.set_ylabel("fraction of detections")
+        ax.set_title(f"{result['resolution']}: error CDF (targets 0.05 / 0.3 deg)")
+        ax.legend(loc="lower right")
+        ax = axes[1][col]
+        top = float(np.percentile(raw["baseline_ms"], 99))
+        bins = np.linspace(0, max(top, 1e-3), 60)
+        ax.hist(np.clip(raw["ms"], 0, top), bins=bins, alpha=0.7, label="tracker")
+        ax.hist(np.clip(raw["baseline_ms"], 0, top), bins=bins, alpha=0.7,
+                label="cvtColor+inRange+findContours")
+        ax.set_xlabel("ms per frame (one core)")
+        ax.set_ylabel("frames")
+        ax.set_title(f"{result['resolution']}: speed-up {result['speedup']:.2f}x (medians)")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="anglenav_ros bench tracker",
@@ -182,6 +226,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--scene", default="lab_busy",
                         help="scene config/<scene>.yaml (default lab_busy)")
     parser.add_argument("--config", default=None, help="tracker YAML (default: packaged)")
+    parser.add_argument("--plot", metavar="PNG", default=None,
+                        help="plot error distributions and frame times here")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     return parser
 
@@ -194,8 +240,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     cv2.setNumThreads(1)
     config = TrackerConfig.from_yaml(args.config or default_config_path())
-    results = [run_resolution(w, h, args.frames, config, args.scene, not args.quiet)
-               for w, h in RESOLUTIONS]
+    raws: list[dict[str, Any]] = [{} for _ in RESOLUTIONS]
+    results = [run_resolution(w, h, args.frames, config, args.scene, not args.quiet, raw)
+               for (w, h), raw in zip(RESOLUTIONS, raws)]
+    if args.plot:
+        plot(results, raws, args.plot)
     print(f"{'resolution':>10} {'ms_median':>9} {'ms_p99':>7} {'base_ms':>8} {'speedup':>7} "
           f"{'cold_ms':>7} {'err_med':>8} {'err_p99':>8} {'base_err':>8} {'detect':>7}")
     for r in results:
