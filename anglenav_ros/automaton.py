@@ -61,6 +61,7 @@ from anglenav_ros.snapshot import Snapshot, check_compatible, retinotopic_key
 __all__ = [
     "AutomatonConfig",
     "BatchAutomaton",
+    "BatchTripleAutomaton",
     "Decision",
     "HybridAutomaton",
     "State",
@@ -321,6 +322,15 @@ class BatchAutomaton:
         for name in self._ROWS:
             setattr(self, name, getattr(self, name)[keep])
 
+    def reset_rows(self, rows: NDArray[np.intp]) -> None:
+        """Put ``rows`` back to IDLE (same goals), forgetting their rule bookkeeping."""
+        rows = np.asarray(rows, dtype=np.intp)
+        if rows.size == 0:
+            return
+        fresh = BatchAutomaton(self.goal[rows], self.config, self.law)
+        for name in self._ROWS:
+            getattr(self, name)[rows] = getattr(fresh, name)
+
     def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:
         """Re-seed the filters at the next observation (after a gap in the data)."""
         if rows is None:
@@ -484,6 +494,86 @@ class BatchAutomaton:
             decide(rule4_landmark_loop(passes, cfg.loop_count), COMPLEMENTARY, 6)
 
 
+class BatchTripleAutomaton:
+    """n >= 4 landmarks (paper, Sec. VI): the Fig. 6 automaton on one triple at a time.
+
+    Three landmarks leave one ambiguity, their circle, where every point has the
+    goal's separations.  With more landmarks every triple has its own circle, and
+    two such circles meet only at landmarks, so a goal is near at most one of
+    them.  The automaton runs on the first triple (the first three configured
+    landmarks); when that triple's goal test holds but the separations of all n
+    cyclic pairs do not (the robot stopped at the wrong point of the triple's
+    circle), it switches to the next triple and starts again from IDLE there.
+    REACHED needs every |Delta theta| of the n cyclic pairs under the tolerance.
+    Same interface as :class:`BatchAutomaton`, but built from goal *bearings*.
+    """
+
+    def __init__(self, goal_bearings: ArrayLike, config: AutomatonConfig | None = None,
+                 law: str = "hybrid", max_triples: int = 4) -> None:
+        from itertools import combinations
+
+        b = np.array(goal_bearings, dtype=float, ndmin=2)
+        g, n = b.shape
+        if n < 4:
+            raise ConfigError(f"BatchTripleAutomaton needs >= 4 landmarks, got {n}")
+        self.config = config or AutomatonConfig()
+        self.triples = [np.array(t) for t in combinations(range(n), 3)][:max_triples]
+        self.autos = [BatchAutomaton(cyclic_separations(b[:, t]), self.config, law)
+                      for t in self.triples]
+        self.goal = cyclic_separations(b)
+        self.stage = np.zeros(g, dtype=np.int32)
+        self.state = np.full(g, IDLE, dtype=np.int8)
+        self.decided_by = np.zeros(g, dtype=np.int8)
+        self.error = np.full(g, np.inf)
+        self.full_streak = np.zeros(g, dtype=np.int32)
+
+    def __len__(self) -> int:
+        return int(self.state.shape[0])
+
+    def select(self, keep: ArrayLike) -> None:
+        """Keep only the rows ``keep``, in place."""
+        for auto in self.autos:
+            auto.select(keep)
+        for name in ("goal", "stage", "state", "decided_by", "error", "full_streak"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:
+        """Re-seed the filters of every triple at the next observation."""
+        for auto in self.autos:
+            auto.mark_stale(rows)
+
+    def step(self, bearings: ArrayLike) -> FloatArray:
+        """Advance every row by one observation; return motion vectors (G, 2)."""
+        cfg = self.config
+        b = np.asarray(bearings, dtype=float)
+        motion = np.zeros((b.shape[0], 2))
+        was_reached = self.state == REACHED
+        for s, (t, auto) in enumerate(zip(self.triples, self.autos)):
+            rows = self.stage == s
+            if not rows.any():
+                continue
+            m = auto.step(b[:, t])
+            motion[rows] = m[rows]
+            self.state[rows] = auto.state[rows]
+            self.decided_by[rows] = auto.decided_by[rows]
+        raw = self.goal - cyclic_separations(b)
+        self.error = np.abs(np.pi - np.mod(np.pi - raw, TWO_PI)).max(axis=-1)
+        under = self.error < cfg.goal_tolerance
+        self.full_streak = np.where(under, self.full_streak + 1, 0)
+        sub_done = self.state == REACHED
+        full_ok = self.full_streak >= cfg.reached_count
+        switch = sub_done & ~full_ok & (self.stage < len(self.autos) - 1)
+        if switch.any():
+            rows = np.flatnonzero(switch)
+            self.stage[rows] += 1
+            for s, auto in enumerate(self.autos):
+                auto.reset_rows(rows[self.stage[rows] == s])
+            self.state[rows] = IDLE
+        self.state[(~sub_done & full_ok) | was_reached] = REACHED
+        motion[self.state == REACHED] = 0.0
+        return motion
+
+
 # --------------------------------------------------------------------------- scalar
 
 
@@ -509,12 +599,20 @@ class HybridAutomaton:
 
     @property
     def nlp(self) -> int:
-        """Index k of the goal's nearest landmark pair (k, k+1 mod n)."""
-        return int(self._batch.nlp[0])
+        """Index k of the goal's nearest landmark pair (k, k+1 mod n) of the active triple."""
+        batch = self._batch
+        if isinstance(batch, BatchTripleAutomaton):
+            return int(batch.autos[int(batch.stage[0])].nlp[0])
+        return int(batch.nlp[0])
 
     def reset(self) -> None:
         """Forget everything but the goal: back to IDLE."""
-        self._batch = BatchAutomaton(self._goal_separations[None, :], self.config, self.law)
+        self._batch: BatchAutomaton | BatchTripleAutomaton
+        if self.goal.n == 3:
+            self._batch = BatchAutomaton(self._goal_separations[None, :], self.config, self.law)
+        else:
+            self._batch = BatchTripleAutomaton(self.goal.bearings[None, :], self.config,
+                                               self.law)
         self._resume = State.IDLE
         self.state = State.IDLE
         self.history: list[State] = [State.IDLE]

@@ -29,7 +29,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from anglenav_ros.angles import cyclic_separations
-from anglenav_ros.automaton import REACHED, RULE_NAMES, AutomatonConfig, BatchAutomaton
+from anglenav_ros.automaton import (
+    REACHED,
+    RULE_NAMES,
+    AutomatonConfig,
+    BatchAutomaton,
+    BatchTripleAutomaton,
+)
 from anglenav_ros.errors import ConfigError
 from anglenav_ros.snapshot import bearings_at
 
@@ -265,6 +271,15 @@ class _Stepper:
         return new, close & (self.transits > self.cfg.max_transits)
 
 
+def make_automaton(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig, law: str
+                   ) -> BatchAutomaton | BatchTripleAutomaton:
+    """The robot's automaton for these goals: Fig. 6 for 3 landmarks, per triple for more."""
+    goal_bearings = bearings_at(landmarks, goals)
+    if landmarks.shape[0] == 3:
+        return BatchAutomaton(cyclic_separations(goal_bearings), cfg.automaton_config(), law)
+    return BatchTripleAutomaton(goal_bearings, cfg.automaton_config(), law)
+
+
 def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str = "hybrid",
              config: SimConfig | None = None,
              progress: Callable[[int], None] | None = None) -> ReachabilityResult:
@@ -291,8 +306,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     exit_code[excluded] = 2
 
     idx = np.flatnonzero(~excluded)
-    goal_sep = cyclic_separations(bearings_at(lm, all_goals[idx]))
-    auto = BatchAutomaton(goal_sep, cfg.automaton_config(), law)
+    auto = make_automaton(lm, all_goals[idx], cfg, law)
     pos = np.repeat(p0[None], idx.size, axis=0)
     hit = cfg.hit_radius * radius
     stepper = _Stepper(idx.size, cfg, hit)
@@ -354,8 +368,7 @@ def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike
     gd = np.sqrt(((lm[None] - all_goals[:, None]) ** 2).sum(-1)).min(-1)
     excluded = gd < cfg.hit_radius * radius
     t0 = time.perf_counter()
-    goal_sep = cyclic_separations(bearings_at(lm, all_goals))
-    auto = BatchAutomaton(goal_sep, cfg.automaton_config(), law)
+    auto = make_automaton(lm, all_goals, cfg, law)
     pos = np.repeat(p0[None], g, axis=0)
     for _ in range(iterations):
         pos = pos + dt * auto.step(bearings_at(lm, pos))
@@ -390,7 +403,7 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
     radius = _validate(lm, p0, law)
     centre, _ = circumcircle(lm)
     gs = np.asarray(goals, dtype=float).reshape(-1, 2)
-    auto = BatchAutomaton(cyclic_separations(bearings_at(lm, gs)), cfg.automaton_config(), law)
+    auto = make_automaton(lm, gs, cfg, law)
     pos = np.repeat(p0[None], gs.shape[0], axis=0)
     active = np.ones(gs.shape[0], dtype=bool)
     stepper = _Stepper(gs.shape[0], cfg, cfg.hit_radius * radius)

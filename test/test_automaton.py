@@ -193,3 +193,23 @@ def test_batch_agrees_with_scalar_automata() -> None:
             assert d.state.value == ["idle", "basic_uncertain", "basic_certain",
                                      "complementary", "reached", "lost"][batch.state[k]]
             assert_allclose(d.motion, motion[k], atol=1e-12)
+
+
+def test_four_landmarks_reach_a_goal_on_the_triangle_circle() -> None:
+    """Sec. VI: a 4th landmark resolves the circle; the triple automaton switches triples."""
+    four = np.vstack((LAB, [[9.0, 6.5]]))
+    ids = ("L1", "L2", "L3", "L4")
+    centre, radius = np.array([6.0, 4.5625]), 1.5625
+    goal_xy = centre + radius * np.array([np.cos(2.4), np.sin(2.4)])  # on the L1L2L3 circle
+    aut = HybridAutomaton(snapshot_at(four, goal_xy, ids=ids))
+    p = np.array([10.0, 1.0])
+    for _ in range(6000):
+        d = aut.step(snapshot_at(four, p, heading=0.3, ids=ids))
+        if d.state == State.REACHED:
+            break
+        m = np.array([[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]]) @ d.motion
+        r = np.linalg.norm(four - p, axis=1).min()
+        p = p + min(0.03, 0.2 * r, 0.3 * np.linalg.norm(m) * r) * m / max(np.linalg.norm(m), 1e-12)
+    assert d.state == State.REACHED
+    assert np.linalg.norm(p - goal_xy) < 0.05
+    assert aut._batch.stage[0] >= 1  # the first triple stopped on the wrong circle point

@@ -147,3 +147,16 @@ def test_cli_writes_map_summary_png(tmp_path: Path) -> None:
                  "--quiet"]) == 2
     with pytest.raises(SystemExit):
         main(["--grid", "5", "--out", str(out), "--start", "1,x"])
+
+
+def test_fourth_landmark_reaches_the_circle() -> None:
+    """Sec. VI: with a 4th landmark the hybrid reaches goals on the L1L2L3 circle too."""
+    centre, radius = circumcircle(LAB_LANDMARKS)
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    on_circle = centre + radius * np.stack((np.cos(angles), np.sin(angles)), 1)
+    on_circle = on_circle[np.linalg.norm(on_circle[:, None] - LAB_LANDMARKS[None], axis=2)
+                          .min(1) > 0.2]
+    three = simulate(LAB_LANDMARKS, LAB_START, on_circle, "hybrid")
+    four = simulate(np.vstack((LAB_LANDMARKS, [[9.0, 6.5]])), LAB_START, on_circle, "hybrid")
+    assert three.reached.mean() < 0.5  # the ambiguity: the robot stops elsewhere on it
+    assert four.reached.mean() == 1.0
