@@ -162,7 +162,8 @@ class CatadioptricCamera:
 
     ``image_width``/``image_height`` (optional) pin the expected image size.
     ``unwrap_width`` columns and ``unwrap_height`` rows (outer radius at the top row)
-    make the panorama the tracker searches.
+    make the panorama the tracker searches; ``horizon_radius`` (px, default midway
+    between the radii) is where the mirror images the camera's height.
     """
 
     cx: float
@@ -175,6 +176,7 @@ class CatadioptricCamera:
     image_height: int | None = None
     unwrap_width: int = 1024
     unwrap_height: int = 128
+    horizon_radius: float | None = None
     _maps: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -185,6 +187,12 @@ class CatadioptricCamera:
                               f"{self.r_inner} r_outer={self.r_outer}")
         object.__setattr__(self, "direction",
                            _check_direction(self.direction, "camera.direction"))
+        if self.horizon_radius is not None:
+            radius = _finite(self.horizon_radius, "camera.horizon_radius")
+            if not self.r_inner <= radius <= self.r_outer:
+                raise ConfigError(f"camera.horizon_radius: must lie in [r_inner, r_outer] = "
+                                  f"[{self.r_inner}, {self.r_outer}], got {radius}")
+            object.__setattr__(self, "horizon_radius", radius)
         for name in ("unwrap_width", "unwrap_height"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
@@ -207,7 +215,12 @@ class CatadioptricCamera:
     @property
     def panorama_camera(self) -> CylindricalCamera:
         """The standard forward panorama (offset 0, direction +1) :meth:`unwrap` produces."""
-        return CylindricalCamera(self.unwrap_width, self.unwrap_height)
+        horizon = None
+        if self.horizon_radius is not None:
+            span = (self.r_outer - self.r_inner) / self.unwrap_height
+            horizon = min(max((self.r_outer - self.horizon_radius) / span - 0.5, 0.0),
+                          self.unwrap_height - 1.0)
+        return CylindricalCamera(self.unwrap_width, self.unwrap_height, horizon_row=horizon)
 
     def check_image(self, image: np.ndarray) -> None:
         """Raise ImageError if ``image`` is not BGR uint8, too small or not the pinned size."""
@@ -273,14 +286,14 @@ def camera_from_config(config: Mapping[str, Any]) -> PanoramicCamera:
         required: tuple[str, ...] = ("width", "height")
     elif model == "catadioptric":
         allowed = {"cx", "cy", "r_inner", "r_outer", "offset", "direction", "image_width",
-                   "image_height", "unwrap_width", "unwrap_height"}
+                   "image_height", "unwrap_width", "unwrap_height", "horizon_radius"}
         cls = CatadioptricCamera
         required = ("cx", "cy", "r_inner", "r_outer")
     else:
         raise ConfigError(f"camera.model: expected 'cylindrical' or 'catadioptric', "
                           f"got {model!r}")
     # ROS parameters cannot be null: a negative horizon row / zero image size means "unset".
-    for key in ("horizon_row", "image_width", "image_height"):
+    for key in ("horizon_row", "image_width", "image_height", "horizon_radius"):
         if key in data and isinstance(data[key], (int, float)) and data[key] <= 0 \
                 and not (key == "horizon_row" and data[key] == 0):
             data.pop(key)

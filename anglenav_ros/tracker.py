@@ -263,6 +263,8 @@ def camera_to_dict(camera: PanoramicCamera) -> dict[str, Any]:
                            "offset": camera.offset, "direction": camera.direction,
                            "unwrap_width": camera.unwrap_width,
                            "unwrap_height": camera.unwrap_height}
+    if camera.horizon_radius is not None:
+        out["horizon_radius"] = camera.horizon_radius
     if camera.image_width is not None:
         out["image_width"] = camera.image_width
     if camera.image_height is not None:

@@ -112,3 +112,13 @@ def test_camera_from_config() -> None:
         camera_from_config({"model": "catadioptric", "cx": 1.0})
     with pytest.raises(ConfigError, match="model"):
         camera_from_config({"model": "fisheye"})
+
+
+def test_catadioptric_horizon_radius() -> None:
+    ring = CatadioptricCamera(cx=100, cy=100, r_inner=20, r_outer=90, unwrap_height=70)
+    assert ring.panorama_camera.horizon == pytest.approx(34.5)  # midway by default
+    ring = CatadioptricCamera(cx=100, cy=100, r_inner=20, r_outer=90, unwrap_height=70,
+                              horizon_radius=80.0)
+    assert ring.panorama_camera.horizon == pytest.approx(9.5)  # 10 px inside the outer rim
+    with pytest.raises(ConfigError, match="horizon_radius"):
+        CatadioptricCamera(cx=100, cy=100, r_inner=20, r_outer=90, horizon_radius=95.0)

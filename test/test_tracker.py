@@ -242,3 +242,47 @@ def test_lab_render_accuracy() -> None:
                     errors.append(angle_error(found[ident].bearing, t.bearing) / DEG)
     assert found_count == visible
     assert np.median(errors) <= 0.05 and np.percentile(errors, 99) <= 0.3
+
+
+@pytest.mark.parametrize("direction,offset", [(1, 0.0), (-1, 0.0), (1, 2.0), (-1, -1.0)])
+def test_catadioptric_ring_both_seam_sides(direction: int, offset: float) -> None:
+    """Ring images from the simulator: a landmark straddling bearing +-pi is right too."""
+    from dataclasses import replace
+
+    from anglenav_ros.camera import CatadioptricCamera
+    from anglenav_ros.render import Effects as RenderEffects
+    from anglenav_ros.render import Renderer
+    from anglenav_ros.world import load_lab_world
+
+    ring = CatadioptricCamera(cx=240, cy=240, r_inner=60, r_outer=230, direction=direction,
+                              offset=offset, image_width=480, image_height=480)
+    renderer = Renderer(load_lab_world(), ring, effects=RenderEffects(noise_sigma=2.0), seed=1)
+    tracker = BlobTracker(replace(TrackerConfig.from_yaml(default_config_path()), camera=ring))
+    x, y = 6.0, 1.2
+    for target in (math.pi - 0.001, -math.pi + 0.004, 0.6):
+        # Turn so that L3 (straight ahead of C at yaw pi/2) appears at bearing `target`.
+        frame = renderer.render(x, y, math.pi / 2 - target)
+        assert angle_error(frame.truth["L3"].bearing, target) < 1e-6
+        tracker.reset()
+        found = tracker.process(frame.image)
+        assert set(found) == {"L1", "L2", "L3"}
+        for ident, t in frame.truth.items():
+            assert angle_error(found[ident].bearing, t.bearing) < 0.1 * DEG, (target, ident)
+
+
+def test_lab_render_brightness_and_white_balance() -> None:
+    """+-30 % brightness and per-channel white-balance gains on the simulator's frames."""
+    from anglenav_ros.render import Renderer
+    from anglenav_ros.world import load_lab_world
+
+    renderer = Renderer(load_lab_world(), CAMERA, seed=6)
+    tracker = BlobTracker(TrackerConfig.from_yaml(default_config_path()))
+    frame = renderer.render(2.5, 6.5, -0.8)
+    for gains in ((0.7, 0.7, 0.7), (1.3, 1.3, 1.3), (1.15, 1.0, 0.85), (0.85, 1.0, 1.15),
+                  (1.0, 1.12, 0.9)):
+        image = np.clip(frame.image * np.asarray(gains), 0, 255).astype(np.uint8)
+        tracker.reset()
+        found = tracker.process(image)
+        for ident, t in frame.truth.items():
+            assert ident in found, (gains, ident)
+            assert angle_error(found[ident].bearing, t.bearing) < 0.1 * DEG, (gains, ident)

@@ -57,12 +57,12 @@ _CAMERA_DEFAULTS: dict[str, Any] = {
     "camera.offset": 0.0, "camera.direction": 1, "camera.horizon_row": -1.0,
     "camera.cx": 0.0, "camera.cy": 0.0, "camera.r_inner": 0.0, "camera.r_outer": 0.0,
     "camera.image_width": 0, "camera.image_height": 0, "camera.unwrap_width": 1024,
-    "camera.unwrap_height": 128,
+    "camera.unwrap_height": 128, "camera.horizon_radius": -1.0,
 }
 _CAMERA_KEYS = {
     "cylindrical": ("width", "height", "offset", "direction", "horizon_row"),
     "catadioptric": ("cx", "cy", "r_inner", "r_outer", "offset", "direction", "image_width",
-                     "image_height", "unwrap_width", "unwrap_height"),
+                     "image_height", "unwrap_width", "unwrap_height", "horizon_radius"),
 }
 _NODE_DEFAULTS: dict[str, Any] = {"marker_frame": "base_link", "marker_length": 3.0,
                                   "diagnostic_period": 1.0}
@@ -82,6 +82,7 @@ _DESCRIPTIONS = {
     "camera.image_height": "catadioptric: expected image height (0 = any)",
     "camera.unwrap_width": "catadioptric: columns of the unwrapped panorama",
     "camera.unwrap_height": "catadioptric: rows of the unwrapped panorama",
+    "camera.horizon_radius": "catadioptric: ring radius (px) of the horizon (-1 = midway)",
     "chromaticity": "colour model mean (r, g) = (R, G) / (R + G + B)",
     "covariance": "colour model covariance [s_rr, s_rg, s_gg] in chromaticity",
     "max_distance": "Mahalanobis gate of the colour model",
