@@ -75,6 +75,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--k-angular", type=float, default=None, help="override shaper k_angular")
     p.add_argument("--goal-tolerance", type=float, default=None, metavar="DEG",
                    help="override the goal test tolerance, degrees")
+    p.add_argument("--point-robot", action="store_true",
+                   help="no collision checks (the paper's point robot); default: a B21R "
+                        "footprint that touches a wall or landmark ends the run")
     p.add_argument("--ideal-camera", action="store_true",
                    help="no exposure drift, noise or blur in the rendered images")
     p.add_argument("--success-radius", type=float, default=0.10,
@@ -111,7 +114,8 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
         runs=args.runs, seed=args.seed, sensing=args.sensing,
         bearing_noise_deg=args.bearing_noise, success_radius=args.success_radius,
         effects=Effects.none() if args.ideal_camera else Effects(),
-        episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time),
+        episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time,
+                              check_collisions=not args.point_robot),
         automaton=automaton, gains=gains, limits=limits, tracker_config=args.tracker_config)
 
 
@@ -239,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
                        "bearing_noise_deg": settings.bearing_noise_deg,
                        "camera_rate_hz": settings.episode.camera_rate,
                        "k_linear": settings.gains.k_linear,
+                       "point_robot": not settings.episode.check_collisions,
                        "goal_tolerance_deg": math.degrees(settings.automaton.goal_tolerance),
                        "wall_time_s": time.perf_counter() - started}
     if sweep:

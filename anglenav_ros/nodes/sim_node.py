@@ -18,6 +18,7 @@ kinematics) is in the ROS-free core.
 
 from __future__ import annotations
 
+import array
 import math
 import time
 from typing import Any
@@ -250,7 +251,9 @@ class SimNode(Node):
             msg = Image(height=h, width=w, encoding="bgr8", is_bigendian=0, step=3 * w)
             msg.header.stamp = stamp
             msg.header.frame_id = "camera"
-            msg.data = frame.image.tobytes()
+            data = array.array("B")
+            data.frombytes(frame.image.tobytes())
+            msg.data = data  # an array.array is taken as is: half the cost of bytes
             self._image_pub.publish(msg)
         if fmt in ("compressed", "both"):
             ok, buffer = cv2.imencode(".jpg", frame.image,
