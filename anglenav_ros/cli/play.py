@@ -5,9 +5,10 @@ exist there: ``-r/--rate``, ``--topics``, ``--exclude-topics``, ``-e/--regex``,
 ``-x/--exclude-regex``, ``-m/--remap old:=new``, ``--clock [HZ]``, ``-l/--loop``,
 ``-d/--delay``, ``--start-offset``, ``--playback-duration``,
 ``--qos-profile-overrides-path``.  Two differences: /clock is published by default
-(40 Hz; ``--clock 0`` turns it off) and ``--wait-for-subscribers`` holds the start until
-each played topic has a subscriber.  The whole bag is checked before the first message
-goes out, so a corrupt or truncated bag is refused with the file and the fault named.
+(40 Hz; ``--clock 0`` turns it off) and ``--wait-for-subscribers SEC`` holds the start
+until each played topic has a subscriber (``--min-subscribers N``: N of them).  The
+whole bag is checked before the first message goes out, so a corrupt or truncated bag
+is refused with the file and the fault named.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ class PlayOptions:
     start_offset: float = 0.0
     playback_duration: float = -1.0
     wait_for_subscribers: float = 0.0
+    min_subscribers: int = 1
     qos_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     depth: int = 10
 
@@ -102,6 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--wait-for-subscribers", type=_non_negative, default=0.0,
                         metavar="SEC", help="wait up to SEC seconds until every played "
                                             "topic has a subscriber before starting")
+    parser.add_argument("--min-subscribers", type=int, default=1, metavar="N",
+                        help="with --wait-for-subscribers: wait for N subscribers per topic")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
@@ -243,10 +247,13 @@ class Player:
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.options.wait_for_subscribers
         while time.monotonic() < deadline:
-            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+            if all(p.get_subscription_count() >= self.options.min_subscribers
+                   for p in self._publishers.values()):
+                time.sleep(0.1)  # matched: give the readers' side a moment to settle
                 return
             time.sleep(0.02)
-        lonely = [t for t, p in self._publishers.items() if p.get_subscription_count() == 0]
+        lonely = [t for t, p in self._publishers.items()
+                  if p.get_subscription_count() < self.options.min_subscribers]
         if lonely and self.node is not None:
             self.node.get_logger().warning(f"no subscriber on {', '.join(lonely)} after "
                                            f"{self.options.wait_for_subscribers:.1f} s")
@@ -325,7 +332,7 @@ def options_from_args(args: argparse.Namespace) -> PlayOptions:
         clock_hz=args.clock, clock_each_message=args.clock_topics_all, loop=args.loop,
         delay=args.delay, start_offset=args.start_offset,
         playback_duration=args.playback_duration,
-        wait_for_subscribers=args.wait_for_subscribers,
+        wait_for_subscribers=args.wait_for_subscribers, min_subscribers=args.min_subscribers,
         qos_overrides=_load_overrides(args.qos_profile_overrides_path))
 
 
