@@ -42,7 +42,7 @@ class Received:
     cmd: list[tuple[float, Any]] = field(default_factory=list)
     state: list[tuple[float, str]] = field(default_factory=list)
     error: list[tuple[float, float]] = field(default_factory=list)
-    lock: threading.Lock = field(default_factory=threading.Lock)
+    lock: threading.RLock = field(default_factory=threading.RLock)
     changed: threading.Condition = field(init=False)
 
     def __post_init__(self) -> None:
@@ -64,7 +64,7 @@ class Harness:
     """A HomingNode and a probe node in one executor thread, talking over DDS."""
 
     def __init__(self, context: Any, parameters: dict[str, Any], stamped: bool = False,
-                 clock: bool = False) -> None:
+                 clock: bool = False, external: bool = False) -> None:
         from geometry_msgs.msg import Twist, TwistStamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
@@ -81,7 +81,9 @@ class Harness:
         params = dict(parameters)
         params.setdefault("stamped", stamped)
         overrides = [Parameter(k, value=v) for k, v in params.items()]
-        self.node = HomingNode(context=context, parameter_overrides=overrides)
+        # external: the node under test runs in another process (started by the test).
+        self.node = None if external else HomingNode(context=context,
+                                                     parameter_overrides=overrides)
         self.probe = Node("homing_probe", context=context)
         self.rx = Received()
         self.JointState = JointState
@@ -97,13 +99,14 @@ class Harness:
                         for name in ("capture_snapshot", "start_homing", "cancel_homing")}
         self.Trigger = Trigger
         self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
+        if self.node is not None:
+            self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._running = True
         self._thread.start()
         for client in self.clients.values():
-            assert client.wait_for_service(timeout_sec=10.0), "homing services not found"
+            assert client.wait_for_service(timeout_sec=20.0), "homing services not found"
         self.wait_for(lambda: self.bearings_pub.get_subscription_count() > 0, 10.0,
                       "homing node never subscribed to bearings")
 
@@ -115,7 +118,8 @@ class Harness:
         self._running = False
         self._thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
+        if self.node is not None:
+            self.node.destroy_node()
         self.probe.destroy_node()
 
     # -------------------------------------------------------------- recording

@@ -202,7 +202,7 @@ class HomingNode(Node):
         self._p = {name: self.get_parameter(name).value for name in PARAMETERS}
         problem = self._check(self._p)
         if problem:
-            raise ConfigError(f"homing: {problem}")
+            raise ConfigError(f"invalid parameters: {problem}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.shaper = CommandShaper(self._limits(self._p), self._gains(self._p),

@@ -1,0 +1,86 @@
+"""The ``homing`` executable as a user runs it: its own process, the packaged YAML config.
+
+Checks what an in-process test cannot: ``python -m anglenav_ros homing --ros-args
+--params-file config/homing.yaml`` starts, keeps snapshots under ROS home by default, and
+on Ctrl-C (SIGINT) or SIGTERM leaves the base with a zero command and exits cleanly.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from test_homing_node_harness import GOALS, Harness, bearings_from, is_zero
+
+from anglenav_ros.nodes.homing_node import PARAMETERS
+
+pytestmark = pytest.mark.ros
+
+CONFIG = Path(__file__).resolve().parent.parent / "config" / "homing.yaml"
+
+
+def test_packaged_config_holds_every_parameter_at_its_b21r_default() -> None:
+    doc = yaml.safe_load(CONFIG.read_text())
+    params = doc["/homing"]["ros__parameters"]
+    assert set(params) == set(PARAMETERS)
+    for name, value in params.items():
+        default = PARAMETERS[name][0]
+        if isinstance(default, float):
+            assert math.isclose(value, default), name
+        else:
+            assert value == default, name
+    assert params["max_linear"] == 0.30 and params["max_angular"] == 0.1
+
+
+def _start(ros_env: dict[str, str], tmp_path: Path, *extra: str) -> subprocess.Popen:
+    env = dict(ros_env)
+    env["ROS_HOME"] = str(tmp_path / "ros_home")
+    return subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "homing", "--ros-args",
+         "--params-file", str(CONFIG),
+         "-p", "stamped:=true", *extra],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_process_homes_and_stops_the_base_on_signal(ros_context, ros_env, tmp_path: Path,
+                                                    sig: int) -> None:
+    process = _start(ros_env, tmp_path)
+    h = None
+    try:
+        h = Harness(ros_context, {"stamped": True}, external=True)
+        h.stream(bearings_from(*GOALS["C"], 0.0), 0.4)
+        captured = h.call("capture_snapshot")
+        assert captured.success, captured.message
+        stored = tmp_path / "ros_home" / "anglenav_ros" / "snapshots" / "snapshot.yaml"
+        assert stored.is_file() and str(stored) in captured.message
+        assert h.call("start_homing").success
+        h.stream(bearings_from(9.0, 6.0, 0.0), 1.0)
+        assert not is_zero(h.rx.cmd[-1][1]), "the node should be driving"
+        t = time.monotonic()
+        process.send_signal(sig)
+        assert process.wait(timeout=10) == 0
+        h.wait_for(lambda: bool(h.cmds_since(t)), 2.0, "a command after the signal")
+        assert is_zero(h.rx.cmd[-1][1]), "the last command must be a zero Twist"
+    finally:
+        if h is not None:
+            h.close()
+        if process.poll() is None:
+            process.kill()
+        output = process.communicate(timeout=10)[0]
+    assert "homing ready" in output and "Traceback" not in output, output
+
+
+def test_bad_parameter_file_value_is_refused_at_start(ros_env, tmp_path: Path) -> None:
+    process = _start(ros_env, tmp_path, "-p", "snapshot_name:=../escape")
+    output = process.communicate(timeout=30)[0]
+    assert process.returncode == 2, output
+    assert "invalid parameters: snapshot name '../escape'" in output, output
+    assert not os.path.exists(tmp_path / "escape.yaml")
