@@ -57,6 +57,16 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.05)
         return done()
 
+    def publish_until(self, publisher, msgs, done, timeout: float = 8.0) -> bool:
+        """Publish ``msgs`` (again every 0.5 s: sensor-data QoS is best effort) until done."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for msg in msgs:
+                publisher.publish(msg)
+            if self.spin_until(done, timeout=0.5):
+                return True
+        return done()
+
     def image_msg(self, image: np.ndarray, sec: int, nanosec: int, encoding: str = "bgr8"):
         from sensor_msgs.msg import Image
 
@@ -90,23 +100,26 @@ def _check_bearings(msg, truth) -> None:
 def test_raw_and_compressed_images_give_stamped_bearings(harness, lab_frame) -> None:
     from sensor_msgs.msg import CompressedImage
 
-    harness.raw.publish(harness.image_msg(lab_frame.image, 1700000000, 123456789))
-    assert harness.spin_until(lambda: len(harness.received) == 1)
+    first = harness.image_msg(lab_frame.image, 1700000000, 123456789)
+    assert harness.publish_until(harness.raw, [first], lambda: len(harness.received) >= 1)
     msg = harness.received[0]
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1700000000, 123456789)
     assert msg.header.frame_id == "camera"
     _check_bearings(msg, lab_frame.truth)
     rgb = cv2.cvtColor(lab_frame.image, cv2.COLOR_BGR2RGB)
-    harness.raw.publish(harness.image_msg(rgb, 1700000000, 223456789, encoding="rgb8"))
-    assert harness.spin_until(lambda: len(harness.received) == 2)
-    _check_bearings(harness.received[1], lab_frame.truth)
+    harness.received.clear()
+    second = harness.image_msg(rgb, 1700000000, 223456789, encoding="rgb8")
+    assert harness.publish_until(harness.raw, [second], lambda: len(harness.received) >= 1)
+    assert harness.received[-1].header.stamp.nanosec == 223456789
+    _check_bearings(harness.received[-1], lab_frame.truth)
     ok, jpeg = cv2.imencode(".jpg", lab_frame.image, [cv2.IMWRITE_JPEG_QUALITY, 90])
     assert ok
     compressed = CompressedImage(format="jpeg", data=jpeg.tobytes())
     compressed.header.stamp.sec, compressed.header.stamp.nanosec = 1700000001, 5
-    harness.compressed.publish(compressed)
-    assert harness.spin_until(lambda: len(harness.received) == 3)
-    msg = harness.received[2]
+    harness.received.clear()
+    assert harness.publish_until(harness.compressed, [compressed],
+                                 lambda: len(harness.received) >= 1)
+    msg = harness.received[-1]
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1700000001, 5)
     _check_bearings(msg, lab_frame.truth)
 
@@ -125,18 +138,19 @@ def test_bad_frames_are_dropped_and_the_node_keeps_going(harness, lab_frame) -> 
     problems: list[str] = []
     drop = harness.node._drop
     harness.node._drop = lambda problem: (problems.append(problem), drop(problem))
-    for msg in (bad, short, small):
-        harness.raw.publish(msg)
-    for msg in (corrupt, garbage):
-        harness.compressed.publish(msg)
-    assert harness.spin_until(lambda: harness.node._dropped == 5)
+    reasons = ("unsupported image encoding 'yuv422'", "needs 786432", "expects 1024x256",
+               "('jpeg', ", "neither JPEG nor PNG")
+
+    def all_seen() -> bool:
+        text = "\n".join(problems)
+        return all(reason in text for reason in reasons)
+
+    harness.publish_until(harness.raw, [bad, short, small], lambda: False, timeout=1.0)
+    assert harness.publish_until(harness.compressed, [corrupt, garbage], all_seen), problems
     assert harness.received == []
-    text = "\n".join(problems)
-    for reason in ("unsupported image encoding 'yuv422'", "needs 786432",
-                   "expects 1024x256", "('jpeg', ", "neither JPEG nor PNG"):
-        assert reason in text, (reason, text)
-    harness.raw.publish(harness.image_msg(image, 4, 0))
-    assert harness.spin_until(lambda: len(harness.received) == 1)
+    assert harness.node._dropped == len(problems) >= 5
+    good = harness.image_msg(image, 4, 0)
+    assert harness.publish_until(harness.raw, [good], lambda: len(harness.received) >= 1)
     _check_bearings(harness.received[0], lab_frame.truth)
 
 
@@ -144,14 +158,15 @@ def test_debug_image_only_while_subscribed(harness, lab_frame) -> None:
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Image
 
-    harness.raw.publish(harness.image_msg(lab_frame.image, 5, 0))
-    assert harness.spin_until(lambda: len(harness.received) == 1)
+    first = harness.image_msg(lab_frame.image, 5, 0)
+    assert harness.publish_until(harness.raw, [first], lambda: len(harness.received) >= 1)
+    assert harness.node._debug.get_subscription_count() == 0  # nothing drawn so far
     debug: list[Image] = []
     harness.peer.create_subscription(Image, "debug_image", debug.append,
                                      qos_profile_sensor_data)
     assert harness.spin_until(lambda: harness.node._debug.get_subscription_count() > 0)
-    harness.raw.publish(harness.image_msg(lab_frame.image, 6, 0))
-    assert harness.spin_until(lambda: len(debug) >= 1)
+    second = harness.image_msg(lab_frame.image, 6, 0)
+    assert harness.publish_until(harness.raw, [second], lambda: len(debug) >= 1)
     assert (debug[0].width, debug[0].height, debug[0].encoding) == (1024, 256, "bgr8")
     assert debug[0].header.stamp.sec == 6
 

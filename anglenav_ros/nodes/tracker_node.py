@@ -363,8 +363,13 @@ def main(args: list[str] | None = None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
-        print(f"tracker: {exc}")
+        print(f"tracker: {exc}", flush=True)
         raise SystemExit(1) from None
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM arrived while the node was being built or a callback ran:
+        # rcl calls fail on the shut-down context; that is a normal exit.
     finally:
         if node is not None:
             node.destroy_node()
