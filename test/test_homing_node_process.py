@@ -84,3 +84,38 @@ def test_bad_parameter_file_value_is_refused_at_start(ros_env, tmp_path: Path) -
     assert process.returncode == 2, output
     assert "invalid parameters: snapshot name '../escape'" in output, output
     assert not os.path.exists(tmp_path / "escape.yaml")
+
+
+LAUNCH_FILES = ("homing.launch.py", "tracker_homing.launch.py", "sim_homing.launch.py")
+
+
+@pytest.mark.parametrize("name", LAUNCH_FILES)
+def test_launch_files_name_real_executables_and_configs(name: str) -> None:
+    """Without a ROS install to run them: every executable and config they name exists."""
+    import ast
+
+    from anglenav_ros.tools import TOOLS
+
+    root = CONFIG.parent.parent
+    tree = ast.parse((root / "launch" / name).read_text())
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    executables = [k.value.value for c in calls for k in c.keywords
+                   if k.arg == "executable" and isinstance(k.value, ast.Constant)]
+    assert executables and set(executables) <= set(TOOLS)
+    assert "homing" in executables
+    configs = [c.args[0].elts[-1].value for c in calls
+               if getattr(c.func, "id", "") == "PathJoinSubstitution"]
+    assert configs and all((root / "config" / c).is_file() for c in configs)
+    functions = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert functions == ["generate_launch_description"]
+
+
+@pytest.mark.parametrize("name", LAUNCH_FILES)
+def test_launch_files_build_a_description(name: str) -> None:
+    pytest.importorskip("launch_ros", reason="launch_ros is part of a ROS 2 install")
+    import runpy
+
+    root = CONFIG.parent.parent
+    module = runpy.run_path(str(root / "launch" / name))
+    description = module["generate_launch_description"]()
+    assert description.entities

@@ -1,0 +1,50 @@
+"""Launch the ``homing`` node alone (bearings come from elsewhere: a tracker, a bag).
+
+    ros2 launch anglenav_ros homing.launch.py cmd_vel:=/b21/cmd_vel
+    ros2 launch anglenav_ros homing.launch.py stamped:=true cmd_vel:=/diff_drive_controller/cmd_vel
+
+Arguments: params_file (default: the package's config/homing.yaml, B21R limits),
+cmd_vel and bearings (topic remaps), stamped (TwistStamped), use_sim_time, namespace.
+"""
+
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+from launch import LaunchDescription
+
+
+def generate_launch_description() -> LaunchDescription:
+    """Return the launch description of the homing node."""
+    args = [
+        DeclareLaunchArgument(
+            "params_file",
+            default_value=PathJoinSubstitution(
+                [FindPackageShare("anglenav_ros"), "config", "homing.yaml"]),
+            description="homing parameters (YAML, /homing: ros__parameters:)"),
+        DeclareLaunchArgument("cmd_vel", default_value="cmd_vel",
+                              description="topic the base listens on, e.g. /b21/cmd_vel"),
+        DeclareLaunchArgument("bearings", default_value="bearings",
+                              description="sensor_msgs/JointState landmark bearings"),
+        DeclareLaunchArgument("stamped", default_value="false",
+                              description="publish geometry_msgs/TwistStamped"),
+        DeclareLaunchArgument("use_sim_time", default_value="false",
+                              description="follow /clock (simulator or bag playback)"),
+        DeclareLaunchArgument("namespace", default_value="",
+                              description="namespace of the node and its topics"),
+    ]
+    homing = Node(
+        package="anglenav_ros", executable="homing", name="homing",
+        namespace=LaunchConfiguration("namespace"), output="screen", emulate_tty=True,
+        parameters=[
+            LaunchConfiguration("params_file"),
+            {"stamped": ParameterValue(LaunchConfiguration("stamped"), value_type=bool),
+             "use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"),
+                                            value_type=bool)},
+        ],
+        remappings=[("cmd_vel", LaunchConfiguration("cmd_vel")),
+                    ("bearings", LaunchConfiguration("bearings"))],
+    )
+    return LaunchDescription([*args, homing])
