@@ -132,7 +132,7 @@ _BACKGROUNDS: dict[tuple[int, int, float], np.ndarray] = {}
 def _cached_background(camera: CylindricalCamera) -> np.ndarray:
     key = (camera.width, camera.height, camera.horizon)
     if key not in _BACKGROUNDS:
-        _BACKGROUNDS[key] = _background(camera, np.random.default_rng(12345))
+        _BACKGROUNDS[key] = _background(camera, np.random.default_rng(12345)).astype(np.float32)
     return _BACKGROUNDS[key]
 
 
@@ -166,8 +166,8 @@ def render_bars(camera: CylindricalCamera, bars: Sequence[Bar], effects: Effects
             if common.size:
                 visible[:, mine] *= 1.0 - near_alpha[:, theirs]
         truth[bar.ident] = Truth(bar.bearing, float(visible.sum()) / total if total > 0 else 0.0)
-    gains = effects.brightness * np.asarray(effects.white_balance, dtype=float)
-    img = img * gains[None, None, :]
+    gains = effects.brightness * np.asarray(effects.white_balance, dtype=np.float32)
+    img = img * gains[None, None, :].astype(np.float32)
     if effects.motion_blur_px > 1:
         # A box of length k centred on the pixel (odd taps; half-weight ends when k is
         # even), so that the blur does not shift the image.
@@ -180,7 +180,8 @@ def render_bars(camera: CylindricalCamera, bars: Sequence[Bar], effects: Effects
         pad = cv2.filter2D(pad, -1, kernel, borderType=cv2.BORDER_REPLICATE)
         img = pad[:, k:k + w]
     if effects.noise_sigma > 0:
-        img = img + rng.normal(0.0, effects.noise_sigma, img.shape)
+        img = img + np.float32(effects.noise_sigma) * rng.standard_normal(img.shape,
+                                                                          dtype=np.float32)
     out = np.clip(np.rint(img), 0, 255).astype(np.uint8)
     if effects.jpeg_quality is not None:
         ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(effects.jpeg_quality)])
