@@ -20,19 +20,31 @@ The rules, tested in the paper's order while basic uncertain, use bearings only:
    "inside a landmark-goal circle"; that test also fires inside the circle's
    mirror image about the landmark line, so we use the exact oriented form
    :func:`inside_landmark_goal_circle`.  A crossing with no circle entered
-   decides nothing (rule 4 still watches).
+   decides nothing (rule 4 still watches).  By default only the "outside the
+   circle" outcome acts (switch to complementary); "inside" leaves the robot
+   basic uncertain, i.e. on the basic law with rule 4 still watching
+   (``rule3_commits_basic``; the study shows "inside" misjudges goals just
+   outside the circle, where the landmark-goal circles nearly coincide).
 4. :func:`rule4_unreachable`: once the NLP difference is under
    ``nlp_threshold`` (the robot is at the NLP landmark-goal circle) the non-NLP
    differences must keep falling; when their sum rises above its running minimum
    by ``max(rise_margin, rise_ratio * minimum)`` for ``confirm_count``
    observations, the goal is not reachable by the basic law: switch to the
-   complementary law.  Monitoring stops (and the minimum resets) when the NLP
-   difference grows past ``2 * nlp_threshold``.
-   Our addition (``rule4_no_progress``, the same predicate on the sum of all
-   differences, watched from the start): the basic law can run into a landmark
-   without ever reaching the NLP circle (e.g. from H towards a goal outside C
-   and H); a total error that keeps rising means the same thing, so it also
-   switches to the complementary law.
+   complementary law.  Monitoring starts after ``confirm_count`` observations
+   at the NLP circle (a quick pass near a landmark is ignored) and stops (the
+   minimum resets) when the NLP difference grows past ``2 * nlp_threshold``.
+   The paper gives no thresholds: the defaults (2 deg, rise by 50 % or 3 deg)
+   are the ones the reachability study supports (see the README's study).
+
+   Our addition, :func:`rule4_landmark_loop`: the basic law's trajectory for a
+   goal outside C and H often ends on a landmark without ever settling on the
+   NLP circle (the paper's T5/T6 "reach one of the landmarks").  Seen from the
+   robot, passing through or right by landmark k turns its bearing by about pi
+   relative to its neighbours; ``loop_count`` (3) such passes of one landmark
+   switch to the complementary law.  (A second addition, ``rule4_no_progress``
+   on the total error, is kept switchable but off: it misfires on goals in H,
+   whose basic-law paths first raise the total error while crossing the
+   triangle.)
 
 Noise.  The rules and the goal test see exponentially filtered differences
 ``e <- e + filter_alpha * wrap(e_new - e)`` (wrap-safe), membership tests on A
@@ -43,6 +55,8 @@ agreeing observations.  The motion vector always uses the raw current bearings.
 The transition code is vectorised (:class:`BatchAutomaton`, used by the
 reachability study over thousands of goals); :class:`HybridAutomaton` is the
 per-robot wrapper (a batch of one) with history and lost-snapshot handling.
+For n >= 4 landmarks :class:`BatchTripleAutomaton` runs the same automaton on
+one landmark triple at a time (Sec. VI: more landmarks resolve the circle).
 """
 
 from __future__ import annotations
@@ -118,6 +132,10 @@ class AutomatonConfig:
         max(progress_margin, progress_ratio * minimum).
     loop_count: passes through the same landmark (basic uncertain) that mean the
         basic law's trajectory ends on that landmark (rule4_landmark_loop).
+    rule3_commits_basic: let rule 3's "T in the circle" outcome make the basic law
+        certain (off: the robot is already on the basic law, and the study shows
+        that outcome is wrong for goals just outside the circle; only its
+        "T outside the circle" outcome switches, to the complementary law).
     use_rule1 ... use_rule4, use_progress, use_loop: switch rules off for studies.
     """
 
@@ -137,6 +155,7 @@ class AutomatonConfig:
     use_rule3: bool = True
     use_rule4: bool = True
     use_progress: bool = False
+    rule3_commits_basic: bool = False
     loop_count: int = 3
     use_loop: bool = True
 
@@ -449,7 +468,8 @@ class BatchAutomaton:
                 leaving = armed & was & ~now_in & was_in
                 nlp = self.nlp[rows]
                 in_circle = rule3_goal_in_circle(last, nlp)
-                decide(leaving & in_circle, BASIC_CERTAIN, 3)
+                if cfg.rule3_commits_basic:
+                    decide(leaving & in_circle, BASIC_CERTAIN, 3)
                 decide(leaving & (last == nlp), COMPLEMENTARY, 3)
                 self.rule3_armed[rows[leaving]] = False
 

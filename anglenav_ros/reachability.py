@@ -87,7 +87,7 @@ class SimConfig:
 
     goal_tolerance: float = 1e-6
     position_tolerance: float = 0.01
-    max_iterations: int = 3000
+    max_iterations: int = 10000
     max_step: float = 0.2
     error_gain: float = 1.0
     pass_landmarks: bool = True

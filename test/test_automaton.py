@@ -113,15 +113,16 @@ def run(goal_xy: tuple, start: tuple, cfg: AutomatonConfig | None = None,
     return aut, p
 
 
-@pytest.mark.parametrize(("goal", "start", "rule", "final"), [
-    ("A", (1.0, 7.0), "rule1_goal_in_triangle", State.BASIC_CERTAIN),
-    ("D", (6.0, 4.0), "rule2_goal_in_h", State.BASIC_CERTAIN),
-    ("F", (11.0, 1.0), "rule3_goal_in_circle", State.BASIC_CERTAIN),
-    ("B", (6.0, 4.0), "rule4_unreachable", State.COMPLEMENTARY),
+@pytest.mark.parametrize(("goal", "start", "rule", "final", "commit"), [
+    ("A", (1.0, 7.0), "rule1_goal_in_triangle", State.BASIC_CERTAIN, False),
+    ("D", (6.0, 4.0), "rule2_goal_in_h", State.BASIC_CERTAIN, False),
+    ("F", (11.0, 1.0), "rule3_goal_in_circle", State.BASIC_CERTAIN, True),
+    ("B", (1.0, 7.0), "rule3_goal_in_circle", State.COMPLEMENTARY, False),
+    ("B", (6.0, 4.0), "rule4_unreachable", State.COMPLEMENTARY, False),
 ])
 def test_each_rule_fires_in_closed_loop(goal: str, start: tuple, rule: str,
-                                        final: State) -> None:
-    aut, p = run(GOALS[goal], start)
+                                        final: State, commit: bool) -> None:
+    aut, p = run(GOALS[goal], start, AutomatonConfig(rule3_commits_basic=commit))
     assert aut.history[:2] == [State.IDLE, State.BASIC_UNCERTAIN]
     assert final in aut.history and aut.history[-1] == State.REACHED
     assert aut.step(snapshot_at(LAB, p)).state == State.REACHED
@@ -129,6 +130,12 @@ def test_each_rule_fires_in_closed_loop(goal: str, start: tuple, rule: str,
     assert aut._batch.decided_by[0] == [
         "", "rule1_goal_in_triangle", "rule2_goal_in_h", "rule3_goal_in_circle",
         "rule4_unreachable"].index(rule)
+
+
+def test_rule3_inside_outcome_keeps_watching_by_default() -> None:
+    aut, p = run(GOALS["F"], (11.0, 1.0))
+    assert aut.history == [State.IDLE, State.BASIC_UNCERTAIN, State.REACHED]
+    assert np.linalg.norm(p - GOALS["F"]) < 0.1
 
 
 def test_rule4_with_noisy_bearings() -> None:

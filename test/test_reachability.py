@@ -63,24 +63,23 @@ def test_regression_basic_law(maps: dict) -> None:
 def test_regression_complementary_law(maps: dict) -> None:
     """Fig. 5: the complementary law reaches (almost) the complement."""
     f = fractions(maps["complementary"])
-    assert f["rest"] >= 0.98
+    assert f["rest"] >= 0.99
     assert max(f["triangle"], f["circle_minus_triangle"], f["h"]) <= 0.01
 
 
 def test_regression_hybrid(maps: dict) -> None:
     """The hybrid combines both laws.
 
-    Measured at 41 x 41 from E: triangle, circle-triangle and H 1.0, rest 0.970,
-    0.983 of all goals off the 3% band.  This grid puts goals on the lines through
-    two landmarks (where Eq. 1 makes the complementary law very slow) and just
-    outside the circle (where rule 3 can misjudge): the misses are there.
+    Measured at 41 x 41 from E: 1.0 in every region.  This grid puts goals right on
+    the lines through two landmarks, where Eq. 1 makes the complementary law slow
+    (up to ~12000 iterations): the default budget covers them.
     """
     f = fractions(maps["hybrid"])
     assert f["triangle"] == 1.0
     assert f["circle_minus_triangle"] >= 0.99
     assert f["h"] >= 0.99
-    assert f["rest"] >= 0.96
-    assert maps["hybrid"]["outside_circle_band_fraction"] >= 0.98
+    assert f["rest"] >= 0.99
+    assert maps["hybrid"]["outside_circle_band_fraction"] >= 0.99
     assert maps["hybrid"]["reached_fraction"] > max(maps["basic"]["reached_fraction"],
                                                     maps["complementary"]["reached_fraction"])
 

@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; print figures; optionally write them as JSON."""
     p = argparse.ArgumentParser(prog="anglenav_ros bench reachability", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--grid", type=int, default=80, help="N x N goals of the lab scene (80)")
+    p.add_argument("--grid", type=int, default=60, help="N x N goals of the lab scene (60)")
     p.add_argument("--law", choices=("basic", "complementary", "hybrid"), default="hybrid")
     p.add_argument("--dt", type=float, default=0.1,
                    help="baseline Euler step (m per unit of M, default 0.1)")
