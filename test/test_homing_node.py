@@ -30,7 +30,7 @@ MOVING = {"basic_uncertain", "basic_certain", "complementary"}
 
 def _capture_goal(h, name: str = "goal", pose=(6.0, 4.3, 0.3)) -> Path:
     h.set_parameters(snapshot_name=name)
-    h.stream(bearings_from(*pose), 0.3)
+    h.stream(bearings_from(*pose), 0.6)  # longer than the capture window
     response = h.call("capture_snapshot")
     assert response.success, response.message
     return Path(response.message.split(" to ")[1].split(" (")[0])
@@ -341,3 +341,71 @@ def test_hundreds_of_random_and_malformed_messages(ros_context, tmp_path: Path) 
         assert h.last_state() in MOVING
         assert h.call("cancel_homing").success
         assert h.node._bad_messages > 150  # of ~240 malformed sent
+
+
+# ---------------------------------------------------------------- flows
+
+
+def test_idle_node_never_fights_a_hand_driven_base(ros_context, tmp_path: Path) -> None:
+    """Idle, the node publishes no command at all, and capture still works."""
+    with harness(ros_context, tmp_path) as h:
+        for k in range(20):  # driven by hand at B21R speeds: 0.3 m/s, 0.1 rad/s
+            h.publish(bearings_from(3.0 + 0.015 * k, 2.0, 0.005 * k))
+            time.sleep(0.05)
+        response = h.call("capture_snapshot")
+        assert response.success, response.message
+        for k in range(10):  # spinning fast: the window's bearings disagree
+            h.publish(bearings_from(3.0, 2.0, 0.1 * k))
+            time.sleep(0.05)
+        response = h.call("capture_snapshot")
+        assert not response.success and "varied" in response.message
+        assert h.rx.cmd == []
+        assert h.last_state() == "idle"
+
+
+def test_capture_while_homing_keeps_homing(ros_context, tmp_path: Path) -> None:
+    with harness(ros_context, tmp_path) as h:
+        _capture_goal(h, "goal_a", (*GOALS["A"], 0.0))
+        assert h.call("start_homing").success
+        pose = bearings_from(9.0, 2.0, 0.0)
+        h.stream(pose, 0.5)
+        assert h.set_parameters(snapshot_name="on_the_way")[0].successful
+        response = h.call("capture_snapshot")
+        assert response.success, response.message
+        h.stream(pose, 0.3)
+        assert h.last_state() in MOVING and not is_zero(h.rx.cmd[-1][1])
+        assert (tmp_path / "snapshots" / "on_the_way.yaml").is_file()
+
+
+def test_goal_by_name_by_path_and_last_captured(ros_context, tmp_path: Path) -> None:
+    with harness(ros_context, tmp_path) as h:
+        first = _capture_goal(h, "first", (*GOALS["C"], 0.0))
+        second = _capture_goal(h, "second", (*GOALS["D"], 0.0))
+        response = h.call("start_homing")  # default: the last captured
+        assert response.success and str(second) in response.message
+        assert h.set_parameters(goal="first")[0].successful
+        response = h.call("start_homing")
+        assert response.success and "restarted" in response.message
+        assert str(first) in response.message
+        assert h.set_parameters(goal=str(second))[0].successful
+        response = h.call("start_homing")
+        assert response.success and str(second) in response.message
+        assert h.set_parameters(goal="nonexistent")[0].successful
+        response = h.call("start_homing")
+        assert not response.success and "no such snapshot file" in response.message
+
+
+def test_holonomic_mode_follows_m_sideways(ros_context, tmp_path: Path) -> None:
+    with harness(ros_context, tmp_path, parameters={"holonomic": True}) as h:
+        _capture_goal(h, "goal_a", (*GOALS["A"], 0.0))
+        assert h.call("start_homing").success
+        x, y, yaw = 9.0, 2.0, 0.0
+        h.stream(bearings_from(x, y, yaw), 1.0)
+        current = Snapshot.from_mapping(bearings_from(x, y, yaw), IDS)
+        goal = Snapshot.from_mapping(bearings_from(*GOALS["A"], 0.0), IDS)
+        m = basic_law(current, goal)
+        t = twist_of(h.rx.cmd[-1][1])
+        assert t.angular.z == 0.0
+        assert math.hypot(t.linear.x, t.linear.y) == pytest.approx(0.30)
+        assert math.atan2(t.linear.y, t.linear.x) == pytest.approx(math.atan2(m[1], m[0]),
+                                                                   abs=1e-6)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import (
@@ -326,6 +327,8 @@ class HomingNode(Node):
             return False, "no bearings received"
         timeout_ns = int(float(self._p["bearings_timeout"]) * 1e9)
         age = now_ns - self._last_good_ns
+        if age < -timeout_ns:  # simulated time restarted, a bag looped
+            return False, f"the clock jumped back {-age / 1e9:.2f} s"
         if self._p["use_header_stamp"] and self._last_stamp_ns:
             age = max(age, now_ns - self._last_stamp_ns)
         if age > timeout_ns:
@@ -364,8 +367,15 @@ class HomingNode(Node):
         if missing:
             self._go_lost(f"goal landmark(s) {missing} not in the bearings")
             return
-        current = Snapshot.from_mapping({k: obs.bearings[k] for k in goal.ids}, goal.ids)
-        decision = self._automaton.step(current)
+        try:
+            current = Snapshot.from_mapping({k: obs.bearings[k] for k in goal.ids}, goal.ids)
+            decision = self._automaton.step(current)
+        except (AnglenavError, ValueError) as exc:  # never expected: validated above
+            self._go_lost(f"bearings unusable: {exc}")
+            return
+        if not (np.all(np.isfinite(decision.motion)) and decision.motion.shape == (2,)):
+            self._go_lost(f"automaton gave a non-finite motion {decision.motion}")
+            return
         if self._lost_reason:
             self.get_logger().info(f"bearings usable again (was: {self._lost_reason}); "
                                    "resuming")
