@@ -104,3 +104,27 @@ def test_track_reports_bad_frames_and_reads_bags(tmp_path) -> None:
     good = [r for r in results if "error" not in r]
     assert all(set(r["landmarks"]) == {"L1", "L2", "L3"} for r in good)
     assert all(r["stamp"] is not None for r in results[:20])
+
+
+def test_calibrate_from_a_bag_frame(tmp_path, capsys) -> None:
+    """Learn the colours from frame 3 of a recorded bag, regions from its ground truth."""
+    bag = REPO / "bags" / "still_views"
+    if not bag.exists():
+        pytest.skip("bags/still_views not generated")
+    from anglenav_ros.bag import read_bag
+
+    truth = [msg for _, msg, _ in read_bag(bag, topics=["/bearings_truth"])][3]
+    camera = CylindricalCamera(1024, 256)
+    args = [str(bag), "--frame", "3", "--topic", "/image/compressed",
+            "--out", str(tmp_path / "t.yaml")]
+    for ident, bearing in zip(truth.name, truth.position):
+        u = int(round(float(camera.column_of_bearing(bearing))))
+        args += ["--region", f"{ident}:{u - 1},122,{u + 2},134"]
+    assert calibrate.main(args) == 0
+    report = json.loads(capsys.readouterr().out)["landmarks"]
+    for ident, bearing in zip(truth.name, truth.position):
+        assert abs(math.remainder(math.radians(report[ident]["bearing_deg"]) - bearing,
+                                  2 * math.pi)) < 0.1 * DEG
+    assert calibrate.main([str(bag), "--frame", "99", "--region", "L1:0,0,5,5",
+                           "--out", str(tmp_path / "u.yaml")]) == 1
+    assert "has no frame 99" in capsys.readouterr().err

@@ -234,3 +234,30 @@ def test_node_process_with_params_file_and_remap(ros_env, lab_frame, tmp_path) -
         process.terminate()
         output = process.communicate(timeout=10)[0]
     assert "Traceback" not in output, output
+
+
+def test_markers_and_diagnostics(harness, lab_frame) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    markers: list[MarkerArray] = []
+    diagnostics: list[DiagnosticArray] = []
+    harness.peer.create_subscription(MarkerArray, "markers", markers.append, 10)
+    harness.peer.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+    frame = harness.image_msg(lab_frame.image, 7, 0)
+    assert harness.publish_until(harness.raw, [frame], lambda: len(markers) >= 1)
+    arrows = markers[-1].markers
+    assert [m.action for m in arrows] == [Marker.ADD] * 3
+    for marker, ident in zip(arrows, ("L1", "L2", "L3")):
+        end = marker.points[1]
+        bearing = math.atan2(end.y, end.x)
+        assert abs(math.remainder(bearing - lab_frame.truth[ident].bearing, 2 * math.pi)) \
+            < 0.1 * DEG
+        assert marker.header.frame_id == "base_link" and marker.header.stamp.sec == 7
+    assert harness.publish_until(harness.raw, [frame], lambda: any(
+        s.values and dict((v.key, v.value) for v in s.values).get("visible_landmarks")
+        == "L1,L2,L3" for d in diagnostics for s in d.status), timeout=6.0)
+    status = diagnostics[-1].status[0]
+    values = {v.key: v.value for v in status.values}
+    assert status.name == "anglenav_ros: tracker"
+    assert float(values["rate_hz"]) >= 0.0 and int(values["frames"]) >= 1
