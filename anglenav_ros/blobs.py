@@ -149,13 +149,15 @@ def find_runs_2d(on: NDArray[np.bool_], max_gap: int = 0,
                  min_length: float = 1.0) -> list[list[tuple[int, int]]]:
     """Apply :func:`find_runs` to each row of a (k, n) boolean array, in one vectorised pass."""
     k, n = on.shape
-    padded = np.zeros((k, n + 2), np.int8)
+    stride = n + 2
+    padded = np.zeros((k, stride), np.int8)  # a False column either side of every row
     padded[:, 1:-1] = on
-    step = np.diff(padded, axis=1)
-    start_rows, starts = np.nonzero(step == 1)
-    ends = np.nonzero(step == -1)[1] - 1  # same row order as the starts
+    # Transitions of the flattened rows alternate start, end (the padding separates rows):
+    # a start at flat i is column i % stride, an end at flat i is column i % stride - 1.
+    flips = np.flatnonzero(np.diff(padded.ravel())).tolist()
     per_row: list[list[list[int]]] = [[] for _ in range(k)]
-    for r, s, e in zip(start_rows.tolist(), starts.tolist(), ends.tolist()):
+    for i_start, i_end in zip(flips[::2], flips[1::2]):
+        r, s, e = i_start // stride, i_start % stride, i_end % stride - 1
         runs = per_row[r]
         if runs and s - runs[-1][1] - 1 <= max_gap:
             runs[-1][1] = e
@@ -268,32 +270,31 @@ class BandDetector:
         found = [(k + 1, s, e) for k, label_runs in enumerate(runs) for s, e in label_runs]
         if not found:
             return []
-        cumulative = votes.cumsum(axis=0)
-        offsets = self._offsets
+        offsets, reach = self._offsets, int(self._offsets[-1])
         nc, nw = len(found), offsets.size
-        info = np.array(found, dtype=np.intp)
-        # Windows: left edges around the run start, right ones (read leftwards) its end.
-        left_cols = info[:, 1:2] + offsets[None, :]
-        right_cols = info[:, 2:3] - offsets[None, :]
-        px = band[:, np.concatenate((left_cols, right_cols)) % w]  # (nr, 2 nc, nw, 3)
-        wanted = np.concatenate((info[:, 0], info[:, 0])).astype(np.uint8)
-        fg = self.classifier.classify(px) == wanted[None, :, None]
+        # Windows: left edges around the run start, right ones (read leftwards) its end;
+        # both start at a window's first column: start - reach, end + reach.
+        firsts = np.array([s - reach for _, s, _ in found] + [e + reach for _, _, e in found])
+        steps = np.repeat(np.array([1, -1]), nc)
+        px = band[:, (firsts[:, None] + steps[:, None] * (offsets + reach)) % w]
+        wanted = np.array([k for k, _, _ in found] * 2, dtype=np.uint8)
+        fg = self.classifier.classify(px) == wanted[None, :, None]  # (nr, 2 nc, nw)
         edges = subpixel_edges(px.reshape(-1, nw, 3), fg.reshape(-1, nw),
-                               settings.edge_window).reshape(nr, 2 * nc)
-        e_left = (edges[:, :nc] + left_cols[None, :, 0]).T.tolist()
-        e_right = (right_cols[None, :, 0] + 1.0 - edges[:, nc:]).T.tolist()
+                               settings.edge_window).reshape(nr, 2 * nc).T.tolist()
         out = []
         for i, (k, start, end) in enumerate(found):
-            pairs = [(a, b) for a, b in zip(e_left[i], e_right[i]) if a < b]  # NaN fails
+            first_left, first_right = start - reach, end + reach + 1.0
+            pairs = [(first_left + a, first_right - b) for a, b in zip(edges[i], edges[nc + i])
+                     if first_left + a < first_right - b]  # NaN fails the comparison
             if not pairs:
                 continue
             lefts, rights = [a for a, _ in pairs], [b for _, b in pairs]
             kept, spread = _midpoint_stats(lefts, rights)
             left, right = _median(lefts), _median(rights)
-            total = int(cumulative[min(end, w - 1), k]) - \
-                (int(cumulative[start - 1, k]) if start > 0 else 0)
-            if end >= w:
-                total += int(cumulative[end - w, k])
+            if end < w:
+                total = int(votes[start:end + 1, k].sum())
+            else:
+                total = int(votes[start:, k].sum()) + int(votes[:end - w + 1, k].sum())
             out.append(Candidate(
                 label=k, start=start, end=end, left=left, right=right,
                 bearing=circular_mean([self._bearing(c) for c in kept]),

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from tracker_scenes import (
     CAMERA,
     Bar,
@@ -286,3 +288,35 @@ def test_lab_render_brightness_and_white_balance() -> None:
         for ident, t in frame.truth.items():
             assert ident in found, (gains, ident)
             assert angle_error(found[ident].bearing, t.bearing) < 0.1 * DEG, (gains, ident)
+
+
+def _runs_brute_force(on: list[bool], max_gap: int, min_length: int) -> set[tuple[int, int]]:
+    """Circular runs by walking the circle from a False entry (the slow, obvious way)."""
+    n = len(on)
+    if all(on) or not any(on):
+        return set()
+    start = on.index(False)
+    order = [(start + i) % n for i in range(n)]
+    runs: list[list[int]] = []  # in unwrapped positions along `order`
+    for pos, idx in enumerate(order):
+        if on[idx]:
+            if runs and pos - runs[-1][1] - 1 <= max_gap:
+                runs[-1][1] = pos
+            elif not runs or runs[-1][1] != pos - 1:
+                runs.append([pos, pos])
+            else:
+                runs[-1][1] = pos
+    out = set()
+    for a, b in runs:
+        if b - a + 1 >= min_length:
+            s = order[a]
+            out.add((s, s + b - a))
+    return out
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.booleans(), min_size=3, max_size=40), st.integers(0, 0),
+       st.integers(1, 4))
+def test_find_runs_matches_brute_force(on: list[bool], max_gap: int, min_length: int) -> None:
+    got = set(find_runs(np.array(on), max_gap, min_length))
+    assert got == _runs_brute_force(on, max_gap, min_length)
