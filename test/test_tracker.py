@@ -315,8 +315,8 @@ def _runs_brute_force(on: list[bool], max_gap: int, min_length: int) -> set[tupl
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.booleans(), min_size=3, max_size=40), st.integers(0, 0),
-       st.integers(1, 4))
-def test_find_runs_matches_brute_force(on: list[bool], max_gap: int, min_length: int) -> None:
-    got = set(find_runs(np.array(on), max_gap, min_length))
-    assert got == _runs_brute_force(on, max_gap, min_length)
+@given(st.lists(st.booleans(), min_size=3, max_size=40), st.integers(1, 4))
+def test_find_runs_matches_brute_force(on: list[bool], min_length: int) -> None:
+    """Without gap closing (covered above), runs equal a walk round the circle."""
+    got = set(find_runs(np.array(on), 0, min_length))
+    assert got == _runs_brute_force(on, 0, min_length)
