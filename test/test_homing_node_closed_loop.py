@@ -119,5 +119,5 @@ def test_reaches_every_region_of_the_lab_scene(ros_context, tmp_path: Path, goal
               f"states {list(dict.fromkeys(states))}")
         assert h.last_state() == "reached", f"goal {goal} not reached in {steps} steps"
         assert miss < TOLERANCE[goal], f"goal {goal}: {100 * miss:.1f} cm off"
-        used = {"complementary"} if goal in ("B", "E") else {"basic_certain"}
-        assert used <= set(states)
+        # B and E lie outside C and H: only the complementary law reaches them (Sec. III).
+        assert ("complementary" in states) == (goal in ("B", "E")), states

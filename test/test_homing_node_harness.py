@@ -91,7 +91,7 @@ class Harness:
         self.clock_pub = self.probe.create_publisher(Clock, "/clock", 10) if clock else None
         cmd_type = TwistStamped if params["stamped"] else Twist
         self.probe.create_subscription(cmd_type, "cmd_vel", self._on_cmd, 100)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.probe.create_subscription(String, "homing_state", self._on_state, latched)
         self.probe.create_subscription(Float64, "homing_error", self._on_error, 100)

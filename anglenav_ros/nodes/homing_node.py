@@ -211,7 +211,9 @@ class HomingNode(Node):
         self._stamped = bool(self._p["stamped"])
         msg_type = TwistStamped if self._stamped else Twist
         self._cmd_pub = self.create_publisher(msg_type, "cmd_vel", 10)
-        latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+        # Transient local: a late subscriber gets the current state at once.  Depth 10
+        # so that quick transitions (basic_uncertain -> basic_certain -> ...) all arrive.
+        latched = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._state_pub = self.create_publisher(String, "homing_state", latched)
