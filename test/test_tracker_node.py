@@ -186,6 +186,10 @@ def test_parameters_are_validated(harness) -> None:
     assert not results[0].successful
     results = node.set_parameters([Parameter("tracking.gate_margin", value=0.1)])
     assert results[0].successful
+    results = node.set_parameters([Parameter("marker_length", value=-1.0)])
+    assert not results[0].successful  # outside the descriptor's range
+    results = node.set_parameters([Parameter("diagnostic_period", value=5.0)])
+    assert not results[0].successful  # read-only
     descriptor = node.describe_parameter("camera.width")
     assert "width" in descriptor.description and descriptor.integer_range
 

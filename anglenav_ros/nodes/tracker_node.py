@@ -90,7 +90,7 @@ _DESCRIPTIONS = {
     "display_bgr": "colour (B, G, R) of the landmark in debug images and markers",
     "marker_frame": "frame_id of the RViz bearing rays",
     "marker_length": "length (m) of each bearing ray",
-    "diagnostic_period": "seconds between /diagnostics messages",
+    "diagnostic_period": "seconds between /diagnostics messages (set at start-up)",
 }
 _RANGES: dict[str, tuple[float, float]] = {
     "camera.width": (8, 16384), "camera.height": (8, 16384), "camera.direction": (-1, 1),
@@ -100,6 +100,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "min_brightness": (0.0, 254.0), "marker_length": (0.01, 100.0),
     "diagnostic_period": (0.1, 60.0),
 }
+_READ_ONLY = {"diagnostic_period"}  # the timer is made once, at start-up
 _MODEL_DEFAULTS: dict[str, Any] = {"max_distance": 3.0, "min_brightness": 25.0,
                                    "display_bgr": [255, 255, 255]}
 _MODEL_TYPES = {"chromaticity": Parameter.Type.DOUBLE_ARRAY,
@@ -113,7 +114,8 @@ def _descriptor(name: str, value: Any) -> ParameterDescriptor:
     text = _DESCRIPTIONS.get(key)
     if text is None and "." in name:
         text = f"{name.split('.')[0]} setting {key} (see config/tracker.yaml)"
-    descriptor = ParameterDescriptor(description=text or name)
+    descriptor = ParameterDescriptor(description=text or name,
+                                     read_only=name in _READ_ONLY)
     bounds = _RANGES.get(key)
     if bounds is not None and isinstance(value, bool) is False:
         if isinstance(value, int):
