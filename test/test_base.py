@@ -191,3 +191,31 @@ def test_speed_follows_the_error_when_given() -> None:
 @pytest.mark.parametrize("error", [math.nan, math.inf, -0.1, "big"])
 def test_bad_error_commands_zero(error) -> None:
     assert CommandShaper().target([1.0, 0.0], error=error).is_zero
+
+
+def _home(goal_xy, start, use_error: bool, max_steps: int) -> tuple[int, float]:
+    """In-process unicycle homing in the lab scene; return (steps, final distance)."""
+    from anglenav_ros.automaton import HybridAutomaton, State
+    from anglenav_ros.snapshot import snapshot_at
+
+    landmarks = [(4.5, 5.0), (7.5, 5.0), (6.0, 3.0)]
+    automaton = HybridAutomaton(snapshot_at(landmarks, goal_xy, 0.7))
+    shaper = CommandShaper()
+    x, y, yaw = start
+    for step in range(1, max_steps + 1):
+        decision = automaton.step(snapshot_at(landmarks, (x, y), yaw))
+        if decision.state == State.REACHED:
+            return step, math.hypot(x - goal_xy[0], y - goal_xy[1])
+        command = shaper.step(decision.motion, DT, decision.error if use_error else None)
+        x += command.vx * math.cos(yaw) * DT
+        y += command.vx * math.sin(yaw) * DT
+        yaw += command.wz * DT
+    return max_steps + 1, math.hypot(x - goal_xy[0], y - goal_xy[1])
+
+
+def test_complementary_goal_needs_the_error_for_speed() -> None:
+    """Goal B (complementary law): speed from |M| crawls, speed from the error does not."""
+    steps, miss = _home((10.0, 2.0), (2.0, 7.0, 0.0), use_error=True, max_steps=1500)
+    assert steps <= 1000 and miss < 0.06
+    slow_steps, _ = _home((10.0, 2.0), (2.0, 7.0, 0.0), use_error=False, max_steps=1500)
+    assert slow_steps > 1500
