@@ -204,6 +204,9 @@ def plot_sweep(path: str, sweep: dict[str, Any]) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the experiment; print the tables; write JSON/Markdown/PNG on request."""
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
+    import cv2
+
+    cv2.setNumThreads(1)  # one run at a time: OpenCV's thread pool only adds contention
     try:
         world = World.from_yaml(args.scene) if args.scene else load_lab_world()
         settings = settings_from_args(args)
