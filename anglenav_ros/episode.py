@@ -15,6 +15,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -89,13 +90,9 @@ class TruthSensor:
 def make_tracker(config_path: str | None = None) -> Any:
     """Return a ``tracker.BlobTracker`` from ``config/tracker.yaml`` (or ``config_path``)."""
     from anglenav_ros.tracker import BlobTracker, TrackerConfig
+    from anglenav_ros.world import scene_path
 
-    if config_path is None:
-        from anglenav_ros.world import scene_path
-
-        path = scene_path("tracker")
-    else:
-        path = config_path
+    path = scene_path("tracker") if config_path is None else Path(config_path)
     return BlobTracker(TrackerConfig.from_yaml(path))
 
 
@@ -221,7 +218,8 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     renderer = renderer or Renderer(world, effects=Effects(), seed=int(rng.integers(2**31)))
     sensor = sensor or TrackerSensor(make_tracker())
     limits = limits or BaseLimits()
-    base = UnicycleBase(limits, *goal[:3], seed=int(rng.integers(2**31)), slip=slip)
+    base = UnicycleBase(limits, float(goal[0]), float(goal[1]), float(goal[2]),
+                        seed=int(rng.integers(2**31)), slip=slip)
     loop = _Loop(world, renderer, sensor, base, cfg, rng)
     wall_start = time.perf_counter()
     gx, gy = float(goal[0]), float(goal[1])

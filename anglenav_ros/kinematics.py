@@ -22,10 +22,14 @@ __all__ = ["BaseVelocity", "LimitsLike", "Pose2D", "UnicycleBase", "integrate"]
 class LimitsLike(Protocol):
     """Anything with the fields of :class:`anglenav_ros.base.BaseLimits`."""
 
-    max_linear: float
-    max_angular: float
-    max_linear_accel: float
-    max_angular_accel: float
+    @property
+    def max_linear(self) -> float: ...  # noqa: D102
+    @property
+    def max_angular(self) -> float: ...  # noqa: D102
+    @property
+    def max_linear_accel(self) -> float: ...  # noqa: D102
+    @property
+    def max_angular_accel(self) -> float: ...  # noqa: D102
 
 
 class Pose2D(NamedTuple):

@@ -323,7 +323,7 @@ class Renderer:
         norm = np.hypot(self._bg_cos, self._bg_sin)
         self._bg_cos, self._bg_sin = self._bg_cos / norm, self._bg_sin / norm
         self._bg_tan = self.geometry.tan_elevation.reshape(-1, scale).mean(axis=1)
-        self._noise: np.ndarray | None = None
+        self._noise: Any = None
 
     # -- catadioptric ring -------------------------------------------------------------
     def _setup_ring(self, camera: Any) -> None:
@@ -562,8 +562,9 @@ class Renderer:
         if e.jpeg_quality > 0:
             ok, buffer = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY,
                                                       int(e.jpeg_quality)])
-            if ok:
-                image = cv2.imdecode(buffer, cv2.IMREAD_COLOR)
+            decoded = cv2.imdecode(buffer, cv2.IMREAD_COLOR) if ok else None
+            if decoded is not None:
+                image = decoded
         return image
 
     def _noise_view(self, shape: tuple[int, ...]) -> np.ndarray:

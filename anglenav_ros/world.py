@@ -223,7 +223,7 @@ class Occluder:
         if s > total:
             s = 2.0 * total - s
         cumulative = np.concatenate([[0.0], np.cumsum(seg)])
-        i = int(min(np.searchsorted(cumulative, s, side="right") - 1, len(seg) - 1))
+        i = min(int(np.searchsorted(cumulative, s, side="right")) - 1, len(seg) - 1)
         f = (s - cumulative[i]) / seg[i] if seg[i] > 0 else 0.0
         p = pts[i] + f * (pts[i + 1] - pts[i])
         return (float(p[0]), float(p[1]))
