@@ -409,3 +409,20 @@ def test_holonomic_mode_follows_m_sideways(ros_context, tmp_path: Path) -> None:
         assert math.hypot(t.linear.x, t.linear.y) == pytest.approx(0.30)
         assert math.atan2(t.linear.y, t.linear.x) == pytest.approx(math.atan2(m[1], m[0]),
                                                                    abs=1e-6)
+
+
+def test_negative_and_zero_stamps(ros_context, tmp_path: Path) -> None:
+    """A negative stamp is refused as old; a zero stamp means 'no stamp': arrival time."""
+    with harness(ros_context, tmp_path) as h:
+        _capture_goal(h, "goal_a", (*GOALS["A"], 0.0))
+        assert h.call("start_homing").success
+        pose = bearings_from(9.0, 2.0, 0.0)
+        for _ in range(10):
+            h.publish(pose, stamp_ns=-5_000_000_000)
+            time.sleep(0.05)
+        assert h.last_state() == "lost"
+        assert all(is_zero(c) for _, c in h.rx.cmd)
+        for _ in range(12):
+            h.publish(pose, stamp_ns=0)
+            time.sleep(0.05)
+        assert h.last_state() in MOVING and not is_zero(h.rx.cmd[-1][1])

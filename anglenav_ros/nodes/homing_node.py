@@ -40,7 +40,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.signals import SignalHandlerOptions
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -341,14 +340,16 @@ class HomingNode(Node):
         now = self._now_ns()
         obs = parse_joint_state(msg.name, msg.position, msg.effort,
                                 float(self._p["min_confidence"]))
-        stamp = Time.from_msg(msg.header.stamp).nanoseconds
+        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         timeout_ns = int(float(self._p["bearings_timeout"]) * 1e9)
         if not obs.problem and self._p["use_header_stamp"] and stamp:
+            hint = "; if the clocks differ, set use_header_stamp false"
             if stamp > now + timeout_ns:
                 obs = Observation({}, f"header stamp {stamp / 1e9:.3f} s is in the future "
-                                      f"(now {now / 1e9:.3f} s)")
+                                      f"(now {now / 1e9:.3f} s){hint}")
             elif now - stamp > timeout_ns:
-                obs = Observation({}, f"header stamp is {(now - stamp) / 1e9:.2f} s old")
+                obs = Observation({}, f"header stamp is {(now - stamp) / 1e9:.2f} s old"
+                                      f"{hint}")
         if obs.problem:
             self._bad_messages += 1
             self.get_logger().warning(f"bearings refused: {obs.problem}",
