@@ -12,11 +12,14 @@ Faster than real time with simulated time, at the paper's B21R limits (0.30 m/s,
 
 A goal counts as reached when the node reports ``reached`` and the robot stands within a
 few centimetres of the goal (the automaton's goal test is 0.3 deg on every separation).
+With ``ANGLENAV_PLOT_DIR`` set, each run's path is also drawn to
+``<dir>/homing_closed_loop_<goal>.png``.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 
@@ -98,6 +101,7 @@ def test_reaches_every_region_of_the_lab_scene(ros_context, tmp_path: Path, goal
         assert h.call("start_homing").success
 
         x, y, yaw = STARTS[goal]
+        path = [(x, y)]
         wall = time.monotonic()
         steps = 0
         while steps < MAX_STEPS:
@@ -112,12 +116,41 @@ def test_reaches_every_region_of_the_lab_scene(ros_context, tmp_path: Path, goal
             x += v * math.cos(yaw) * dt
             y += v * math.sin(yaw) * dt
             yaw += w * dt
+            path.append((x, y))
         miss = math.hypot(x - gx, y - gy)
         states = [s for _, s in h.rx.state]
         print(f"goal {goal}: {steps} steps ({steps * PERIOD_NS / 1e9:.1f} s simulated, "
               f"{time.monotonic() - wall:.1f} s wall), final distance {100 * miss:.2f} cm, "
               f"states {list(dict.fromkeys(states))}")
+        if os.environ.get("ANGLENAV_PLOT_DIR"):
+            _plot(Path(os.environ["ANGLENAV_PLOT_DIR"]), goal, path, states)
         assert h.last_state() == "reached", f"goal {goal} not reached in {steps} steps"
         assert miss < TOLERANCE[goal], f"goal {goal}: {100 * miss:.1f} cm off"
         # B and E lie outside C and H: only the complementary law reaches them (Sec. III).
         assert ("complementary" in states) == (goal in ("B", "E")), states
+
+
+def _plot(directory: Path, goal: str, path: list[tuple[float, float]],
+          states: list[str]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from test_homing_node_harness import LANDMARKS
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.add_patch(plt.Circle((6.0, 4.5625), 1.5625, fill=False, ls="--", color="grey"))
+    for name, (lx, ly) in LANDMARKS.items():
+        ax.plot(lx, ly, "o", color={"L1": "red", "L2": "green", "L3": "blue"}[name])
+        ax.annotate(name, (lx, ly), textcoords="offset points", xytext=(4, 4))
+    xs, ys = zip(*path)
+    ax.plot(xs, ys, "-", color="black", lw=1)
+    ax.plot(xs[0], ys[0], "s", color="black", label="start")
+    ax.plot(*GOALS[goal], "*", color="orange", ms=12, label=f"goal {goal}")
+    ax.set(xlim=(0, 12), ylim=(0, 8), aspect="equal", xlabel="x (m)", ylabel="y (m)",
+           title=f"homing node over DDS, goal {goal}: {' > '.join(dict.fromkeys(states))}")
+    ax.title.set_fontsize(8)
+    ax.legend(loc="upper right", fontsize=7)
+    directory.mkdir(parents=True, exist_ok=True)
+    fig.savefig(directory / f"homing_closed_loop_{goal}.png", dpi=100, bbox_inches="tight")
+    plt.close(fig)
