@@ -30,7 +30,8 @@ pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parent.parent
 BAGS = REPO / "bags"
-SOURCES = ["tracker", "bearings_truth"]
+# the ground-truth variants pin the homing side exactly; they double the run time: slow
+SOURCES = ["tracker", pytest.param("bearings_truth", marks=pytest.mark.slow)]
 
 
 def _details(name: str) -> dict[str, Any]:
@@ -194,7 +195,7 @@ def _params(params: dict[str, Any]) -> list[str]:
     return out
 
 
-def _play(name: str, env: dict[str, str], *args: str, source: str,
+def _play(name: str, env: dict[str, str], *args: str, source: str, clock_readers: int,
           timeout: float = 25.0) -> dict[str, Any]:
     topics = ["/image/compressed"] if source == "tracker" else ["/bearings_truth"]
     # truth bearings go to the homing node and the probe; images to the tracker alone
@@ -202,7 +203,8 @@ def _play(name: str, env: dict[str, str], *args: str, source: str,
                                             "--min-subscribers", "2"]
     proc = subprocess.run(
         [sys.executable, "-m", "anglenav_ros", "play", str(BAGS / name), "--quiet",
-         "--topics", *topics, *extra, "--wait-for-subscribers", "10", *args],
+         "--topics", *topics, *extra, "--wait-for-subscribers", "10",
+         "--min-clock-subscribers", str(clock_readers), *args],
         env=env, capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -215,6 +217,15 @@ def _wait_for(predicate: Any, timeout: float) -> bool:
             return True
         time.sleep(0.05)
     return predicate()
+
+
+def _transitions(states: list[tuple[int, str]], t0: int) -> list[tuple[float, str]]:
+    """State changes with their sim time (s from the bag start), for failure messages."""
+    out: list[tuple[float, str]] = []
+    for t, s in states:
+        if not out or out[-1][1] != s:
+            out.append((round((t - t0) / 1e9, 2), s))
+    return out
 
 
 def _skip_without_tracker(source: str) -> None:
@@ -250,7 +261,8 @@ def test_homing_run_capture_then_cmd_vel_toward_goal(source: str, tmp_path: Path
             _wait_for_subscriber(node, "/image/compressed")
         # 1. the goal view: bearings per frame, then capture the snapshot there
         _play("homing_run", ros_env, "--playback-duration", str(goal_view_end - 0.1),
-              source=source)
+              source=source,
+              clock_readers=1 + len(procs))
         assert _wait_for(lambda: len(got.bearings) >= 9, 5.0), procs
         for stamp, seen in got.bearings:
             assert stamp in truth
@@ -269,19 +281,14 @@ def test_homing_run_capture_then_cmd_vel_toward_goal(source: str, tmp_path: Path
         with got.lock:
             got.cmd.clear()
         _play("homing_run", ros_env, "--start-offset", str(goal_view_end), "--rate", "3",
-              source=source)
+              source=source,
+              clock_readers=1 + len(procs))
         time.sleep(0.3)
     with got.lock:
         cmds = list(got.cmd)
         states = [s for _, s in got.states]
-    import os
-    if os.environ.get("REPLAY_DEBUG"):
-        Path(os.environ["REPLAY_DEBUG"]).write_text(json.dumps({
-            "cmds": [((t - t0) / 1e9, vx, wz) for t, vx, wz in cmds],
-            "states": [((t - t0) / 1e9, s) for t, s in got.states],
-            "bearings": [((t - t0) / 1e9) for t, _ in got.bearings]}))
     assert "basic_certain" in states or "basic_uncertain" in states, states
-    assert "lost" not in states, [(round((t - t0) / 1e9, 2), s) for t, s in got.states]
+    assert "lost" not in states, _transitions(got.states, t0)
     moving = 0
     checked = 0
     for t_ns, vx, wz in cmds:
@@ -323,16 +330,18 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
     hidden_from, hidden_to = (t0 + int(s * 1e9) for s in details["hidden"])
     timeout = 0.5
     params = {"snapshot_dir": str(tmp_path), "goal": "goal_A", "bearings_timeout": timeout}
-    with _probe(ros_context) as (node, got), _nodes(source, ros_env, params, tmp_path):
+    with _probe(ros_context) as (node, got), _nodes(source, ros_env, params, tmp_path) as procs:
         _wait_for_service(node, "/start_homing")
         if source == "tracker":
             _wait_for_subscriber(node, "/image/compressed")
-        _play("occluded_landmark", ros_env, "--playback-duration", "1.0", source=source)
+        _play("occluded_landmark", ros_env, "--playback-duration", "1.0", source=source,
+              clock_readers=1 + len(procs))
         assert _wait_for(lambda: got.bearings, 5.0)
         answer = _call(node, "/start_homing")
         assert answer.success, answer.message
-        _play("occluded_landmark", ros_env, "--start-offset", "1.0", "--rate", "2",
-              source=source)
+        _play("occluded_landmark", ros_env, "--start-offset", "1.0", "--rate", "3",
+              source=source,
+              clock_readers=1 + len(procs))
         time.sleep(0.3)
     with got.lock:
         cmds = list(got.cmd)
@@ -365,12 +374,14 @@ def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
     with _probe(ros_context) as (node, got), \
             _nodes("tracker", ros_env, {}, tmp_path, homing=False) as procs:
         _wait_for_subscriber(node, "/image/compressed")
-        _play("corrupt_frames", ros_env, "--rate", "2", source="tracker")
+        _play("corrupt_frames", ros_env, "--rate", "2", source="tracker",
+              clock_readers=1 + len(procs))
         _wait_for(lambda: len(got.bearings) >= len(stamps) - len(bad), 3.0)
         assert procs["tracker"].poll() is None, "the tracker died on a bad frame"
         # ... and still works after them
         _play("corrupt_frames", ros_env, "--rate", "4", "--start-offset", "3.1",
-              "--playback-duration", "0.5", source="tracker")
+              "--playback-duration", "0.5", source="tracker",
+              clock_readers=1 + len(procs))
         time.sleep(0.3)
     log = (tmp_path / "tracker.log").read_text()
     got_stamps = [s for s, _ in got.bearings]
@@ -379,4 +390,7 @@ def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
     for stamp, bearings in got.bearings:
         for k, (b, _) in truth[stamp].items():
             assert abs(math.remainder(bearings[k] - b, 2 * math.pi)) <= math.radians(0.3)
-    assert log.lower().count("error") + log.lower().count("drop") >= 1, log
+    # errors are throttled: at least one line, at ERROR level, naming topic and fault
+    errors = [line for line in log.splitlines() if "[ERROR]" in line]
+    assert errors and all("image/compressed" in line for line in errors), log
+    assert any("corrupt" in line or "truncated" in line for line in errors), log

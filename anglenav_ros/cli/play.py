@@ -49,6 +49,7 @@ class PlayOptions:
     playback_duration: float = -1.0
     wait_for_subscribers: float = 0.0
     min_subscribers: int = 1
+    min_clock_subscribers: int = 0
     qos_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     depth: int = 10
 
@@ -106,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
                                             "topic has a subscriber before starting")
     parser.add_argument("--min-subscribers", type=int, default=1, metavar="N",
                         help="with --wait-for-subscribers: wait for N subscribers per topic")
+    parser.add_argument("--min-clock-subscribers", type=int, default=0, metavar="N",
+                        help="with --wait-for-subscribers: also wait for N /clock "
+                             "subscribers (nodes on use_sim_time)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
@@ -244,16 +248,23 @@ class Player:
         msg.clock.sec, msg.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
         self._clock_pub.publish(msg)
 
+    def _waiting_for(self) -> list[str]:
+        """Topics that have fewer subscribers than asked for."""
+        lonely = [t for t, p in self._publishers.items()
+                  if p.get_subscription_count() < self.options.min_subscribers]
+        if self._clock_pub is not None and \
+                self._clock_pub.get_subscription_count() < self.options.min_clock_subscribers:
+            lonely.append("/clock")
+        return lonely
+
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.options.wait_for_subscribers
         while time.monotonic() < deadline:
-            if all(p.get_subscription_count() >= self.options.min_subscribers
-                   for p in self._publishers.values()):
+            if not self._waiting_for():
                 time.sleep(0.1)  # matched: give the readers' side a moment to settle
                 return
             time.sleep(0.02)
-        lonely = [t for t, p in self._publishers.items()
-                  if p.get_subscription_count() < self.options.min_subscribers]
+        lonely = self._waiting_for()
         if lonely and self.node is not None:
             self.node.get_logger().warning(f"no subscriber on {', '.join(lonely)} after "
                                            f"{self.options.wait_for_subscribers:.1f} s")
@@ -333,6 +344,7 @@ def options_from_args(args: argparse.Namespace) -> PlayOptions:
         delay=args.delay, start_offset=args.start_offset,
         playback_duration=args.playback_duration,
         wait_for_subscribers=args.wait_for_subscribers, min_subscribers=args.min_subscribers,
+        min_clock_subscribers=args.min_clock_subscribers,
         qos_overrides=_load_overrides(args.qos_profile_overrides_path))
 
 
