@@ -40,9 +40,10 @@ The rules, tested in the paper's order while basic uncertain, use bearings only:
    goal outside C and H often ends on a landmark without ever settling on the
    NLP circle (the paper's T5/T6 "reach one of the landmarks").  Seen from the
    robot, passing through or right by landmark k turns its bearing by about pi
-   relative to its neighbours; ``loop_count`` (3) such passes of one landmark
-   switch to the complementary law.  (A second addition, ``rule4_no_progress``
-   on the total error, is kept switchable but off: it misfires on goals in H,
+   relative to its neighbours, and circling it turns it smoothly; ``loop_count``
+   (4) half-turns around one landmark switch to the complementary law.  (A
+   second addition, ``rule4_no_progress`` on the total error, is kept
+   switchable but off: it misfires on goals in H,
    whose basic-law paths first raise the total error while crossing the
    triangle.)
 
@@ -156,7 +157,7 @@ class AutomatonConfig:
     use_rule4: bool = True
     use_progress: bool = False
     rule3_commits_basic: bool = False
-    loop_count: int = 3
+    loop_count: int = 4
     use_loop: bool = True
 
     def __post_init__(self) -> None:
@@ -264,13 +265,15 @@ def rule3_goal_in_circle(last_circle_entered: ArrayLike, nlp: ArrayLike) -> Bool
 
 
 def rule4_landmark_loop(passes: ArrayLike, loop_count: int) -> BoolArray:
-    """Rule 4, landmark case (our addition): the basic law keeps returning to a landmark.
+    """Rule 4, landmark case (our addition): the basic law keeps circling a landmark.
 
-    ``passes`` (..., n) counts, per landmark, the observations where its bearing
-    turned by more than pi/2 relative to its neighbours (the robot went through or
-    right past it).  The basic law's trajectory for a goal outside C and H can end
-    on a landmark instead of the NLP circle (paper, Sec. II-C-1: T5, T6 "reach one
-    of the landmarks"); ``loop_count`` passes of one landmark mean exactly that.
+    ``passes`` (..., n) counts, per landmark, half-turns of its bearing relative to
+    its neighbours: a jump of more than pi/2 between two observations (the robot
+    went through or right past it) counts one, and so does every pi of smooth
+    winding around it.  The basic law's trajectory for a goal outside C and H can
+    end on (or loop around) a landmark instead of the NLP circle (paper,
+    Sec. II-C-1: T5, T6 "reach one of the landmarks"); ``loop_count`` half-turns
+    around one landmark mean exactly that.
     """
     return np.asarray(np.any(np.asarray(passes) >= loop_count, axis=-1))
 
@@ -325,6 +328,7 @@ class BatchAutomaton:
         self.progress_streak = np.zeros(g, dtype=np.int32)
         self.prev_sep = np.zeros((g, n))
         self.passes = np.zeros((g, n), dtype=np.int32)
+        self.winding = np.zeros((g, n))
         self._non_nlp = np.arange(n)[None, :] != self.nlp[:, None]
 
     def __len__(self) -> int:
@@ -333,7 +337,7 @@ class BatchAutomaton:
     _ROWS = ("goal", "nlp", "goal_in_triangle", "state", "decided_by", "error_f", "error",
              "fresh", "reached_streak", "rule2_streak", "rule3_armed", "in_triangle",
              "was_in_triangle", "inside", "last_circle", "monitoring", "run_min",
-             "rise_streak", "total_min", "progress_streak", "prev_sep", "passes",
+             "rise_streak", "total_min", "progress_streak", "prev_sep", "passes", "winding",
              "_non_nlp")
 
     def select(self, keep: ArrayLike) -> None:
@@ -506,12 +510,18 @@ class BatchAutomaton:
         if cfg.use_loop:
             # A pass through (or right next to) landmark k turns its bearing by ~pi
             # between two observations: theta_{k-1,k} and theta_{k,k+1} both jump.
-            jump = np.abs(np.pi - np.mod(np.pi - (sep[rows] - self.prev_sep[rows]), TWO_PI))
-            big = jump > 0.5 * np.pi
+            # Circling landmark k smoothly turns its bearing relative to its two
+            # neighbours: (w_{k-1} - w_k) / 2 of the unwrapped separation changes w.
+            change = np.pi - np.mod(np.pi - (sep[rows] - self.prev_sep[rows]), TWO_PI)
+            big = np.abs(change) > 0.5 * np.pi
             passed = big & np.roll(big, 1, axis=-1)  # pairs k-1 and k: landmark k
             passes = self.passes[rows] + passed
             self.passes[rows] = passes
-            decide(rule4_landmark_loop(passes, cfg.loop_count), COMPLEMENTARY, 6)
+            small = np.where(big, 0.0, change)
+            winding = self.winding[rows] + 0.5 * (np.roll(small, 1, axis=-1) - small)
+            self.winding[rows] = winding
+            half_turns = passes + np.floor(np.abs(winding) / np.pi).astype(np.int32)
+            decide(rule4_landmark_loop(half_turns, cfg.loop_count), COMPLEMENTARY, 6)
 
 
 class BatchTripleAutomaton:

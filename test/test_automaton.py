@@ -84,7 +84,7 @@ def test_rule4_predicate() -> None:
 
 
 def test_rule4_landmark_loop_counts_passes_through_one_landmark() -> None:
-    assert rule4_landmark_loop([0, 3, 1], 3) and not rule4_landmark_loop([2, 2, 2], 3)
+    assert rule4_landmark_loop([0, 4, 1], 4) and not rule4_landmark_loop([3, 3, 3], 4)
     # E from above L1: the robot crosses L1 back and forth (as the basic law does when
     # its trajectory ends on L1); every crossing flips L1's bearing by ~pi.
     aut = HybridAutomaton(snapshot_at(LAB, GOALS["E"]))
@@ -93,6 +93,14 @@ def test_rule4_landmark_loop_counts_passes_through_one_landmark() -> None:
     assert states[:3] == [State.BASIC_UNCERTAIN] * 3
     assert states[-1] == State.COMPLEMENTARY
     assert aut._batch.decided_by[0] == 6
+
+
+def test_rule4_landmark_loop_counts_smooth_circling() -> None:
+    aut = HybridAutomaton(snapshot_at(LAB, GOALS["B"]))
+    loop = [(6.0 + 0.3 * np.cos(a), 3.0 + 0.3 * np.sin(a)) for a in np.linspace(0, 5 * np.pi, 250)]
+    states = [aut.step(snapshot_at(LAB, p)).state for p in loop]
+    assert states[50] == State.BASIC_UNCERTAIN  # half a turn: nothing yet
+    assert states[-1] == State.COMPLEMENTARY and aut._batch.decided_by[0] == 6
 
 
 def run(goal_xy: tuple, start: tuple, cfg: AutomatonConfig | None = None,
