@@ -30,7 +30,7 @@ MOVING = {"basic_uncertain", "basic_certain", "complementary"}
 
 def _capture_goal(h, name: str = "goal", pose=(6.0, 4.3, 0.3)) -> Path:
     h.set_parameters(snapshot_name=name)
-    h.stream(bearings_from(*pose), 0.6)  # longer than the capture window
+    h.stream(bearings_from(*pose), 0.35)  # longer than the capture window
     response = h.call("capture_snapshot")
     assert response.success, response.message
     return Path(response.message.split(" to ")[1].split(" (")[0])
@@ -55,7 +55,8 @@ def test_parse_joint_state_refuses_whole_malformed_messages() -> None:
 
 
 def test_capture_writes_the_averaged_snapshot(ros_context, tmp_path: Path) -> None:
-    with harness(ros_context, tmp_path, parameters={"snapshot_name": "goal_a"}) as h:
+    with harness(ros_context, tmp_path,
+                 parameters={"snapshot_name": "goal_a", "capture_window": 0.5}) as h:
         truth = bearings_from(6.0, 4.3, 0.3)
         noisy = np.random.default_rng(1).normal(0.0, 0.002, (8, 3))
         for row in noisy:
@@ -355,7 +356,7 @@ def test_idle_node_never_fights_a_hand_driven_base(ros_context, tmp_path: Path) 
         response = h.call("capture_snapshot")
         assert response.success, response.message
         for k in range(10):  # spinning fast: the window's bearings disagree
-            h.publish(bearings_from(3.0, 2.0, 0.1 * k))
+            h.publish(bearings_from(3.0, 2.0, 0.3 * k))
             time.sleep(0.05)
         response = h.call("capture_snapshot")
         assert not response.success and "varied" in response.message

@@ -219,7 +219,8 @@ class Harness:
 
 @contextmanager
 def harness(context: Any, tmp_path: Path, **kwargs: Any) -> Iterator[Harness]:
-    params = {"snapshot_dir": str(tmp_path / "snapshots")}
+    # A short capture window keeps the tests quick (the node's default is 0.5 s).
+    params = {"snapshot_dir": str(tmp_path / "snapshots"), "capture_window": 0.25}
     params.update(kwargs.pop("parameters", {}))
     h = Harness(context, params, **kwargs)
     try:
