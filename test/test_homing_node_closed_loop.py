@@ -154,3 +154,41 @@ def _plot(directory: Path, goal: str, path: list[tuple[float, float]],
     directory.mkdir(parents=True, exist_ok=True)
     fig.savefig(directory / f"homing_closed_loop_{goal}.png", dpi=100, bbox_inches="tight")
     plt.close(fig)
+
+
+@pytest.mark.slow
+def test_real_time_robot_with_raised_limits(ros_context, tmp_path: Path) -> None:
+    """As a robot would: wall clock, bearings at 20 Hz, the latest Twist applied at 50 Hz.
+
+    The limits are raised through parameters (3 m/s, 2 rad/s) so that it takes seconds.
+    """
+    gx, gy = GOALS["C"]
+    with harness(ros_context, tmp_path) as h:
+        h.stream(bearings_from(gx, gy, 0.0), 0.35)
+        assert h.call("capture_snapshot").success
+        results = h.set_parameters(max_linear=3.0, max_angular=2.0, max_linear_accel=6.0,
+                                   max_angular_accel=8.0, k_linear=4.0, k_angular=3.0,
+                                   rate=20.0)
+        assert all(r.successful for r in results), [r.reason for r in results]
+        assert h.call("start_homing").success
+        x, y, yaw = 9.0, 6.5, math.pi
+        start = last = next_obs = time.monotonic()
+        while time.monotonic() - start < 30.0 and h.last_state() != "reached":
+            now = time.monotonic()
+            with h.rx.lock:
+                msg = h.rx.cmd[-1][1] if h.rx.cmd else None
+            if msg is not None:
+                assert command_ok(msg, 3.0, 2.0)
+                dt = now - last
+                x += msg.linear.x * math.cos(yaw) * dt
+                y += msg.linear.x * math.sin(yaw) * dt
+                yaw += msg.angular.z * dt
+            last = now
+            if now >= next_obs:
+                h.publish(bearings_from(x, y, yaw))
+                next_obs += 0.05
+            time.sleep(0.02)
+        miss = math.hypot(x - gx, y - gy)
+        print(f"real time, goal C: {time.monotonic() - start:.1f} s, {100 * miss:.2f} cm")
+        assert h.last_state() == "reached"
+        assert miss < 0.10
