@@ -2,7 +2,7 @@
 
 All on the standard forward panorama (:mod:`anglenav_ros.camera`):
 
-1. *Band scan* (:func:`detect_candidates`).  ``band_rows`` rows around the horizon are
+1. *Band scan* (:meth:`BandDetector.detect`).  ``band_rows`` rows around the horizon are
    classified (:class:`anglenav_ros.colour.ColourClassifier`).  A column belongs to a
    landmark's colour when at least ``band_vote`` of the band rows agree (a majority vote
    that removes speckle); runs of such columns, gaps of ``max_gap_px`` closed and runs
@@ -56,7 +56,8 @@ class DetectionSettings:
     """Detection parameters (config/tracker.yaml ``detection.*``).
 
     ``band_half_height``: half height of the horizon band, a fraction of the image
-    height; ``band_rows``: rows classified in it (also the rows of the sub-pixel edges);
+    height; ``band_offset``: the band's centre relative to the horizon, a fraction of
+    the image height (negative = higher: landmarks mounted above the camera); ``band_rows``: rows classified in it (also the rows of the sub-pixel edges);
     ``band_vote``: fraction of band rows that must agree for a column to count;
     ``max_gap_px`` / ``min_width_px``: run clean-up; ``edge_window``: pixels taken on
     each side of an edge into the coverage sum (at least half the motion blur);
@@ -65,6 +66,7 @@ class DetectionSettings:
     """
 
     band_half_height: float = 0.03
+    band_offset: float = 0.0
     band_rows: int = 10
     band_vote: float = 0.5
     max_gap_px: int = 1
@@ -76,7 +78,8 @@ class DetectionSettings:
 
     def __post_init__(self) -> None:
         for name, low, high, integer in (
-                ("band_half_height", 0.001, 0.5, False), ("band_rows", 1, 64, True),
+                ("band_half_height", 0.001, 0.5, False), ("band_offset", -1.0, 1.0, False),
+                ("band_rows", 1, 64, True),
                 ("band_vote", 0.05, 1.0, False), ("max_gap_px", 0, 16, True),
                 ("min_width_px", 1.0, 1000.0, False), ("edge_window", 1, 16, True),
                 ("strip_rows", 4, 1024, True), ("min_aspect", 0.0, 100.0, False),
@@ -129,7 +132,8 @@ class Shape:
 def band_row_indices(camera: CylindricalCamera, settings: DetectionSettings) -> NDArray[np.intp]:
     """Image rows of the horizon band (unique, inside the image)."""
     half = settings.band_half_height * camera.height
-    rows = np.rint(np.linspace(camera.horizon - half, camera.horizon + half,
+    centre = camera.horizon + settings.band_offset * camera.height
+    rows = np.rint(np.linspace(centre - half, centre + half,
                                settings.band_rows)).astype(np.intp)
     return np.unique(np.clip(rows, 0, camera.height - 1))
 
@@ -313,7 +317,7 @@ def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
                   settings: DetectionSettings) -> Shape | None:
     """Vertical extent, fill and aspect of the connected blob through ``candidate``.
 
-    None when no component of its colour lies on the horizon at its columns.
+    None when no component of its colour lies on the band at its columns.
     """
     h, w = camera.height, camera.width
     length = candidate.end - candidate.start + 1
@@ -327,7 +331,8 @@ def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
     count, comp, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if count < 2:
         return None
-    horizon = int(np.argmin(np.abs(strip_rows - camera.horizon)))
+    band_centre = camera.horizon + settings.band_offset * h
+    horizon = int(np.argmin(np.abs(strip_rows - band_centre)))
     inside = (strip_cols >= candidate.start) & (strip_cols <= candidate.end)
     ids = comp[max(horizon - 1, 0):horizon + 2][:, inside].ravel()
     ids = ids[ids > 0]

@@ -44,6 +44,7 @@
         display_bgr: [158, 66, 16]
     detection:
       band_half_height: 0.03   # horizon band half height, fraction of the image height
+      band_offset: 0.0         # band centre - horizon, fraction of the height (< 0: higher)
       band_rows: 10            # rows classified in the band (and used for sub-pixel edges)
       band_vote: 0.5           # fraction of band rows that must agree on a column
       max_gap_px: 1            # gaps closed inside a run of landmark columns

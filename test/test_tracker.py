@@ -320,3 +320,18 @@ def test_find_runs_matches_brute_force(on: list[bool], min_length: int) -> None:
     """Without gap closing (covered above), runs equal a walk round the circle."""
     got = set(find_runs(np.array(on), 0, min_length))
     assert got == _runs_brute_force(on, 0, min_length)
+
+
+def test_band_offset_finds_panels_above_the_camera() -> None:
+    """Wall panels mounted above the camera miss the horizon band unless it is moved."""
+    from dataclasses import replace
+
+    config = lab_config()
+    panels = [Bar(i, b, 0.06, 40, 90, LAB_BGR[i], depth=3.0)
+              for i, b in (("L1", 0.4), ("L2", -1.3), ("L3", 2.2))]
+    image, truth = render_bars(CAMERA, panels)
+    assert BlobTracker(config).process(image) == {}
+    raised = replace(config, detection=replace(config.detection, band_offset=-0.25))
+    found = BlobTracker(raised).process(image)
+    for ident, t in truth.items():
+        assert angle_error(found[ident].bearing, t.bearing) < 0.05 * DEG
