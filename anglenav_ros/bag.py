@@ -309,7 +309,7 @@ def _writer_class() -> type:
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
 
-    class _McapWriter(McapWriter):  # type: ignore[misc]
+    class _McapWriter(McapWriter):
         def add_connection(self, connection: Any, offered_qos_profiles: str) -> None:
             metadata = BytesIO()
             write_string(metadata, "offered_qos_profiles")
@@ -333,7 +333,7 @@ def _writer_class() -> type:
             self.bio.write(crc.to_bytes(4, "little"))
             self.bio.seek(end)
 
-    class _Writer(Writer):  # type: ignore[misc]
+    class _Writer(Writer):
         STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _McapWriter}
 
     return _Writer
@@ -563,12 +563,14 @@ def bag_info(path: str | os.PathLike[str]) -> BagInfo:
         reader.close()
 
 
-def read_serialized(path: str | os.PathLike[str],
-                    topics: Iterable[str] | None = None) -> Iterator[SerializedMessage]:
+def read_serialized(path: str | os.PathLike[str], topics: Iterable[str] | None = None,
+                    start_ns: int | None = None,
+                    stop_ns: int | None = None) -> Iterator[SerializedMessage]:
     """Yield the stored messages of ``topics`` (all when None) in time order, undecoded.
 
+    ``start_ns`` / ``stop_ns`` limit the time range (start included, stop excluded).
     Raises :class:`BagError` naming the file on a corrupt or truncated bag, including
-    when the MCAP holds fewer messages than its metadata promises.
+    when the MCAP holds fewer messages than its metadata promises (whole-bag reads).
     """
     bag = _bag_dir(path)
     wanted = None if topics is None else {absolute_topic(t) for t in topics}
@@ -585,7 +587,7 @@ def read_serialized(path: str | os.PathLike[str],
         for c in connections:
             expected[c.topic] += c.msgcount
         seen = dict.fromkeys(expected, 0)
-        iterator = reader.messages(connections=connections)
+        iterator = reader.messages(connections=connections, start=start_ns, stop=stop_ns)
         while True:
             try:
                 item = next(iterator)
@@ -597,7 +599,8 @@ def read_serialized(path: str | os.PathLike[str],
             conn, t_ns, data = item
             seen[conn.topic] += 1
             yield SerializedMessage(conn.topic, conn.msgtype, bytes(data), int(t_ns))
-        short = {t: (seen[t], n) for t, n in expected.items() if seen[t] < n}
+        ranged = start_ns is not None or stop_ns is not None
+        short = {} if ranged else {t: (seen[t], n) for t, n in expected.items() if seen[t] < n}
         if short:
             detail = ", ".join(f"{t}: {got} of {n}" for t, (got, n) in sorted(short.items()))
             raise BagError(f"{bag}: truncated: fewer messages than its metadata lists ({detail})")

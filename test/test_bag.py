@@ -297,3 +297,10 @@ def test_library_is_deterministic(tmp_path: Path) -> None:
             assert m1 == m2
     assert bag.bag_info(tmp_path / "corrupt_frames").custom_data == \
         bag.bag_info(BAGS / "corrupt_frames").custom_data
+
+
+def test_time_range_reads_only_that_span(tmp_path: Path) -> None:
+    path = _small_bag(tmp_path / "b")
+    items = list(bag.read_serialized(path, ["/image/compressed"], start_ns=101 * 10**9,
+                                     stop_ns=103 * 10**9))
+    assert [m.t_ns for m in items] == [101 * 10**9, 102 * 10**9]

@@ -14,6 +14,7 @@ is refused with the file and the fault named.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import re
 import sys
@@ -296,21 +297,27 @@ class Player:
                 if options.playback_duration >= 0 else None)
         total = sum(self.info.topics[t].message_count for t in self.topics)
         wall_begin = time.monotonic()
+        lateness: list[float] = []  # s each message went out after its scheduled time
         loops = 0
         last = start
         while True:
             if options.delay > 0:
                 time.sleep(options.delay)
+            # open the bag before the clock starts: the first message must not be late
+            stream = bag.read_serialized(options.bag, self.topics, start_ns=start,
+                                         stop_ns=None if stop is None else stop + 1)
+            first = next(stream, None)
             wall_t0 = time.monotonic()
             self._publish_clock(start)
             with Progress(total, "play", enabled=self.progress) as bar:
-                for raw in bag.read_serialized(options.bag, self.topics):
+                for raw in itertools.chain([first] if first else [], stream):
                     if raw.t_ns < start:
                         continue
                     if stop is not None and raw.t_ns > stop:
                         break
                     target = wall_t0 + (raw.t_ns - start) / 1e9 / options.rate
                     self._sleep_until(target, start, wall_t0)
+                    lateness.append(time.monotonic() - target)
                     if options.clock_each_message:
                         self._publish_clock(raw.t_ns)
                     self._publishers[raw.topic].publish(raw.data)
@@ -325,13 +332,24 @@ class Player:
         return {"bag": str(self.info.path), "rate": options.rate, "loops": loops,
                 "published": {options.remap.get(t, t): n for t, n in self.published.items()},
                 "messages": sum(self.published.values()),
-                "bag_duration_s": self.info.duration_ns / 1e9, "wall_time_s": round(wall, 3)}
+                "bag_duration_s": self.info.duration_ns / 1e9, "wall_time_s": round(wall, 3),
+                "late_ms_median": _ms(lateness, 50), "late_ms_p99": _ms(lateness, 99),
+                "late_ms_max": _ms(lateness, 100)}
 
     def close(self) -> None:
         """Destroy the node (its publishers go with it)."""
         if self.node is not None:
             self.node.destroy_node()
             self.node = None
+
+
+def _ms(values: Sequence[float], percentile: float) -> float | None:
+    """Percentile (nearest rank) of seconds, in milliseconds; None for no values."""
+    if not values:
+        return None
+    ordered = sorted(values)
+    rank = min(len(ordered) - 1, max(0, int(round(percentile / 100 * (len(ordered) - 1)))))
+    return round(ordered[rank] * 1000.0, 3)
 
 
 def options_from_args(args: argparse.Namespace) -> PlayOptions:
