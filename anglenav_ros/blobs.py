@@ -57,7 +57,8 @@ class DetectionSettings:
 
     ``band_half_height``: half height of the horizon band, a fraction of the image
     height; ``band_offset``: the band's centre relative to the horizon, a fraction of
-    the image height (negative = higher: landmarks mounted above the camera); ``band_rows``: rows classified in it (also the rows of the sub-pixel edges);
+    the image height (negative = higher: landmarks mounted above the camera);
+    ``band_rows``: rows classified in it (also the rows of the sub-pixel edges);
     ``band_vote``: fraction of band rows that must agree for a column to count;
     ``max_gap_px`` / ``min_width_px``: run clean-up; ``edge_window``: pixels taken on
     each side of an edge into the coverage sum (at least half the motion blur);
