@@ -171,6 +171,7 @@ def test_stale_bearings_zero_within_0_6_s_then_resume(ros_context, tmp_path: Pat
         h.wait_for(lambda: is_zero(h.rx.cmd[-1][1]) and h.rx.cmd[-1][0] > last, 1.0,
                    "zero Twist after bearings stop")
         first_zero = min(t for t, c in h.rx.cmd if t > last and is_zero(c))
+        print(f"bearings stopped -> first zero Twist after {first_zero - last:.3f} s")
         assert first_zero - last < 0.6
         h.wait_state("lost")
         time.sleep(0.5)
