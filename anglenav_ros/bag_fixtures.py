@@ -1,7 +1,8 @@
 """Generate the replay bags of ``bags/`` with the simulator's renderer (deterministic).
 
 ``python -m anglenav_ros.bag_fixtures --out bags/`` rebuilds every bag; ``--only NAME``
-rebuilds some.  Each bag holds, per frame and with one shared stamp:
+rebuilds some; ``--evaluate`` runs the tracker core over them against ground truth.
+Each bag holds, per frame and with one shared stamp:
 
 * ``/image/compressed`` (sensor_msgs/CompressedImage, JPEG, ``bgr8; jpeg compressed bgr8``),
 * ``/odom`` (nav_msgs/Odometry, ground-truth pose in the room frame ``odom``),
@@ -27,7 +28,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-__all__ = ["SCENARIOS", "T0_NS", "Frame", "camera_config", "main", "write_bag"]
+__all__ = ["SCENARIOS", "T0_NS", "Frame", "camera_config", "evaluate_tracker", "main",
+           "write_bag"]
 
 #: Bag time of the first frame: fixed, so regenerated bags are identical.
 T0_NS = 1_700_000_000 * 1_000_000_000
@@ -383,16 +385,66 @@ def generate(out: Path, names: list[str], progress: bool = True) -> dict[str, An
     return report
 
 
+def evaluate_tracker(path: Path) -> dict[str, Any]:
+    """Run the tracker core over a bag's images against its ground truth; return figures.
+
+    Errors (deg) over landmarks with >= 50 % of their silhouette in view; ``missed``
+    counts those not detected, ``ghosts`` detections of landmarks under 2 % visible,
+    ``bad_frames`` images the decoder or tracker refused (ImageError).
+    """
+    from anglenav_ros import bag
+    from anglenav_ros.errors import ImageError
+    from anglenav_ros.image_codec import decode_compressed
+    from anglenav_ros.tracker import BlobTracker, TrackerConfig, default_config_path
+
+    info = bag.bag_info(path)
+    config = TrackerConfig.from_yaml(default_config_path()).to_dict()
+    config["camera"] = json.loads(info.custom_data["camera"])
+    tracker = BlobTracker(TrackerConfig.from_dict(config, str(path)))
+    truth = {t: m for _, m, t in bag.read_bag(path, [TRUTH_TOPIC])}
+    errors: list[float] = []
+    missed = ghosts = bad = frames = 0
+    for _, msg, t_ns in bag.read_bag(path, [IMAGE_TOPIC]):
+        frames += 1
+        try:
+            found = tracker.process(decode_compressed(msg.format, bytes(msg.data)), t_ns / 1e9)
+        except ImageError:
+            bad += 1
+            continue
+        expected = truth[t_ns]
+        for ident, bearing, visible in zip(expected.name, expected.position, expected.effort,
+                                           strict=True):
+            if visible >= 0.5 and ident in found:
+                errors.append(abs(math.remainder(found[ident].bearing - bearing, 2 * math.pi)))
+            elif visible >= 0.5:
+                missed += 1
+            elif visible < HIDDEN_FRACTION and ident in found:
+                ghosts += 1
+    deg = np.degrees(np.asarray(errors)) if errors else np.zeros(1)
+    return {"frames": frames, "bad_frames": bad, "bearings": len(errors), "missed": missed,
+            "ghosts": ghosts, "median_deg": round(float(np.median(deg)), 4),
+            "p99_deg": round(float(np.percentile(deg, 99)), 4),
+            "max_deg": round(float(deg.max()), 4)}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Regenerate the bags; print a JSON report (frames and bytes per bag)."""
+    """Regenerate the bags (or --evaluate the tracker on them); print a JSON report."""
     parser = argparse.ArgumentParser(
         prog="python -m anglenav_ros.bag_fixtures", description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("bags"), help="output directory")
     parser.add_argument("--only", nargs="+", choices=sorted(SCENARIOS), default=None,
                         help="generate only these bags")
+    parser.add_argument("--evaluate", action="store_true",
+                        help="do not write: run the tracker core over the bags in --out "
+                             "against their ground truth and print error figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    report = generate(args.out, args.only or list(SCENARIOS), progress=not args.quiet)
+    names = args.only or list(SCENARIOS)
+    if args.evaluate:
+        print(json.dumps({name: evaluate_tracker(args.out / name) for name in names},
+                         indent=2))
+        return 0
+    report = generate(args.out, names, progress=not args.quiet)
     print(json.dumps(report, indent=2))
     return 0
 
