@@ -119,3 +119,12 @@ def test_launch_files_build_a_description(name: str) -> None:
     module = runpy.run_path(str(root / "launch" / name))
     description = module["generate_launch_description"]()
     assert description.entities
+
+
+def test_help_lists_interfaces_and_parameters(ros_env) -> None:
+    result = subprocess.run([sys.executable, "-m", "anglenav_ros", "homing", "--help"],
+                            env=ros_env, capture_output=True, text=True, timeout=30)
+    assert result.returncode == 0
+    for word in ("capture_snapshot", "start_homing", "cancel_homing", "homing_state",
+                 "max_linear", "cmd_vel:=/b21/cmd_vel"):
+        assert word in result.stdout

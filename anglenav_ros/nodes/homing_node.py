@@ -11,8 +11,10 @@ goal with :mod:`anglenav_ros.snapshot_store`; ``start_homing`` / ``cancel_homing
 
 from __future__ import annotations
 
+import argparse
 import math
 import signal
+import sys
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -22,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
+import rclpy.utilities
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -611,10 +614,29 @@ def _raise_keyboard_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def _parser() -> argparse.ArgumentParser:
+    lines = [f"  {name} (default {default!r}): {descriptor.description}"
+             for name, (default, descriptor) in PARAMETERS.items()]
+    return argparse.ArgumentParser(
+        prog="homing",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Angle-based homing (Bekris, Argyros, Kavraki): bearings "
+                    "(sensor_msgs/JointState) in, cmd_vel (Twist/TwistStamped) out.\n"
+                    "Services (std_srvs/Trigger): capture_snapshot, start_homing, "
+                    "cancel_homing.\nTopics out: homing_state (String), homing_error "
+                    "(Float64).",
+        epilog="parameters (--ros-args -p name:=value, or --params-file "
+               "config/homing.yaml):\n" + "\n".join(lines)
+               + "\n\nexample: ros2 run anglenav_ros homing --ros-args -r "
+                 "cmd_vel:=/b21/cmd_vel")
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the homing node until Ctrl-C / SIGTERM; a zero command is the last word."""
+    argv = list(sys.argv if args is None else args)
+    _parser().parse_args(rclpy.utilities.remove_ros_args(argv)[1:])  # --help, typos
     # Our own signal handling keeps the context alive long enough to stop the base.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node: HomingNode | None = None
