@@ -16,7 +16,7 @@ import zlib
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from io import BytesIO
-from pathlib import Path
+from pathlib import Path, PurePath
 from types import TracebackType
 from typing import Any, NamedTuple
 
@@ -586,19 +586,20 @@ def read_serialized(path: str | os.PathLike[str], topics: Iterable[str] | None =
         expected = {c.topic: 0 for c in connections}
         for c in connections:
             expected[c.topic] += c.msgcount
+        types = {c.topic: c.msgtype for c in connections}
         seen = dict.fromkeys(expected, 0)
-        iterator = reader.messages(connections=connections, start=start_ns, stop=stop_ns)
-        while True:
-            try:
-                item = next(iterator)
-            except StopIteration:
-                break
-            except Exception as exc:  # noqa: BLE001 - truncated chunks, bad CRCs, zstd...
-                raise BagError(f"{bag}: corrupt or truncated after {sum(seen.values())} "
-                               f"messages: {_describe(exc)}") from None
-            conn, t_ns, data = item
-            seen[conn.topic] += 1
-            yield SerializedMessage(conn.topic, conn.msgtype, bytes(data), int(t_ns))
+        for where, iterator in _message_sources(bag, reader, connections, start_ns, stop_ns):
+            while True:
+                try:
+                    item = next(iterator)
+                except StopIteration:
+                    break
+                except Exception as exc:  # noqa: BLE001 - truncated chunks, bad CRCs, zstd
+                    raise BagError(f"{where}: corrupt or truncated after "
+                                   f"{sum(seen.values())} messages: {_describe(exc)}") from None
+                conn, t_ns, data = item
+                seen[conn.topic] += 1
+                yield SerializedMessage(conn.topic, types[conn.topic], bytes(data), int(t_ns))
         ranged = start_ns is not None or stop_ns is not None
         short = {} if ranged else {t: (seen[t], n) for t, n in expected.items() if seen[t] < n}
         if short:
@@ -606,6 +607,33 @@ def read_serialized(path: str | os.PathLike[str], topics: Iterable[str] | None =
             raise BagError(f"{bag}: truncated: fewer messages than its metadata lists ({detail})")
     finally:
         reader.close()
+
+
+def _message_sources(bag: Path, reader: Any, connections: list[Any], start_ns: int | None,
+                     stop_ns: int | None) -> Iterator[tuple[Path, Iterator[Any]]]:
+    """Yield (file, message iterator) for each storage file of the bag, in order.
+
+    A rosbag2 directory is read file by file, matching channels by topic name: the
+    directory reader of ``rosbags`` also demands that the QoS in metadata.yaml equal
+    those in each file, which bags written by older rosbag2 versions do not satisfy.
+    Whole-file or per-message compression is left to the directory reader.
+    """
+    meta = _metadata(bag) if bag.is_dir() else {}
+    if bag.is_file() or str(meta.get("compression_mode") or "").lower() not in ("", "none"):
+        yield bag, iter(reader.messages(connections=connections, start=start_ns,
+                                        stop=stop_ns))
+        return
+    topics = {c.topic for c in connections}
+    for name in meta.get("relative_file_paths") or []:
+        file = bag / PurePath(str(name)).name
+        part = _open_reader(file)
+        try:
+            wanted = [c for c in part.connections if c.topic in topics]
+            if wanted:
+                yield file, iter(part.messages(connections=wanted, start=start_ns,
+                                               stop=stop_ns))
+        finally:
+            part.close()
 
 
 def read_bag(path: str | os.PathLike[str],
