@@ -304,3 +304,51 @@ def test_time_range_reads_only_that_span(tmp_path: Path) -> None:
     items = list(bag.read_serialized(path, ["/image/compressed"], start_ns=101 * 10**9,
                                      stop_ns=103 * 10**9))
     assert [m.t_ns for m in items] == [101 * 10**9, 102 * 10**9]
+
+
+def _foreign_bag(path: Path, count: int = 6) -> Path:
+    """Write a bag as another tool would: mcap-ros2-support, version-8 metadata.
+
+    zstd chunks, no QoS in the MCAP channels, QoS in metadata.yaml as a string of ints.
+    """
+    from mcap_ros2.writer import Writer
+
+    path.mkdir()
+    msgdef = "string data\n"
+    with (path / "foreign_0.mcap").open("wb") as stream:
+        writer = Writer(stream)
+        schema = writer.register_msgdef("std_msgs/msg/String", msgdef)
+        for i in range(count):
+            writer.write_message("/chatter", schema, {"data": f"hi {i}"}, log_time=1000 + i)
+        writer.finish()
+    qos = ("- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n  deadline:\n"
+           "    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n"
+           "    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n"
+           "    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false")
+    meta = {"rosbag2_bagfile_information": {
+        "version": 8, "storage_identifier": "mcap", "duration": {"nanoseconds": count - 1},
+        "starting_time": {"nanoseconds_since_epoch": 1000}, "message_count": count,
+        "topics_with_message_count": [{"topic_metadata": {
+            "name": "/chatter", "type": "std_msgs/msg/String", "serialization_format": "cdr",
+            "offered_qos_profiles": qos, "type_description_hash": ""},
+            "message_count": count}],
+        "compression_format": "", "compression_mode": "",
+        "relative_file_paths": ["foreign_0.mcap"],
+        "files": [{"path": "foreign_0.mcap", "starting_time": {"nanoseconds_since_epoch": 1000},
+                   "duration": {"nanoseconds": count - 1}, "message_count": count}],
+        "custom_data": None, "ros_distro": "humble"}}
+    (path / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    return path
+
+
+def test_bag_from_another_writer_and_older_metadata(tmp_path: Path) -> None:
+    path = _foreign_bag(tmp_path / "foreign")
+    info = bag.check_bag(path)
+    assert info.version == 8 and info.topics["/chatter"].message_count == 6
+    profile = bag.playback_qos(info.topics["/chatter"].offered_qos)
+    assert profile.deadline.nanoseconds == 0  # infinite, as rosbag2 reads it
+    assert [(m.data, t) for _, m, t in bag.read_bag(path)] == \
+        [(f"hi {i}", 1000 + i) for i in range(6)]
+    (path / "foreign_0.mcap").write_bytes((path / "foreign_0.mcap").read_bytes()[:-30])
+    with pytest.raises(BagError, match="foreign_0.mcap: truncated MCAP file"):
+        bag.check_bag(path)
