@@ -352,3 +352,31 @@ def test_bag_from_another_writer_and_older_metadata(tmp_path: Path) -> None:
     (path / "foreign_0.mcap").write_bytes((path / "foreign_0.mcap").read_bytes()[:-30])
     with pytest.raises(BagError, match="foreign_0.mcap: truncated MCAP file"):
         bag.check_bag(path)
+
+
+def test_play_topic_selection_and_qos_overrides(tmp_path: Path) -> None:
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from anglenav_ros.cli import play
+    from anglenav_ros.errors import AnglenavError
+
+    topics = ["/image/compressed", "/odom", "/bearings_truth", "/rosout"]
+    options = play.PlayOptions(bag=tmp_path, regex="^/(odom|bearings)",
+                               exclude_topics=["bearings_truth"])
+    assert play.select_topics(topics, options) == ["/odom"]
+    options = play.PlayOptions(bag=tmp_path, topics=["odom", "rosout"], exclude_regex="ros")
+    assert play.select_topics(topics, options) == ["/odom"]
+    with pytest.raises(BagError, match="no topic /nope"):
+        play.select_topics(topics, play.PlayOptions(bag=tmp_path, topics=["/nope"]))
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("/odom: {reliability: best_effort, depth: 3}\n")
+    loaded = play._load_overrides(overrides)
+    profile = play._apply_override(QoSProfile(depth=10), loaded["/odom"], "x")
+    assert profile.reliability == ReliabilityPolicy.BEST_EFFORT and profile.depth == 3
+    with pytest.raises(AnglenavError, match="bad reliability 'sometimes'"):
+        play._apply_override(QoSProfile(depth=1), {"reliability": "sometimes"}, "x")
+    overrides.write_text("- not a mapping\n")
+    with pytest.raises(AnglenavError, match="must map topic names"):
+        play._load_overrides(overrides)
+    assert play.split_ros_args(["b", "--remap", "a:=b", "--ros-args", "-p", "x:=1"]) == \
+        (["b", "--remap", "a:=b"], ["--ros-args", "-p", "x:=1"])

@@ -64,7 +64,7 @@ def _run(args: list[str], env: dict[str, str], timeout: float = 20.0) -> subproc
 
 def test_play_keeps_timing_publishes_clock_and_remaps(tmp_path: Path, ros_context: Any,
                                                       ros_env: dict[str, str]) -> None:
-    from rclpy.qos import qos_profile_sensor_data
+    from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
@@ -84,9 +84,16 @@ def test_play_keeps_timing_publishes_clock_and_remaps(tmp_path: Path, ros_contex
         player = _run(["play", str(path), "--rate", "2", "--topics", "/truth",
                        "--remap", "/truth:=/moved", "--wait-for-subscribers", "8",
                        "--quiet"], ros_env)
+        offered = []
+        deadline = time.monotonic() + 10
+        while not offered and time.monotonic() < deadline and player.poll() is None:
+            offered = node.get_publishers_info_by_topic("/moved")
+            time.sleep(0.02)
         out, err = player.communicate(timeout=25)
         time.sleep(0.3)
     assert player.returncode == 0, err
+    # the recorded (sensor-data) QoS is what the player offers
+    assert offered and offered[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
     summary = json.loads(out.strip().splitlines()[-1])
     assert summary["published"] == {"/moved": 20}
     assert [v for _, v in truth] == [float(i) for i in range(20)]
