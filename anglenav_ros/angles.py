@@ -68,7 +68,16 @@ def cyclic_separations(bearings: ArrayLike) -> FloatArray:
     Their sum is 2*pi*k where k is the winding of the configured order.
     """
     b = np.asarray(bearings, dtype=float)
-    return np.asarray(wrap_to_2pi(np.roll(b, -1, axis=-1) - b))
+    n = b.shape[-1]
+    nxt = np.concatenate((b[..., 1:], b[..., :1]), axis=-1) if n > 1 else b
+    return _mod_2pi(nxt - b)
+
+
+def _mod_2pi(a: FloatArray) -> FloatArray:
+    """Fast [0, 2*pi) for arrays (hot path of the vectorised study)."""
+    out = np.mod(a, TWO_PI)
+    out[out >= TWO_PI] = 0.0  # np.mod rounds a tiny negative up to 2*pi
+    return out
 
 
 def smallest_angle(separation: ArrayLike) -> FloatArray | float:

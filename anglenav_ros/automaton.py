@@ -68,7 +68,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from anglenav_ros.angles import TWO_PI, cyclic_separations, largest_gap, wrap_to_2pi
+from anglenav_ros.angles import TWO_PI, _mod_2pi, cyclic_separations, largest_gap
 from anglenav_ros.errors import ConfigError
 from anglenav_ros.laws import basic_motion, complementary_motion, nearest_pair_index
 from anglenav_ros.snapshot import Snapshot, check_compatible, retinotopic_key
@@ -330,6 +330,7 @@ class BatchAutomaton:
         self.passes = np.zeros((g, n), dtype=np.int32)
         self.winding = np.zeros((g, n))
         self._non_nlp = np.arange(n)[None, :] != self.nlp[:, None]
+        self._prev_pair = (np.arange(n) - 1) % n
 
     def __len__(self) -> int:
         return int(self.state.shape[0])
@@ -387,7 +388,7 @@ class BatchAutomaton:
                      "complementary": COMPLEMENTARY}[self.law]
             state[idle] = start
             if self.law == "hybrid" and cfg.use_rule3:
-                sep_f = np.asarray(wrap_to_2pi(self.goal[idle] - self.error_f[idle]))
+                sep_f = _mod_2pi(self.goal[idle] - self.error_f[idle])
                 self.rule3_armed[idle] = rule3_applicable(sep_f, self.goal[idle],
                                                           self.nlp[idle])
                 self.inside[idle] = inside_landmark_goal_circle(sep_f, self.goal[idle])
@@ -424,7 +425,7 @@ class BatchAutomaton:
         state = self.state
         goal = self.goal[rows]
         err = self.error_f[rows]
-        sep_f = np.asarray(wrap_to_2pi(goal - err))
+        sep_f = _mod_2pi(goal - err)
         undecided = np.ones(rows.shape[0], dtype=bool)
 
         def decide(mask: BoolArray, new_state: int, rule: int) -> None:
@@ -514,11 +515,12 @@ class BatchAutomaton:
             # neighbours: (w_{k-1} - w_k) / 2 of the unwrapped separation changes w.
             change = np.pi - np.mod(np.pi - (sep[rows] - self.prev_sep[rows]), TWO_PI)
             big = np.abs(change) > 0.5 * np.pi
-            passed = big & np.roll(big, 1, axis=-1)  # pairs k-1 and k: landmark k
+            prev = self._prev_pair
+            passed = big & big[:, prev]  # pairs k-1 and k: landmark k
             passes = self.passes[rows] + passed
             self.passes[rows] = passes
             small = np.where(big, 0.0, change)
-            winding = self.winding[rows] + 0.5 * (np.roll(small, 1, axis=-1) - small)
+            winding = self.winding[rows] + 0.5 * (small[:, prev] - small)
             self.winding[rows] = winding
             half_turns = passes + np.floor(np.abs(winding) / np.pi).astype(np.int32)
             decide(rule4_landmark_loop(half_turns, cfg.loop_count), COMPLEMENTARY, 6)
