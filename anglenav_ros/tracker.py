@@ -52,11 +52,13 @@ __all__ = [
     "Detection",
     "TrackerConfig",
     "TrackingSettings",
+    "camera_to_dict",
     "default_config_path",
     "draw_detections",
     "NODE_KEYS",
     "flatten_parameters",
     "nest_parameters",
+    "ros_parameters",
 ]
 
 
