@@ -26,7 +26,9 @@ def share_dir() -> Path:
     else:
         try:
             return Path(get_package_share_directory(PACKAGE_NAME))
-        except (PackageNotFoundError, ValueError):
+        except (PackageNotFoundError, LookupError, ValueError, OSError):
+            # Not installed, or no AMENT_PREFIX_PATH at all (ament_index raises
+            # OSError then): fall back to the checkout.
             pass
     return Path(__file__).resolve().parent.parent
 
