@@ -217,6 +217,9 @@ class Player:
         self.node: Any = None
         self._publishers: dict[str, Any] = {}
         self._clock_pub: Any = None
+        self._lateness: list[float] = []  # s each message went out after its schedule
+        self._wall_begin = 0.0
+        self._loops = 0
 
     def _make_node(self) -> None:
         from rclpy.node import Node
@@ -296,8 +299,8 @@ class Player:
         stop = (start + int(options.playback_duration * 1e9)
                 if options.playback_duration >= 0 else None)
         total = sum(self.info.topics[t].message_count for t in self.topics)
-        wall_begin = time.monotonic()
-        lateness: list[float] = []  # s each message went out after its scheduled time
+        self._wall_begin = time.monotonic()
+        lateness = self._lateness
         loops = 0
         last = start
         while True:
@@ -325,16 +328,27 @@ class Player:
                     last = raw.t_ns
                     bar.advance()
             loops += 1
+            self._loops = loops
             if not options.loop:
                 break
         self._publish_clock(last)
-        wall = time.monotonic() - wall_begin
-        return {"bag": str(self.info.path), "rate": options.rate, "loops": loops,
-                "published": {options.remap.get(t, t): n for t, n in self.published.items()},
-                "messages": sum(self.published.values()),
-                "bag_duration_s": self.info.duration_ns / 1e9, "wall_time_s": round(wall, 3),
-                "late_ms_median": _ms(lateness, 50), "late_ms_p99": _ms(lateness, 99),
-                "late_ms_max": _ms(lateness, 100)}
+        return self.summary()
+
+    def summary(self, interrupted: bool = False) -> dict[str, Any]:
+        """What was played so far: messages per (output) topic, wall time, lateness."""
+        wall = time.monotonic() - self._wall_begin if self._wall_begin else 0.0
+        lateness = self._lateness
+        result = {"bag": str(self.info.path), "rate": self.options.rate, "loops": self._loops,
+                  "published": {self.options.remap.get(t, t): n
+                                for t, n in self.published.items()},
+                  "messages": sum(self.published.values()),
+                  "bag_duration_s": self.info.duration_ns / 1e9,
+                  "wall_time_s": round(wall, 3),
+                  "late_ms_median": _ms(lateness, 50), "late_ms_p99": _ms(lateness, 99),
+                  "late_ms_max": _ms(lateness, 100)}
+        if interrupted:
+            result["interrupted"] = True
+        return result
 
     def close(self) -> None:
         """Destroy the node (its publishers go with it)."""
@@ -381,12 +395,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"play: error: {exc}", file=sys.stderr)
         return 1
     rclpy.init(args=raw)
-    player.context = None
     summary: dict[str, Any] | None = None
     try:
         summary = player.play()
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        summary = player.summary(interrupted=True)
     except (AnglenavError, OSError) as exc:
         print(f"play: error: {exc}", file=sys.stderr)
         return 1
