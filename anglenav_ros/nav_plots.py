@@ -88,8 +88,9 @@ def plot_paths(path: str | Path, records: Sequence[PathRecord], extent: Sequence
             if np.isfinite(seg).any():
                 used.add(code)
                 ax.plot(pos[:, 0] * seg, pos[:, 1] * seg, "-", color=colour, lw=1.4)
-        laws = "+".join(_STATE_LABELS[c].split(" ")[0] for c in sorted(set(st.tolist()))
-                        if c in _STATE_LABELS)
+        used_laws = [_STATE_LABELS[c].split(" ")[0] for c in dict.fromkeys(st.tolist())
+                     if c in _STATE_LABELS]
+        laws = "+".join(dict.fromkeys(used_laws))
         rule = RULE_NAMES[rec.decided_by].split("_")[0] if rec.decided_by else ""
         name = labels[k] if labels else f"T{k + 1}"
         mark = "o" if rec.reached else "x"

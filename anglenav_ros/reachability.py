@@ -408,11 +408,12 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
     active = np.ones(gs.shape[0], dtype=bool)
     stepper = _Stepper(gs.shape[0], cfg, cfg.hit_radius * radius)
     track = [pos.copy()]
-    states = [np.ones(gs.shape[0], dtype=np.int8)]
+    states: list[NDArray[np.int8]] = []  # states[k]: the state that moved track[k] on
     for _ in range(cfg.max_iterations):
         before = auto.state.copy()
         motion = auto.step(bearings_at(lm, pos))
         stepper.transits[auto.state != before] = 0
+        states.append(np.where(active, auto.state, states[-1] if states else auto.state))
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
         off = new_pos - centre
         stop = (auto.state == REACHED) | stuck | (
@@ -420,9 +421,9 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
         active &= ~stop
         pos = np.where(active[:, None], new_pos, pos)
         track.append(pos.copy())
-        states.append(auto.state.copy())
         if not active.any():
             break
+    states.append(states[-1])
     tr = np.stack(track, axis=1)
     st = np.stack(states, axis=1)
     out = []

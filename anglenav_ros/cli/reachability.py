@@ -127,9 +127,14 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         records = simulate_paths(landmarks, start, pts, args.law, cfg)
         nav_plots.plot_paths(out / "paths.png", records, extent, landmarks, start, names,
                              background=reached, title=f"{args.law} law: paths from the start")
-        summary["paths"] = {n: {"goal": list(map(float, r.goal)), "reached": r.reached,
-                                "laws": sorted({int(s) for s in r.states.tolist()})}
-                            for n, r in zip(names, records)}
+        from anglenav_ros.automaton import RULE_NAMES, State
+
+        states = list(State)
+        summary["paths"] = {
+            n: {"goal": list(map(float, r.goal)), "reached": r.reached,
+                "states": [states[k].value for k in dict.fromkeys(r.states.tolist())],
+                "decided_by": RULE_NAMES[r.decided_by]}
+            for n, r in zip(names, records)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
