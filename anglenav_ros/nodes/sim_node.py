@@ -18,8 +18,10 @@ kinematics) is in the ROS-free core.
 
 from __future__ import annotations
 
+import argparse
 import array
 import math
+import sys
 import time
 from typing import Any
 
@@ -283,8 +285,22 @@ class SimNode(Node):
         self._truth_pub.publish(truth)
 
 
+def _parser() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(
+        prog="sim",
+        description="Simulated B21R-style base with a panoramic camera in the lab scene: "
+                    "subscribes cmd_vel; publishes image and/or image/compressed, odom "
+                    "(ground truth), truth_bearings and /clock (run other nodes with "
+                    "use_sim_time:=true).  Teleport: ros2 param set /sim teleport A",
+        epilog="ROS arguments: --ros-args -p initial_pose:=E -p real_time_factor:=4.0 "
+               "-p scene:=my_scene.yaml -p image_format:=both")
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the simulator until Ctrl-C / SIGTERM."""
+    from rclpy.utilities import remove_ros_args
+
+    _parser().parse_args(remove_ros_args(list(sys.argv if args is None else args))[1:])
     rclpy.init(args=args)
     node: SimNode | None = None
     status = 0
