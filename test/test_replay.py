@@ -287,6 +287,14 @@ def test_homing_run_capture_then_cmd_vel_toward_goal(source: str, tmp_path: Path
     with got.lock:
         cmds = list(got.cmd)
         states = [s for _, s in got.states]
+        received = list(got.bearings)
+    # bearings per frame over the whole bag, each at its image's stamp
+    assert len({stamp for stamp, _ in received}) >= 0.9 * len(truth)
+    for stamp, seen in received:
+        for k, (b, visible) in truth[stamp].items():
+            if visible >= 0.5:
+                assert abs(math.remainder(seen[k] - b, 2 * math.pi)) <= \
+                    _bearing_tolerance(source), (k, stamp)
     assert "basic_certain" in states or "basic_uncertain" in states, states
     assert "lost" not in states, _transitions(got.states, t0)
     moving = 0
