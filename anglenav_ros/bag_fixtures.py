@@ -403,6 +403,7 @@ def evaluate_tracker(path: Path) -> dict[str, Any]:
     tracker = BlobTracker(TrackerConfig.from_dict(config, str(path)))
     truth = {t: m for _, m, t in bag.read_bag(path, [TRUTH_TOPIC])}
     errors: list[float] = []
+    per_frame: list[tuple[float, float]] = []  # (s from the bag start, worst error deg)
     missed = ghosts = bad = frames = 0
     for _, msg, t_ns in bag.read_bag(path, [IMAGE_TOPIC]):
         frames += 1
@@ -412,6 +413,7 @@ def evaluate_tracker(path: Path) -> dict[str, Any]:
             bad += 1
             continue
         expected = truth[t_ns]
+        before = len(errors)
         for ident, bearing, visible in zip(expected.name, expected.position, expected.effort,
                                            strict=True):
             if visible >= 0.5 and ident in found:
@@ -420,11 +422,41 @@ def evaluate_tracker(path: Path) -> dict[str, Any]:
                 missed += 1
             elif visible < HIDDEN_FRACTION and ident in found:
                 ghosts += 1
+        if len(errors) > before:
+            per_frame.append(((t_ns - T0_NS) / 1e9, math.degrees(max(errors[before:]))))
     deg = np.degrees(np.asarray(errors)) if errors else np.zeros(1)
     return {"frames": frames, "bad_frames": bad, "bearings": len(errors), "missed": missed,
             "ghosts": ghosts, "median_deg": round(float(np.median(deg)), 4),
             "p99_deg": round(float(np.percentile(deg, 99)), 4),
-            "max_deg": round(float(deg.max()), 4)}
+            "max_deg": round(float(deg.max()), 4), "per_frame": per_frame}
+
+
+def plot_evaluation(results: dict[str, dict[str, Any]], out: Path) -> None:
+    """Plot the worst bearing error per frame of each bag with the tracker's targets."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(results), 1, figsize=(8, 1.6 * len(results) + 0.6),
+                             sharey=True, squeeze=False)
+    for ax, (name, result) in zip(axes[:, 0], results.items(), strict=True):
+        t, err = zip(*result["per_frame"], strict=True) if result["per_frame"] else ((), ())
+        ax.semilogy(t, err, ".", ms=4, label="worst landmark in the frame")
+        ax.axhline(0.05, color="tab:green", lw=0.8, label="median target 0.05 deg")
+        ax.axhline(0.3, color="tab:red", lw=0.8, label="p99 target 0.3 deg")
+        ax.set_title(f"{name}: median {result['median_deg']:.3f} deg, p99 "
+                     f"{result['p99_deg']:.3f} deg, missed {result['missed']}, "
+                     f"ghosts {result['ghosts']}, bad frames {result['bad_frames']}",
+                     fontsize=8)
+        ax.set_ylabel("deg", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0, 0].legend(fontsize=6, loc="upper right")
+    axes[-1, 0].set_xlabel("bag time (s)", fontsize=8)
+    fig.suptitle("Tracker bearing error on the replay bags (vs ground truth)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -437,12 +469,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--evaluate", action="store_true",
                         help="do not write: run the tracker core over the bags in --out "
                              "against their ground truth and print error figures")
+    parser.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                        help="with --evaluate: plot the error per frame to this PNG")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     names = args.only or list(SCENARIOS)
     if args.evaluate:
-        print(json.dumps({name: evaluate_tracker(args.out / name) for name in names},
-                         indent=2))
+        results = {name: evaluate_tracker(args.out / name) for name in names}
+        if args.plot is not None:
+            plot_evaluation(results, args.plot)
+        print(json.dumps({name: {k: v for k, v in r.items() if k != "per_frame"}
+                          for name, r in results.items()}, indent=2))
         return 0
     report = generate(args.out, names, progress=not args.quiet)
     print(json.dumps(report, indent=2))
