@@ -159,3 +159,15 @@ def test_fourth_landmark_reaches_the_circle() -> None:
     four = simulate(np.vstack((LAB_LANDMARKS, [[9.0, 6.5]])), LAB_START, on_circle, "hybrid")
     assert three.reached.mean() < 0.5  # the ambiguity: the robot stops elsewhere on it
     assert four.reached.mean() == 1.0
+
+
+def test_bench_runs_and_writes_json(tmp_path: Path) -> None:
+    from anglenav_ros.benchmarks.reachability import main
+
+    out = tmp_path / "bench.json"
+    assert main(["--grid", "6", "--budget", "60", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    for key in ("adaptive_goals_per_second", "baseline_goals_per_second", "speedup",
+                "reached_goals_per_second_ratio", "map_agreement", "budget"):
+        assert key in figures
+    assert figures["goals"] == 36 and figures["speedup"] > 0

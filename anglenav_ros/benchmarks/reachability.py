@@ -37,15 +37,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--law", choices=("basic", "complementary", "hybrid"), default="hybrid")
     p.add_argument("--dt", type=float, default=0.1,
                    help="baseline Euler step (m per unit of M, default 0.1)")
-    p.add_argument("--baseline-iterations", type=int, default=3000,
-                   help="baseline iterations (default: the study's budget, 3000)")
+    p.add_argument("--budget", type=int, default=3000,
+                   help="iteration budget of both integrators (default 3000; the study's "
+                        f"own default is {SimConfig.max_iterations})")
     p.add_argument("--repeat", type=int, default=1, help="timed runs of the study (best kept)")
     p.add_argument("--json", type=Path, default=None, help="write the figures to this file")
     args = p.parse_args(argv)
-    if args.grid < 2 or args.dt <= 0 or args.baseline_iterations < 1 or args.repeat < 1:
-        p.error("--grid >= 2, --dt > 0, --baseline-iterations >= 1 and --repeat >= 1")
+    if args.grid < 2 or args.dt <= 0 or args.budget < 1 or args.repeat < 1:
+        p.error("--grid >= 2, --dt > 0, --budget >= 1 and --repeat >= 1")
     goals = goal_grid(LAB_EXTENT, args.grid)
-    cfg = SimConfig()
+    cfg = SimConfig(max_iterations=args.budget)
     best = None
     for _ in range(args.repeat):
         run = simulate(LAB_LANDMARKS, LAB_START, goals, args.law, cfg)
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             best = run
     assert best is not None
     base = simulate_fixed_step(LAB_LANDMARKS, LAB_START, goals, args.law, cfg, dt=args.dt,
-                               iterations=args.baseline_iterations)
+                               iterations=args.budget)
     ours_s = region_summary(best, LAB_LANDMARKS)
     base_s = region_summary(base, LAB_LANDMARKS)
     valid = ~best.excluded
@@ -66,20 +67,20 @@ def main(argv: list[str] | None = None) -> int:
         "baseline_seconds": round(base.seconds, 4),
         "baseline_goals_per_second": round(goals.shape[0] / base.seconds, 1),
         "baseline_reached_outside_band": base_s["outside_circle_band_fraction"],
-        "baseline_dt": args.dt, "baseline_iterations": args.baseline_iterations,
+        "baseline_dt": args.dt, "budget": args.budget,
         "speedup": round(base.seconds / best.seconds, 2),
         "reached_goals_per_second_ratio": round(
             (best.reached.sum() / best.seconds) / max(base.reached.sum() / base.seconds, 1e-9), 2),
         "map_agreement": float(np.mean(best.reached[valid] == base.reached[valid])),
     }
-    print(f"reachability {args.law}, lab scene, {goals.shape[0]} goals")
+    print(f"reachability {args.law}, lab scene, {goals.shape[0]} goals, budget "
+          f"{args.budget} iterations each")
     print(f"  adaptive+drop : {figures['adaptive_seconds']:8.3f} s "
           f"{figures['adaptive_goals_per_second']:10.1f} goals/s  reached off band "
           f"{figures['adaptive_reached_outside_band']:.4f}")
     print(f"  fixed-step    : {figures['baseline_seconds']:8.3f} s "
           f"{figures['baseline_goals_per_second']:10.1f} goals/s  reached off band "
-          f"{figures['baseline_reached_outside_band']:.4f}  (dt {args.dt}, "
-          f"{args.baseline_iterations} it)")
+          f"{figures['baseline_reached_outside_band']:.4f}  (dt {args.dt})")
     print(f"  speed-up {figures['speedup']:.2f}x at the same budget, "
           f"{figures['reached_goals_per_second_ratio']:.2f}x in reached goals/s; maps agree "
           f"on {figures['map_agreement']:.2%} of goals")
