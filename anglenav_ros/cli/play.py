@@ -72,7 +72,7 @@ def _non_negative(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``play``."""
     parser = argparse.ArgumentParser(
-        prog="play", description=__doc__.split("\n\n")[0],
+        prog="play", description=__doc__.split("\n\n")[0].replace("``", ""),
         epilog="example: play bags/homing_run -r 2 --topics /image/compressed "
                "--remap /image/compressed:=/camera/image/compressed")
     parser.add_argument("bag_path", type=Path, help="rosbag2 directory (or its .mcap file)")

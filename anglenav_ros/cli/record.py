@@ -30,7 +30,7 @@ __all__ = ["Recorder", "build_parser", "main"]
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``record``."""
     parser = argparse.ArgumentParser(
-        prog="record", description=__doc__.split("\n\n")[0],
+        prog="record", description=__doc__.split("\n\n")[0].replace("``", ""),
         epilog="example: record /image/compressed /odom -o my_run --duration 30")
     parser.add_argument("topics_positional", nargs="*", metavar="topics",
                         help="topics to record")
