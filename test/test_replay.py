@@ -379,9 +379,14 @@ def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
     truth = _truth("corrupt_frames")
     stamps = sorted(truth)
     bad = {stamps[int(i)] for i in details["corrupt"]}
+    recorded = tmp_path / "tracker_out"
     with _probe(ros_context) as (node, got), \
             _nodes("tracker", ros_env, {}, tmp_path, homing=False) as procs:
+        # what the tracker publishes is also recorded with `record`, as a user would
+        recorder = _start(["record", "/bearings", "-o", str(recorded), "--duration", "25"],
+                          ros_env, tmp_path / "record.log")
         _wait_for_subscriber(node, "/image/compressed")
+        assert _wait_for(lambda: node.count_subscribers("/bearings") >= 2, 15.0)
         _play("corrupt_frames", ros_env, "--rate", "2", source="tracker",
               clock_readers=1 + len(procs))
         _wait_for(lambda: len(got.bearings) >= len(stamps) - len(bad), 3.0)
@@ -391,7 +396,12 @@ def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
               "--playback-duration", "0.5", source="tracker",
               clock_readers=1 + len(procs))
         time.sleep(0.3)
+        recorder.send_signal(2)
+        assert recorder.wait(timeout=10) == 0, (tmp_path / "record.log").read_text()
     log = (tmp_path / "tracker.log").read_text()
+    in_bag = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+              for _, m, _ in bag.read_bag(recorded, ["/bearings"])}
+    assert in_bag == set(stamps) - bad
     got_stamps = [s for s, _ in got.bearings]
     assert set(got_stamps) & bad == set()
     assert set(stamps) - bad <= set(got_stamps)
