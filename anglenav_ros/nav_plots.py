@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -16,7 +17,8 @@ _STATE_COLOURS = {1: "tab:orange", 2: "tab:blue", 3: "tab:red"}
 _STATE_LABELS = {1: "basic (uncertain)", 2: "basic (certain)", 3: "complementary"}
 
 
-def _figure():  # noqa: ANN202 - matplotlib types are not worth importing here
+def _figure() -> Any:
+    """Return pyplot with the non-interactive Agg backend selected."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -25,7 +27,7 @@ def _figure():  # noqa: ANN202 - matplotlib types are not worth importing here
     return plt
 
 
-def _scene(ax, landmarks: np.ndarray, start: np.ndarray | None,  # noqa: ANN001
+def _scene(ax: Any, landmarks: np.ndarray, start: np.ndarray | None,
            extent: Sequence[float]) -> None:
     centre, radius = circumcircle(landmarks)
     t = np.linspace(0, 2 * np.pi, 400)
