@@ -370,13 +370,13 @@ def test_play_topic_selection_and_qos_overrides(tmp_path: Path) -> None:
         play.select_topics(topics, play.PlayOptions(bag=tmp_path, topics=["/nope"]))
     overrides = tmp_path / "qos.yaml"
     overrides.write_text("/odom: {reliability: best_effort, depth: 3}\n")
-    loaded = play._load_overrides(overrides)
-    profile = play._apply_override(QoSProfile(depth=10), loaded["/odom"], "x")
+    loaded = play.load_qos_overrides(overrides)
+    profile = play.apply_qos_override(QoSProfile(depth=10), loaded["/odom"], "x")
     assert profile.reliability == ReliabilityPolicy.BEST_EFFORT and profile.depth == 3
     with pytest.raises(AnglenavError, match="bad reliability 'sometimes'"):
-        play._apply_override(QoSProfile(depth=1), {"reliability": "sometimes"}, "x")
+        play.apply_qos_override(QoSProfile(depth=1), {"reliability": "sometimes"}, "x")
     overrides.write_text("- not a mapping\n")
     with pytest.raises(AnglenavError, match="must map topic names"):
-        play._load_overrides(overrides)
+        play.load_qos_overrides(overrides)
     assert play.split_ros_args(["b", "--remap", "a:=b", "--ros-args", "-p", "x:=1"]) == \
         (["b", "--remap", "a:=b"], ["--ros-args", "-p", "x:=1"])

@@ -181,3 +181,19 @@ def test_record_refuses_existing_output(tmp_path: Path, ros_env: dict[str, str])
     _, err = recorder.communicate(timeout=20)
     assert recorder.returncode == 1 and "exists already" in err
     assert len(list(bag.read_bag(path))) == 2  # untouched
+
+
+def test_record_refuses_a_bad_qos_override_file(tmp_path: Path,
+                                                ros_env: dict[str, str]) -> None:
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("/x: {reliability: sometimes}\n")
+    recorder = _run(["record", "/x", "-o", str(tmp_path / "rec"), "--duration", "3",
+                     "--qos-profile-overrides-path", str(overrides)], ros_env)
+    _, err = recorder.communicate(timeout=20)
+    assert recorder.returncode == 1 and "bad reliability 'sometimes'" in err
+    overrides.unlink()
+    recorder = _run(["record", "/x", "-o", str(tmp_path / "rec2"), "--duration", "1",
+                     "--qos-profile-overrides-path", str(overrides)], ros_env)
+    _, err = recorder.communicate(timeout=20)
+    assert recorder.returncode == 1 and str(overrides) in err
+    assert not (tmp_path / "rec").exists() and not (tmp_path / "rec2").exists()

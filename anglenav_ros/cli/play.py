@@ -26,7 +26,8 @@ from typing import Any
 
 from anglenav_ros.errors import AnglenavError, BagError
 
-__all__ = ["PlayOptions", "Player", "build_parser", "main", "split_ros_args"]
+__all__ = ["PlayOptions", "Player", "apply_qos_override", "build_parser", "load_qos_overrides",
+           "main", "split_ros_args"]
 
 DEFAULT_CLOCK_HZ = 40.0
 
@@ -149,7 +150,8 @@ def _parse_remaps(items: Sequence[str]) -> dict[str, str]:
     return remap
 
 
-def _load_overrides(path: Path | None) -> dict[str, dict[str, Any]]:
+def load_qos_overrides(path: Path | None) -> dict[str, dict[str, Any]]:
+    """Read a QoS overrides YAML file: {topic: {reliability, durability, history, depth}}."""
     import yaml
 
     if path is None:
@@ -163,7 +165,8 @@ def _load_overrides(path: Path | None) -> dict[str, dict[str, Any]]:
     return {str(k): dict(v) for k, v in data.items()}
 
 
-def _apply_override(profile: Any, override: dict[str, Any], where: str) -> Any:
+def apply_qos_override(profile: Any, override: dict[str, Any], where: str) -> Any:
+    """Set the policies named in ``override`` on an rclpy QoSProfile; errors name ``where``."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
     enums = {"reliability": ReliabilityPolicy, "durability": DurabilityPolicy,
@@ -232,7 +235,7 @@ class Player:
             cls = bag.message_class(topic_info.msgtype)
             qos = bag.playback_qos(topic_info.offered_qos, depth=self.options.depth)
             if topic in self.options.qos_overrides:
-                qos = _apply_override(qos, self.options.qos_overrides[topic],
+                qos = apply_qos_override(qos, self.options.qos_overrides[topic],
                                       f"QoS override for {topic}")
             name = self.options.remap.get(topic, topic)
             self._publishers[topic] = self.node.create_publisher(cls, name, qos)
@@ -377,7 +380,7 @@ def options_from_args(args: argparse.Namespace) -> PlayOptions:
         playback_duration=args.playback_duration,
         wait_for_subscribers=args.wait_for_subscribers, min_subscribers=args.min_subscribers,
         min_clock_subscribers=args.min_clock_subscribers,
-        qos_overrides=_load_overrides(args.qos_profile_overrides_path))
+        qos_overrides=load_qos_overrides(args.qos_profile_overrides_path))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,9 +4,10 @@ For machines without rosbag2; the flags follow ``ros2 bag record`` (Jazzy):
 positional topics or ``--topics``, ``-a/--all``, ``-e/--regex``, ``--exclude-regex``,
 ``--exclude-topics``, ``-o/--output``, ``-s/--storage mcap``, ``--use-sim-time``,
 ``--node-name``, ``-p/--polling-interval``, ``--include-hidden-topics``,
-``--custom-data KEY=VALUE``.  Messages are stored undecoded with their receive time
-and the QoS their publishers offer, as rosbag2 does.  Ctrl-C (or ``--duration``, or
-``--max-messages``, which rosbag2 lacks) ends the recording and finalises the bag.
+``--qos-profile-overrides-path``, ``--custom-data KEY=VALUE``.  Messages are stored
+undecoded with their receive time and the QoS their publishers offer, as rosbag2 does.
+Ctrl-C (or ``--duration``, or ``--max-messages``, which rosbag2 lacks) ends the
+recording and finalises the bag.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from anglenav_ros.cli.play import split_ros_args
+from anglenav_ros.cli.play import apply_qos_override, load_qos_overrides, split_ros_args
 from anglenav_ros.errors import AnglenavError
 
 __all__ = ["Recorder", "build_parser", "main"]
@@ -54,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="topic discovery interval, milliseconds")
     parser.add_argument("--include-hidden-topics", action="store_true",
                         help="also record hidden topics (names with a _ component)")
+    parser.add_argument("--qos-profile-overrides-path", type=Path, default=None,
+                        help="YAML: {topic: {reliability: ..., durability: ..., depth: N}} "
+                             "for the recorder's subscriptions")
     parser.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE",
                         help="store these strings in the metadata's custom_data")
     parser.add_argument("--duration", type=float, default=0.0, metavar="SEC",
@@ -73,7 +77,8 @@ class Recorder:
     def __init__(self, node: Any, writer: Any, topics: Sequence[str] = (),
                  all_topics: bool = False,
                  regex: str = "", exclude_regex: str = "", exclude_topics: Sequence[str] = (),
-                 include_hidden: bool = False) -> None:
+                 include_hidden: bool = False,
+                 qos_overrides: dict[str, dict[str, Any]] | None = None) -> None:
         from anglenav_ros.bag import absolute_topic
 
         self.node = node
@@ -84,6 +89,7 @@ class Recorder:
         self.exclude_regex = re.compile(exclude_regex) if exclude_regex else None
         self.exclude = {absolute_topic(t) for t in exclude_topics}
         self.include_hidden = include_hidden
+        self.qos_overrides = {absolute_topic(k): v for k, v in (qos_overrides or {}).items()}
         self.counts: dict[str, int] = {}
         self.errors: list[str] = []
         self._subscriptions: dict[str, Any] = {}
@@ -116,9 +122,13 @@ class Recorder:
             offered = [i.qos_profile for i in infos]
             if not offered:
                 continue
+            qos = _subscription_qos(offered)
+            if topic in self.qos_overrides:
+                qos = apply_qos_override(qos, self.qos_overrides[topic],
+                                         f"QoS override for {topic}")
             self.writer.add_topic(topic, types[0], qos=offered)
             self._subscriptions[topic] = self.node.create_subscription(
-                cls, topic, self._callback(topic), _subscription_qos(offered), raw=True)
+                cls, topic, self._callback(topic), qos, raw=True)
             self.counts[topic] = 0
             self.node.get_logger().info(f"recording {topic} ({types[0]})")
 
@@ -167,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile
 
     from anglenav_ros.bag import BagWriter
 
@@ -180,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     output = args.output or Path(datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
     try:
         custom = _custom_data(args.custom_data)
+        overrides = load_qos_overrides(args.qos_profile_overrides_path)
+        for topic, override in overrides.items():  # refuse bad values before recording
+            apply_qos_override(QoSProfile(depth=1), override, f"QoS override for {topic}")
         writer = BagWriter(output)
         writer.open()
     except AnglenavError as exc:
@@ -198,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         recorder = Recorder(node, writer, topics, all_topics=args.all, regex=args.regex,
                             exclude_regex=args.exclude_regex,
                             exclude_topics=args.exclude_topics,
-                            include_hidden=args.include_hidden_topics)
+                            include_hidden=args.include_hidden_topics,
+                            qos_overrides=overrides)
         node.create_timer(max(args.polling_interval, 1) / 1000.0, recorder.discover)
         recorder.discover()
         while rclpy.ok():
