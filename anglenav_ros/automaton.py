@@ -326,6 +326,7 @@ class BatchAutomaton:
         self.rise_streak = np.zeros(g, dtype=np.int32)
         self.total_min = np.full(g, np.inf)
         self.progress_streak = np.zeros(g, dtype=np.int32)
+        self.last_law = np.zeros(g, dtype=np.int8)  # last moving state (1-3), 0 = none
         self.prev_sep = np.zeros((g, n))
         self.passes = np.zeros((g, n), dtype=np.int32)
         self.winding = np.zeros((g, n))
@@ -338,7 +339,8 @@ class BatchAutomaton:
     _ROWS = ("goal", "nlp", "goal_in_triangle", "state", "decided_by", "error_f", "error",
              "fresh", "reached_streak", "rule2_streak", "rule3_armed", "in_triangle",
              "was_in_triangle", "inside", "last_circle", "monitoring", "run_min",
-             "rise_streak", "total_min", "progress_streak", "prev_sep", "passes", "winding",
+             "rise_streak", "total_min", "progress_streak", "last_law", "prev_sep", "passes",
+             "winding",
              "_non_nlp")
 
     def select(self, keep: ArrayLike) -> None:
@@ -400,6 +402,7 @@ class BatchAutomaton:
         self.prev_sep = sep
 
         moving = (state == BASIC_UNCERTAIN) | (state == BASIC_CERTAIN) | (state == COMPLEMENTARY)
+        self.last_law = np.where(moving, state, self.last_law).astype(np.int8)
         under = moving & (self.error < cfg.goal_tolerance)
         self.reached_streak = np.where(under, self.reached_streak + 1, 0)
         done = under & (self.reached_streak >= cfg.reached_count)
@@ -558,6 +561,7 @@ class BatchTripleAutomaton:
         self.decided_by = np.zeros(g, dtype=np.int8)
         self.error = np.full(g, np.inf)
         self.full_streak = np.zeros(g, dtype=np.int32)
+        self.last_law = np.zeros(g, dtype=np.int8)
 
     def __len__(self) -> int:
         return int(self.state.shape[0])
@@ -566,7 +570,8 @@ class BatchTripleAutomaton:
         """Keep only the rows ``keep``, in place."""
         for auto in self.autos:
             auto.select(keep)
-        for name in ("goal", "stage", "state", "decided_by", "error", "full_streak"):
+        for name in ("goal", "stage", "state", "decided_by", "error", "full_streak",
+                     "last_law"):
             setattr(self, name, getattr(self, name)[keep])
 
     def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:
@@ -588,6 +593,7 @@ class BatchTripleAutomaton:
             motion[rows] = m[rows]
             self.state[rows] = auto.state[rows]
             self.decided_by[rows] = auto.decided_by[rows]
+            self.last_law[rows] = auto.last_law[rows]
         raw = self.goal - cyclic_separations(b)
         self.error = np.abs(np.pi - np.mod(np.pi - raw, TWO_PI)).max(axis=-1)
         under = self.error < cfg.goal_tolerance

@@ -83,6 +83,7 @@ class SimConfig:
     hit_radius: a robot this close (* R) to a landmark has met it.
     escape_radius: a robot this far (* R) from the circle centre has escaped.
     automaton: rule thresholds (goal_tolerance and reached_count are overridden).
+    bearing_noise, seed: Gaussian noise (rad) on every bearing the automaton sees.
     """
 
     goal_tolerance: float = 1e-6
@@ -95,12 +96,32 @@ class SimConfig:
     hit_radius: float = 1e-3
     escape_radius: float = 200.0
     automaton: AutomatonConfig = field(default_factory=AutomatonConfig)
+    bearing_noise: float = 0.0
+    seed: int = 0
+    _rng: np.random.Generator | None = field(default=None, repr=False, compare=False)
 
     def automaton_config(self) -> AutomatonConfig:
-        """Automaton settings with the study's goal test (tolerance, one observation)."""
+        """Automaton settings with the study's goal test.
+
+        Noise-free: the tight ``goal_tolerance`` on one observation.  With bearing
+        noise: the larger of ``goal_tolerance`` and ``4 * bearing_noise``, held for the
+        automaton's own ``reached_count`` observations (as on the robot).
+        """
         cfg = self.automaton
+        if self.bearing_noise > 0:
+            tol = max(self.goal_tolerance, 4.0 * self.bearing_noise)
+            return AutomatonConfig(**{**cfg.__dict__, "goal_tolerance": tol})
         return AutomatonConfig(**{**cfg.__dict__, "goal_tolerance": self.goal_tolerance,
                                   "reached_count": 1})
+
+    def observe(self, landmarks: FloatArray, positions: FloatArray) -> FloatArray:
+        """Bearings seen from ``positions`` (heading 0), with the configured noise."""
+        b = bearings_at(landmarks, positions)
+        if self.bearing_noise > 0:
+            if self._rng is None:
+                self._rng = np.random.default_rng(self.seed)
+            b = b + self._rng.normal(0.0, self.bearing_noise, b.shape)
+        return b
 
 
 @dataclass
@@ -117,6 +138,7 @@ class ReachabilityResult:
     excluded: NDArray[np.bool_]
     seconds: float
     total_iterations: int
+    final_law: NDArray[np.int8] | None = None
 
     def exit_counts(self) -> dict[str, int]:
         """How many goals ended for each reason."""
@@ -252,6 +274,10 @@ class _Stepper:
                      np.where(cos < self.cos_large, self.h * self.shrink, self.h))
         h = np.clip(h, self.h_min, self.cfg.max_step)
         h = np.where(norm > 0, h, self.h)
+        if self.cfg.bearing_noise > 0:
+            # noisy bearings turn M at random near the goal: no curvature control,
+            # the error cap alone sets the step (as a base slowing near the goal)
+            h = np.full_like(h, 0.5 * self.cfg.max_step)
         self.h = h
         self.prev = direction
         length = np.minimum(h, self.cfg.error_gain * error) * r
@@ -302,6 +328,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     exit_code = np.zeros(g, dtype=np.int8)
     decided = np.zeros(g, dtype=np.int8)
     final_state = np.zeros(g, dtype=np.int8)
+    final_law = np.zeros(g, dtype=np.int8)
     iterations = np.zeros(g, dtype=np.int32)
     exit_code[excluded] = 2
 
@@ -318,7 +345,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
             break
         total_iter += 1
         before = auto.state.copy()
-        motion = auto.step(bearings_at(lm, pos))
+        motion = auto.step(cfg.observe(lm, pos))
         stepper.transits[auto.state != before] = 0  # a new law gets its own transits
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
         code = np.zeros(idx.size, dtype=np.int8)
@@ -337,6 +364,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
             exit_code[rows] = code[done]
             decided[rows] = auto.decided_by[done]
             final_state[rows] = auto.state[done]
+            final_law[rows] = auto.last_law[done]
             iterations[rows] = it + 1
             keep = ~done
             idx = idx[keep]
@@ -349,7 +377,8 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     err = np.linalg.norm(final - all_goals, axis=1)
     reached = (err < cfg.position_tolerance * radius) & ~excluded
     return ReachabilityResult(all_goals, reached, final, exit_code, decided, final_state,
-                              iterations, excluded, time.perf_counter() - t0, total_iter)
+                              iterations, excluded, time.perf_counter() - t0, total_iter,
+                              final_law)
 
 
 def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
@@ -411,7 +440,7 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
     states: list[NDArray[np.int8]] = []  # states[k]: the state that moved track[k] on
     for _ in range(cfg.max_iterations):
         before = auto.state.copy()
-        motion = auto.step(bearings_at(lm, pos))
+        motion = auto.step(cfg.observe(lm, pos))
         stepper.transits[auto.state != before] = 0
         states.append(np.where(active, auto.state, states[-1] if states else auto.state))
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
@@ -458,7 +487,18 @@ def region_summary(result: ReachabilityResult, landmarks: ArrayLike,
             "reached_fraction_outside_band": frac(mask & outside_band),
         }
     circle = valid & (region <= 1)
+    law_choice: dict[str, object] = {}
+    if result.final_law is not None:
+        # the law each goal ended on vs the law whose reachable set holds it
+        # (basic: triangle, circle, H; complementary: the rest), Sec. II-III
+        ended_comp = result.final_law == 3
+        wants_comp = region == 3
+        count = int(outside_band.sum())
+        right = outside_band & (ended_comp == wants_comp)
+        law_choice = {"right_law_fraction_outside_band":
+                      float(right.sum() / count) if count else None}
     return {
+        **law_choice,
         "reached_fraction": frac(valid),
         "regions": per_region,
         "circle_reached_fraction": frac(circle),

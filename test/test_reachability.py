@@ -16,6 +16,7 @@ from anglenav_ros.reachability import (
     LAB_LANDMARKS,
     LAB_START,
     REGIONS,
+    SimConfig,
     circumcircle,
     classify_regions,
     goal_grid,
@@ -171,3 +172,14 @@ def test_bench_runs_and_writes_json(tmp_path: Path) -> None:
                 "reached_goals_per_second_ratio", "map_agreement", "budget"):
         assert key in figures
     assert figures["goals"] == 36 and figures["speedup"] > 0
+
+
+def test_noisy_study_keeps_choosing_the_right_law() -> None:
+    """0.1 deg bearing noise: the filter/hysteresis keep the hybrid's law choices right."""
+    goals = goal_grid(LAB_EXTENT, 16)
+    cfg = SimConfig(bearing_noise=float(np.deg2rad(0.1)), seed=3)
+    result = simulate(LAB_LANDMARKS, LAB_START, goals, "hybrid", cfg)
+    summary = region_summary(result, LAB_LANDMARKS)
+    assert summary["right_law_fraction_outside_band"] >= 0.97
+    clean = region_summary(simulate(LAB_LANDMARKS, LAB_START, goals, "hybrid"), LAB_LANDMARKS)
+    assert clean["right_law_fraction_outside_band"] >= 0.99

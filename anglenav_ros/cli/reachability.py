@@ -70,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reached if the final position is within this * circumradius")
     p.add_argument("--goal-tolerance", type=float, default=SimConfig.goal_tolerance,
                    help="angular goal test of the simulation (rad, tight on purpose)")
+    p.add_argument("--noise", type=float, default=0.0,
+                   help="Gaussian bearing noise (deg) seen by the automaton (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -83,9 +86,12 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     landmarks = np.array(args.landmarks, dtype=float).reshape(-1, 2)
     start = np.array(args.start, dtype=float)
     extent = tuple(args.extent)
+    if not (np.isfinite(args.noise) and args.noise >= 0):
+        raise ConfigError(f"--noise must be >= 0 degrees, got {args.noise}")
     cfg = SimConfig(goal_tolerance=args.goal_tolerance,
                     position_tolerance=args.position_tolerance,
-                    max_iterations=args.max_iterations)
+                    max_iterations=args.max_iterations,
+                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     goals = goal_grid(extent, args.grid)
@@ -99,7 +105,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         "law": args.law, "grid": args.grid, "extent": list(extent),
         "landmarks": landmarks.tolist(), "start": start.tolist(),
         **region_summary(result, landmarks),
-        "reach_tolerance": {"goal_tolerance_rad": cfg.goal_tolerance,
+        "bearing_noise_deg": args.noise,
+        "reach_tolerance": {"goal_tolerance_rad": cfg.automaton_config().goal_tolerance,
                             "position_tolerance_circumradius": cfg.position_tolerance},
         "iteration_budget": cfg.max_iterations,
         "iterations_run": result.total_iterations,
