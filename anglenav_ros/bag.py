@@ -162,7 +162,7 @@ def _register_from_share(store: Any, msgtype: str, seen: set[str]) -> None:
     else:
         raise BagError(f"no message definition found for {msgtype!r} "
                        f"(looked for {package}/{kind}/{name}.msg in the ament share dirs)")
-    for _, (_, fieldtype) in store.fielddefs[msgtype][1]:
+    for _, fieldtype in store.fielddefs[msgtype][1]:
         nested = _nested_names(fieldtype)
         for dep in nested:
             _register_from_share(store, dep, seen)

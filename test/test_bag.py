@@ -380,3 +380,18 @@ def test_play_topic_selection_and_qos_overrides(tmp_path: Path) -> None:
         play.load_qos_overrides(overrides)
     assert play.split_ros_args(["b", "--remap", "a:=b", "--ros-args", "-p", "x:=1"]) == \
         (["b", "--remap", "a:=b"], ["--ros-args", "-p", "x:=1"])
+
+
+@pytest.mark.parametrize("msgtype", ["nav_msgs/msg/Odometry", "sensor_msgs/msg/CompressedImage"])
+def test_definitions_of_types_unknown_to_rosbags_come_from_installed_msg_files(
+        msgtype: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    package, kind, name = msgtype.split("/")
+    if not any((d / package / kind / f"{name}.msg").is_file() for d in bag._share_dirs()):
+        pytest.skip(f"{msgtype}.msg is not installed")
+    expected = bag.type_definition(msgtype)
+    monkeypatch.setattr(bag, "_TYPESTORE", get_typestore(Stores.EMPTY))
+    assert bag.type_definition(msgtype) == expected  # same text, same RIHS01 hash
+    with pytest.raises(BagError, match="no message definition found"):
+        bag.type_definition("no_such_pkg/msg/Nothing")
