@@ -65,9 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write precision.npy / precision.png (error per bearing noise)")
     p.add_argument("--paths", default=None,
                    help="also write paths.png for goals 'x,y;x,y;...' or 'lab' (A..F)")
-    p.add_argument("--max-iterations", type=int, default=SimConfig.max_iterations)
+    p.add_argument("--max-iterations", type=int, default=SimConfig.max_iterations,
+                   help=f"iteration budget per goal (default {SimConfig.max_iterations})")
     p.add_argument("--position-tolerance", type=float, default=SimConfig.position_tolerance,
-                   help="reached if the final position is within this * circumradius")
+                   help="reached if the final position is within this * circumradius "
+                        f"(default {SimConfig.position_tolerance})")
     p.add_argument("--goal-tolerance", type=float, default=SimConfig.goal_tolerance,
                    help="angular goal test of the simulation (rad, tight on purpose)")
     p.add_argument("--noise", type=float, default=0.0,
