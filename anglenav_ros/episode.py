@@ -284,7 +284,10 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
         if decision.state == State.REACHED:
             reached, failure = True, ""
             break
-        command = shaper.stop(dt) if current is None else shaper.step(decision.motion, dt)
+        # Speed follows the largest |Delta theta| as on the robot (the homing node does
+        # the same): under the complementary law |M| nearly cancels far from the goal.
+        command = (shaper.stop(dt) if current is None
+                   else shaper.step(decision.motion, dt, decision.error))
         touched = None
         for _ in range(substeps):
             base.step(command.vx, command.wz, h, vy=command.vy)
