@@ -330,6 +330,7 @@ class BatchAutomaton:
         self.prev_sep = np.zeros((g, n))
         self.passes = np.zeros((g, n), dtype=np.int32)
         self.winding = np.zeros((g, n))
+        self.pending_pass = np.zeros((g, n), dtype=bool)
         self._non_nlp = np.arange(n)[None, :] != self.nlp[:, None]
         self._prev_pair = (np.arange(n) - 1) % n
 
@@ -340,8 +341,7 @@ class BatchAutomaton:
              "fresh", "reached_streak", "rule2_streak", "rule3_armed", "in_triangle",
              "was_in_triangle", "inside", "last_circle", "monitoring", "run_min",
              "rise_streak", "total_min", "progress_streak", "last_law", "prev_sep", "passes",
-             "winding",
-             "_non_nlp")
+             "winding", "pending_pass", "_non_nlp")
 
     def select(self, keep: ArrayLike) -> None:
         """Keep only the rows ``keep`` (boolean mask or indices), in place."""
@@ -520,7 +520,11 @@ class BatchAutomaton:
             big = np.abs(change) > 0.5 * np.pi
             prev = self._prev_pair
             passed = big & big[:, prev]  # pairs k-1 and k: landmark k
-            passes = self.passes[rows] + passed
+            # A jump that reverts at the very next observation is a tracker outlier,
+            # not a pass: a pass is counted one observation late, unless it reverted.
+            pending = self.pending_pass[rows]
+            passes = self.passes[rows] + (pending & ~passed)
+            self.pending_pass[rows] = passed & ~pending
             self.passes[rows] = passes
             small = np.where(big, 0.0, change)
             winding = self.winding[rows] + 0.5 * (small[:, prev] - small)

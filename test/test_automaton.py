@@ -89,10 +89,21 @@ def test_rule4_landmark_loop_counts_passes_through_one_landmark() -> None:
     # its trajectory ends on L1); every crossing flips L1's bearing by ~pi.
     aut = HybridAutomaton(snapshot_at(LAB, GOALS["E"]))
     above, below = (4.5, 5.0 + 1e-3), (4.5 + 1e-4, 5.0 - 1e-3)
-    states = [aut.step(snapshot_at(LAB, p)).state for p in [above, below] * 3]
-    assert states[:3] == [State.BASIC_UNCERTAIN] * 3
+    states = [aut.step(snapshot_at(LAB, p)).state for p in [above, above, below, below] * 3]
+    assert states[:4] == [State.BASIC_UNCERTAIN] * 4
     assert states[-1] == State.COMPLEMENTARY
     assert aut._batch.decided_by[0] == 6
+
+
+def test_rule4_landmark_loop_ignores_one_frame_outliers() -> None:
+    """A landmark misdetected for single frames (bearing off by ~pi) is not a pass."""
+    aut = HybridAutomaton(snapshot_at(LAB, GOALS["E"]))
+    good = snapshot_at(LAB, (1.0, 1.0))
+    bad = Snapshot(good.ids, good.bearings + np.array([np.pi, 0.0, 0.0]))
+    for _ in range(6):
+        for snap in (good, good, bad):
+            assert aut.step(snap).state == State.BASIC_UNCERTAIN
+    assert aut._batch.passes.max() == 0
 
 
 def test_rule4_landmark_loop_counts_smooth_circling() -> None:
