@@ -643,7 +643,10 @@ def main(args: list[str] | None = None) -> int:
     status = 0
     try:
         node = HomingNode()
-        rclpy.spin(node)
+        # spin_once with a timeout, not spin(): under use_sim_time with /clock stopped
+        # the wait would block in C forever and SIGINT/SIGTERM would never be handled.
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
