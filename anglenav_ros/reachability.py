@@ -98,7 +98,8 @@ class SimConfig:
     automaton: AutomatonConfig = field(default_factory=AutomatonConfig)
     bearing_noise: float = 0.0
     seed: int = 0
-    _rng: np.random.Generator | None = field(default=None, repr=False, compare=False)
+    _rng: np.random.Generator | None = field(default=None, init=False, repr=False,
+                                             compare=False)
 
     def automaton_config(self) -> AutomatonConfig:
         """Automaton settings with the study's goal test.
