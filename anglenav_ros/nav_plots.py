@@ -93,7 +93,8 @@ def plot_paths(path: str | Path, records: Sequence[PathRecord], extent: Sequence
         used_laws = [_STATE_LABELS[c].split(" ")[0] for c in dict.fromkeys(st.tolist())
                      if c in _STATE_LABELS]
         laws = "+".join(dict.fromkeys(used_laws))
-        rule = RULE_NAMES[rec.decided_by].split("_")[0] if rec.decided_by else ""
+        rule = {"rule4_landmark_loop": "rule4 loop", "rule4_no_progress": "rule4 progress"
+                }.get(RULE_NAMES[rec.decided_by], RULE_NAMES[rec.decided_by].split("_")[0])
         name = labels[k] if labels else f"T{k + 1}"
         mark = "o" if rec.reached else "x"
         ax.plot(*rec.goal, mark, color="k", ms=7, mfc="none" if rec.reached else "k")
