@@ -337,7 +337,7 @@ class Renderer:
         if not 0 <= r_in < r_out:
             raise ConfigError(f"camera: need 0 <= r_inner < r_outer, got {r_in}, {r_out}")
         pano_w = max(256, int(round(_TWO_PI * r_out / 64.0)) * 64)
-        pano_h = max(16, int(round(r_out - r_in)))
+        pano_h = max(16, 4 * int(math.ceil((r_out - r_in) / 4.0)))  # divisible by 2 and 4
         # Panorama columns follow DESIGN.md's default convention (no offset).
         self.geometry = panorama_geometry(None, pano_w, pano_h)
         ys, xs = np.mgrid[0:height, 0:width].astype(np.float64)

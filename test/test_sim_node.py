@@ -114,3 +114,36 @@ def test_sim_node_topics_teleport_and_watchdog(ros_context: Any, sim: Any) -> No
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+def test_sim_node_catadioptric_ring_image(ros_context: Any, ros_env: dict[str, str]) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "sim", "--ros-args",
+         "-p", "camera_model:=catadioptric", "-p", "ring_size:=256"], env=ros_env)
+    node = Node("ring_probe", context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    got: list[Any] = []
+    node.create_subscription(Image, "image", got.append, qos_profile_sensor_data)
+    try:
+        deadline = time.monotonic() + 20.0
+        while not got:
+            assert proc.poll() is None, "sim node died"
+            assert time.monotonic() < deadline, "no ring image"
+            executor.spin_once(timeout_sec=0.05)
+        assert (got[0].width, got[0].height) == (256, 256)
+        corner = bytes(got[0].data)[:3]
+        assert corner == b"\x00\x00\x00"  # outside the mirror ring
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()

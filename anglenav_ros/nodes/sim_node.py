@@ -40,7 +40,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CompressedImage, Image, JointState
 
 from anglenav_ros.base import BaseLimits
-from anglenav_ros.camera import CylindricalCamera
+from anglenav_ros.camera import CatadioptricCamera, CylindricalCamera
 from anglenav_ros.errors import AnglenavError, ConfigError
 from anglenav_ros.kinematics import UnicycleBase
 from anglenav_ros.render import Effects, Renderer
@@ -73,6 +73,12 @@ _PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "image_format": ("raw", ParameterDescriptor(
         description="publish 'raw' (image), 'compressed' (image/compressed) or 'both'")),
     "jpeg_quality": (90, ParameterDescriptor(description="JPEG quality of image/compressed")),
+    "camera_model": ("cylindrical", ParameterDescriptor(
+        description="'cylindrical' (width x height panorama) or 'catadioptric' (ring image "
+                    "ring_size x ring_size, centre in the middle, radii 0.1 and 0.48 of it)",
+        read_only=True)),
+    "ring_size": (512, ParameterDescriptor(description="catadioptric image size, px",
+                                           read_only=True)),
     "width": (1024, ParameterDescriptor(description="panorama width, px", read_only=True)),
     "height": (256, ParameterDescriptor(description="panorama height, px", read_only=True)),
     "noise_sigma": (2.0, ParameterDescriptor(description="sensor noise, grey levels",
@@ -118,9 +124,8 @@ class SimNode(Node):
         if problem:
             raise ConfigError(problem)
         self.world = World.from_yaml(p["scene"]) if p["scene"] else load_lab_world()
-        self.renderer = Renderer(
-            self.world, CylindricalCamera(int(p["width"]), int(p["height"])),
-            effects=self._effects(p), seed=int(p["seed"]))
+        self.renderer = Renderer(self.world, self._camera(p), effects=self._effects(p),
+                                 seed=int(p["seed"]))
         x, y, yaw = parse_pose(p["initial_pose"], "initial_pose", self.world.goals,
                                default_yaw=0.0)
         self.base = UnicycleBase(self._limits(p), x, y, yaw, seed=int(p["seed"]) + 1,
@@ -149,10 +154,20 @@ class SimNode(Node):
         self._sim_start = 0.0
         self.create_timer(0.002, self._on_tick, clock=self._wall)
         self.get_logger().info(
-            f"sim: {self.world.source} at ({x:.2f}, {y:.2f}, {yaw:.2f}), camera "
-            f"{p['width']}x{p['height']} at {p['rate']} Hz, {p['real_time_factor']}x real time")
+            f"sim: {self.world.source} at ({x:.2f}, {y:.2f}, {yaw:.2f}), "
+            f"{p['camera_model']} camera at {p['rate']} Hz, {p['real_time_factor']}x real time")
 
     # -- parameters ----------------------------------------------------------------------
+    @staticmethod
+    def _camera(p: dict[str, Any]) -> CylindricalCamera | CatadioptricCamera:
+        if p["camera_model"] == "catadioptric":
+            size = int(p["ring_size"])
+            centre = (size - 1) / 2.0
+            return CatadioptricCamera(cx=centre, cy=centre, r_inner=0.1 * size,
+                                      r_outer=0.48 * size, image_width=size,
+                                      image_height=size)
+        return CylindricalCamera(int(p["width"]), int(p["height"]))
+
     @staticmethod
     def _effects(p: dict[str, Any]) -> Effects:
         return Effects(exposure_amplitude=float(p["exposure_amplitude"]),
@@ -166,12 +181,18 @@ class SimNode(Node):
     def _check(self, p: dict[str, Any]) -> str:
         if p["image_format"] not in _FORMATS:
             return f"parameter image_format: expected one of {_FORMATS}, got {p['image_format']!r}"
+        if p["camera_model"] not in ("cylindrical", "catadioptric"):
+            return (f"parameter camera_model: expected 'cylindrical' or 'catadioptric', got "
+                    f"{p['camera_model']!r}")
+        if not 64 <= int(p["ring_size"]) <= 4096:
+            return f"parameter ring_size: expected 64..4096 px, got {p['ring_size']!r}"
         if not 1 <= int(p["jpeg_quality"]) <= 100:
             return f"parameter jpeg_quality: expected 1..100, got {p['jpeg_quality']!r}"
         if float(p["physics_rate"]) < float(p["rate"]):
             return (f"parameter physics_rate ({p['physics_rate']}) must be >= rate "
                     f"({p['rate']})")
         try:
+            self._camera(p)
             self._effects(p)
             self._limits(p)
         except ConfigError as exc:
