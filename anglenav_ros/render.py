@@ -324,6 +324,7 @@ class Renderer:
         self._bg_cos, self._bg_sin = self._bg_cos / norm, self._bg_sin / norm
         self._bg_tan = self.geometry.tan_elevation.reshape(-1, scale).mean(axis=1)
         self._noise: Any = None
+        self._painted = np.zeros(self.width, dtype=bool)
 
     # -- catadioptric ring -------------------------------------------------------------
     def _setup_ring(self, camera: Any) -> None:
@@ -388,6 +389,7 @@ class Renderer:
             small = self._background(x, y, (self._bg_cos * cy - self._bg_sin * sy),
                                      (self._bg_sin * cy + self._bg_cos * sy), self._bg_tan)
             image = cv2.resize(small, (self.width, self.height), interpolation=cv2.INTER_LINEAR)
+        self._painted = np.zeros(self.width, dtype=bool)
         truth = self._cylinders(image, x, y, yaw, t, cos_p, sin_p)
         return image, truth
 
@@ -537,6 +539,7 @@ class Renderer:
             region = image[rows_hi:rows_lo, cols].astype(np.float32)
             region += alpha[..., None] * (colour - region)
             image[rows_hi:rows_lo, cols] = np.clip(region + 0.5, 0, 255).astype(np.uint8)
+            self._painted[cols] = True
         return truth
 
     # -- camera effects ------------------------------------------------------------------
@@ -547,10 +550,10 @@ class Renderer:
 
     def _apply_effects(self, image: np.ndarray, t: float) -> np.ndarray:
         e = self.effects
-        if e.blur_sigma > 0:  # the panorama wraps around: blur across its seam too
-            pad = int(math.ceil(3.0 * e.blur_sigma))
-            wide = cv2.copyMakeBorder(image, 0, 0, pad, pad, cv2.BORDER_WRAP)
-            image = cv2.GaussianBlur(wide, (0, 0), e.blur_sigma)[:, pad:pad + image.shape[1]]
+        if e.blur_sigma > 0 and self._bg_scale > 1:
+            image = self._blur_painted(image, e.blur_sigma)
+        elif e.blur_sigma > 0:
+            image = self._blur_all(image, e.blur_sigma)
         gain = self.exposure_gain(t)
         if e.exposure_jitter > 0:
             gain *= 1.0 + e.exposure_jitter * float(self._rng.standard_normal())
@@ -565,6 +568,38 @@ class Renderer:
             decoded = cv2.imdecode(buffer, cv2.IMREAD_COLOR) if ok else None
             if decoded is not None:
                 image = decoded
+        return image
+
+    @staticmethod
+    def _blur_all(image: np.ndarray, sigma: float) -> np.ndarray:
+        """Gaussian blur of the whole panorama, across its seam (it wraps around)."""
+        pad = int(math.ceil(3.0 * sigma))
+        wide = cv2.copyMakeBorder(image, 0, 0, pad, pad, cv2.BORDER_WRAP)
+        return cv2.GaussianBlur(wide, (0, 0), sigma)[:, pad:pad + image.shape[1]]
+
+    def _blur_painted(self, image: np.ndarray, sigma: float) -> np.ndarray:
+        """Blur only the columns near drawn cylinders.
+
+        The background was ray-cast at a lower resolution and upsampled bilinearly, which
+        low-passes it already; the sharp (anti-aliased) cylinder edges are what the optics
+        must soften.  The result equals :meth:`_blur_all` on those columns.
+        """
+        pad = int(math.ceil(3.0 * sigma))
+        w = image.shape[1]
+        out_cols = self._painted.copy()
+        for k in range(1, pad + 1):
+            out_cols |= np.roll(self._painted, k) | np.roll(self._painted, -k)
+        if out_cols.all():
+            return self._blur_all(image, sigma)
+        if not out_cols.any():
+            return image
+        start = int(np.argmin(out_cols))  # a column left alone: runs do not wrap from here
+        rolled = np.roll(out_cols, -start).astype(np.int8)
+        edges = np.diff(np.concatenate([[0], rolled, [0]]))
+        for a, b in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]):
+            cols = (np.arange(a - pad, b + pad) + start) % w
+            blurred = cv2.GaussianBlur(np.ascontiguousarray(image[:, cols]), (0, 0), sigma)
+            image[:, cols[pad:-pad]] = blurred[:, pad:-pad]
         return image
 
     def _noise_view(self, shape: tuple[int, ...]) -> np.ndarray:

@@ -177,3 +177,19 @@ def test_any_landmark_layout_and_count() -> None:
     for ident, truth in frame.truth.items():
         assert truth.visible_fraction > 0.5, ident
     assert isinstance(world.landmarks[0], Cylinder)
+
+
+def test_blur_near_cylinders_equals_a_full_blur_there(lab: World) -> None:
+    renderer = Renderer(lab, effects=Effects(blur_sigma=0.8, noise_sigma=0.0,
+                                             exposure_amplitude=0.0, exposure_jitter=0.0))
+    for pose in ((6.0, 1.2, 0.0), (6.0, 4.3, math.pi), (11.5, 4.0, 0.05)):  # seam crossings
+        clean, _ = renderer.render_clean(*pose)
+        painted = renderer._painted.copy()
+        assert painted.any()
+        full = renderer._blur_all(clean.copy(), 0.8)
+        partial = renderer._blur_painted(clean.copy(), 0.8)
+        np.testing.assert_array_equal(partial[:, painted], full[:, painted])
+        near = painted.copy()
+        for k in range(1, 4):
+            near |= np.roll(painted, k) | np.roll(painted, -k)
+        np.testing.assert_array_equal(partial[:, ~near], clean[:, ~near])  # background kept
