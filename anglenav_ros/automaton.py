@@ -107,6 +107,9 @@ class State(str, Enum):
 
 # Integer codes used by the vectorised automaton (index into _STATES).
 IDLE, BASIC_UNCERTAIN, BASIC_CERTAIN, COMPLEMENTARY, REACHED, LOST = range(6)
+# n >= 4: a triple whose own goal test holds is left for the next one only while the
+# all-pair error is above this many goal tolerances (else the robot is nearly there).
+TRIPLE_SWITCH_FACTOR = 10.0
 _STATES = (State.IDLE, State.BASIC_UNCERTAIN, State.BASIC_CERTAIN, State.COMPLEMENTARY,
            State.REACHED, State.LOST)
 #: Rule codes stored in :attr:`BatchAutomaton.decided_by` (0 = not decided by a rule).
@@ -604,14 +607,25 @@ class BatchTripleAutomaton:
         self.full_streak = np.where(under, self.full_streak + 1, 0)
         sub_done = self.state == REACHED
         full_ok = self.full_streak >= cfg.reached_count
-        switch = sub_done & ~full_ok & (self.stage < len(self.autos) - 1)
+        # Close to the goal a triple's (filtered) goal test can pass on bearing noise
+        # before the all-pair one: that is no reason to give up the triple.
+        near = self.error < TRIPLE_SWITCH_FACTOR * cfg.goal_tolerance
+        switch = sub_done & ~full_ok & ~near & (self.stage < len(self.autos) - 1)
         if switch.any():
             rows = np.flatnonzero(switch)
             self.stage[rows] += 1
             for s, auto in enumerate(self.autos):
                 auto.reset_rows(rows[self.stage[rows] == s])
             self.state[rows] = IDLE
-        self.state[(~sub_done & full_ok) | was_reached] = REACHED
+        # A triple's REACHED is never the robot's: only the all-pair goal test is.
+        # Rows whose triple is done but not all pairs finish on the n-landmark basic
+        # law (Eq. 1-2 over the n cyclic pairs), whose sink is the goal nearby.
+        finishing = sub_done & ~full_ok & ~switch
+        if finishing.any():
+            rows = np.flatnonzero(finishing)
+            motion[rows] = basic_motion(b[rows], self.goal[rows])
+            self.state[rows] = BASIC_CERTAIN
+        self.state[full_ok | was_reached] = REACHED
         motion[self.state == REACHED] = 0.0
         return motion
 

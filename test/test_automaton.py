@@ -239,3 +239,29 @@ def test_four_landmarks_reach_a_goal_on_the_triangle_circle() -> None:
     assert d.state == State.REACHED
     assert np.linalg.norm(p - goal_xy) < 0.05
     assert aut._batch.stage[0] >= 1  # the first triple stopped on the wrong circle point
+
+
+def test_triple_automaton_never_reports_a_triple_goal_as_reached() -> None:
+    """n = 4, one triple only: stopping on the wrong point of its circle is not REACHED."""
+    from anglenav_ros.automaton import BatchTripleAutomaton
+    from anglenav_ros.snapshot import bearings_at
+
+    landmarks = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0], [9.0, 6.5]])
+    centre, radius = np.array([6.0, 4.5625]), 1.5625
+    goal = centre + radius * np.array([np.cos(2.2), np.sin(2.2)])  # on the L1L2L3 circle
+    auto = BatchTripleAutomaton(bearings_at(landmarks, goal)[None], law="hybrid",
+                                max_triples=1)
+    position = np.array([2.0, 2.0])
+    tolerance = auto.config.goal_tolerance
+    for _ in range(4000):
+        bearings = bearings_at(landmarks, position)[None]
+        motion = auto.step(bearings)[0]
+        if auto.state[0] == 4:  # REACHED
+            assert auto.error[0] < tolerance, np.linalg.norm(position - goal)
+            break
+        norm = np.linalg.norm(motion)
+        if norm > 0:
+            position = position + 0.02 * motion / max(norm, 1.0)
+    # Wherever it ended, a REACHED state always means the all-pair test held.
+    if auto.state[0] == 4:
+        assert np.linalg.norm(position - goal) < 0.05
