@@ -242,7 +242,7 @@ def test_four_landmarks_reach_a_goal_on_the_triangle_circle() -> None:
 
 
 def test_triple_automaton_never_reports_a_triple_goal_as_reached() -> None:
-    """n = 4, one triple only: stopping on the wrong point of its circle is not REACHED."""
+    """Four landmarks, one triple: stopping elsewhere on its circle is not REACHED."""
     from anglenav_ros.automaton import BatchTripleAutomaton
     from anglenav_ros.snapshot import bearings_at
 
