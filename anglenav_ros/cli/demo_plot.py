@@ -54,9 +54,12 @@ def plot_demo(path: str, world: World, result: dict[str, Any]) -> None:
     ax.plot(sx, sy, "o", color="k", ms=8, label="start")
     ax.plot(gx, gy, "*", color="gold", mec="k", ms=16, label="goal")
     err = 100 * result["final_error_m"]
+    visited = list(dict.fromkeys(result["states"]))  # first visits, in order
+    lost = sum(1 for s in result["states"] if s == "lost")
     ax.set_title(f"homing {'reached' if result['reached'] else 'NOT reached'}: error "
                  f"{err:.2f} cm, {result['sim_time_s']:.0f} s, path "
-                 f"{result['path_length_m']:.2f} m\nstates: " + " -> ".join(result["states"]),
+                 f"{result['path_length_m']:.2f} m\nstates (first visits): "
+                 + " -> ".join(visited) + (f"; lost {lost} times" if lost else ""),
                  fontsize=9)
     ax.set_xlim(room.x_min - 0.2, room.x_max + 0.2)
     ax.set_ylim(room.y_min - 0.2, room.y_max + 0.2)
