@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episode-time", type=float, default=120.0,
                    help="simulated seconds of the loop episode (0 = skip)")
     p.add_argument("--k-linear", type=float, default=None, help="shaper gain of the episode")
+    p.add_argument("--camera-rate", type=float, default=10.0,
+                   help="frames (= control steps) per simulated second in the episode")
     p.add_argument("--json", default=None, metavar="OUT")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     cv2.setNumThreads(1)
@@ -64,13 +66,16 @@ def main(argv: list[str] | None = None) -> int:
         gains = ShaperGains(k_linear=args.k_linear) if args.k_linear else None
         result = run_episode(world, (*world.goals["A"], 0.8), (*world.goals["E"], 0.0),
                              renderer=fast, sensor=TrackerSensor(make_tracker()),
-                             gains=gains, config=EpisodeConfig(max_time=args.episode_time))
+                             gains=gains, config=EpisodeConfig(max_time=args.episode_time,
+                                                               camera_rate=args.camera_rate))
         factor = result.sim_time_s / result.wall_time_s
-        out["loop"] = {"sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
+        out["loop"] = {"camera_rate_hz": args.camera_rate,
+                       "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
                        "frames": result.frames, "real_time_factor": factor,
                        "ms_per_frame": 1e3 * result.wall_time_s / max(result.frames, 1),
                        "reached": result.reached}
-        print(f"in-process loop (render + track + automaton + shaper + base, 10 Hz): "
+        print(f"in-process loop (render + track + automaton + shaper + base, "
+              f"{args.camera_rate:g} Hz): "
               f"{result.sim_time_s:.1f} s simulated in {result.wall_time_s:.1f} s = "
               f"{factor:.1f}x real time ({out['loop']['ms_per_frame']:.1f} ms/frame)")
     if args.json:
