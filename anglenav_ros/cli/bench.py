@@ -12,6 +12,9 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
                 "baseline"),
     "reachability": ("anglenav_ros.benchmarks.reachability",
                      "reachability goals/s vs a plain fixed-step vectorised integrator"),
+    "sim": ("anglenav_ros.benchmarks.sim",
+            "renderer ms/frame vs a full-resolution ray-cast baseline; in-process loop "
+            "real-time factor"),
 }
 
 
