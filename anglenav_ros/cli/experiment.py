@@ -171,6 +171,17 @@ def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
     plt.close(fig)
 
 
+# A robot cannot test its goal more finely than it senses: in the noise sweep the goal
+# tolerance is raised to this many standard deviations of the added bearing noise.
+SWEEP_TOLERANCE_SIGMAS = 4.0
+
+
+def sweep_automaton(base: AutomatonConfig, noise_deg: float) -> AutomatonConfig:
+    """Automaton settings for one sweep level: goal tolerance >= 4 sigma of the noise."""
+    floor = math.radians(SWEEP_TOLERANCE_SIGMAS * noise_deg)
+    return replace(base, goal_tolerance=max(base.goal_tolerance, floor))
+
+
 def plot_sweep(path: str, sweep: dict[str, Any]) -> None:
     """Success rate and mean error per goal against the bearing-noise level."""
     import matplotlib
@@ -217,17 +228,23 @@ def main(argv: list[str] | None = None) -> int:
                                          f"sensing: {settings.sensing}, bearing noise "
                                          f"{settings.bearing_noise_deg:g} deg)")
         sweep: dict[str, Any] = {}
+        tolerances: dict[str, float] = {}
         if args.sweep:
             levels = [float(v) for v in args.sweep.split(",") if v.strip()]
             for level in levels:
-                s = replace(settings, runs=args.sweep_runs, bearing_noise_deg=level)
+                s = replace(settings, runs=args.sweep_runs, bearing_noise_deg=level,
+                            automaton=sweep_automaton(settings.automaton, level))
+                tolerances[f"{level:g}"] = math.degrees(s.automaton.goal_tolerance)
                 res = _run(world, s, goals, f"noise {level:g} deg", args.quiet)
                 sweep[f"{level:g}"] = {n: {k: g[k] for k in (*_SUMMARY_KEYS, "failures")}
                                        for n, g in res["goals"].items()}
-            report += "\n## Bearing-noise sweep\n\n| noise (deg) | " + " | ".join(
-                f"{g} success / err (cm)" for g in goals) + " |\n|---|" + "---|" * len(goals)
+            report += ("\n## Bearing-noise sweep\n\nGoal test per level: every |Delta theta| "
+                       "under max(the configured tolerance, "
+                       f"{SWEEP_TOLERANCE_SIGMAS:g} sigma).\n\n"
+                       "| noise (deg) | goal tolerance (deg) | ") + " | ".join(
+                f"{g} success / err (cm)" for g in goals) + " |\n|---|---|" + "---|" * len(goals)
             report += "\n" + "\n".join(
-                f"| {lv} | " + " | ".join(
+                f"| {lv} | {tolerances[lv]:.3g} | " + " | ".join(
                     f"{100 * v[g]['success_rate']:.0f} % / "
                     f"{v[g]['mean_error_cm']:.2f}" for g in goals) + " |"
                 for lv, v in sweep.items()) + "\n"
@@ -251,6 +268,7 @@ def main(argv: list[str] | None = None) -> int:
                        "wall_time_s": time.perf_counter() - started}
     if sweep:
         out["sweep"] = sweep
+        out["sweep_goal_tolerance_deg"] = tolerances
     out["runs"] = result["runs"]
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, allow_nan=True) + "\n")
