@@ -62,6 +62,7 @@ one landmark triple at a time (Sec. VI: more landmarks resolve the circle).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -70,7 +71,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from anglenav_ros.angles import TWO_PI, _mod_2pi, cyclic_separations, largest_gap
 from anglenav_ros.errors import ConfigError
-from anglenav_ros.laws import basic_motion, complementary_motion, nearest_pair_index
+from anglenav_ros.laws import (
+    basic_motion,
+    complementary_motion,
+    keep_out_motion,
+    nearest_pair_index,
+)
 from anglenav_ros.snapshot import Snapshot, check_compatible, retinotopic_key
 
 __all__ = [
@@ -81,6 +87,7 @@ __all__ = [
     "HybridAutomaton",
     "State",
     "inside_landmark_goal_circle",
+    "keep_out_widths",
     "relative_bearings",
     "rule1_goal_in_triangle",
     "rule2_goal_in_h",
@@ -141,6 +148,15 @@ class AutomatonConfig:
         that outcome is wrong for goals just outside the circle; only its
         "T outside the circle" outcome switches, to the complementary law).
     use_rule1 ... use_rule4, use_progress, use_loop: switch rules off for studies.
+    keepout_start_width, keepout_full_width: apparent landmark widths (rad) between
+        which the motion vector is bent around the landmark (laws.keep_out_motion);
+        acts only when the caller passes widths to :meth:`HybridAutomaton.step`.
+        Defaults: 0.3 m cylinders seen from 1.2 m and 0.65 m centre distance (a
+        0.26 m robot touches one at 0.41 m); see :func:`keep_out_widths`.
+    bridge_occlusion: (off by default) in :meth:`HybridAutomaton.step_partial`, a
+        single missing landmark whose last bearing lay within the apparent
+        half-width of a nearer visible landmark is taken as hidden behind it, at
+        the occluder's bearing, for at most ``bridge_max_frames`` observations.
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -162,6 +178,10 @@ class AutomatonConfig:
     rule3_commits_basic: bool = False
     loop_count: int = 4
     use_loop: bool = True
+    keepout_start_width: float = float(2.0 * np.arcsin(0.15 / 1.2))
+    keepout_full_width: float = float(2.0 * np.arcsin(0.15 / 0.65))
+    bridge_occlusion: bool = False
+    bridge_max_frames: int = 300
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
@@ -178,10 +198,35 @@ class AutomatonConfig:
         if not 0.0 < self.filter_alpha <= 1.0:
             raise ConfigError(
                 f"automaton filter_alpha must be in (0, 1], got {self.filter_alpha!r}")
-        for name in ("reached_count", "confirm_count", "loop_count"):
+        if not (np.isfinite(self.keepout_start_width) and np.isfinite(self.keepout_full_width)
+                and 0.0 < self.keepout_start_width < self.keepout_full_width < np.pi):
+            raise ConfigError(
+                "automaton keepout widths need 0 < keepout_start_width < "
+                f"keepout_full_width < pi, got {self.keepout_start_width!r}, "
+                f"{self.keepout_full_width!r}")
+        for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")
+
+
+def keep_out_widths(landmark_radius: float, robot_radius: float, start_clearance: float,
+                    full_clearance: float) -> tuple[float, float]:
+    """Apparent widths (rad) of a cylinder of ``landmark_radius`` when keep-out starts/is full.
+
+    The clearances (m) are between the robot's edge and the landmark's surface; the
+    width of a cylinder at centre distance d is 2 asin(r / d).  Use the result for
+    ``AutomatonConfig.keepout_start_width`` / ``keepout_full_width``.
+    """
+    r = float(landmark_radius)
+    d_start = r + float(robot_radius) + float(start_clearance)
+    d_full = r + float(robot_radius) + float(full_clearance)
+    if not (r > 0 and 0 < d_full < d_start and r < d_full):
+        raise ConfigError(f"keep-out: need landmark radius > 0 and 0 <= full clearance < "
+                          f"start clearance, got r={landmark_radius!r}, robot "
+                          f"{robot_radius!r}, clearances {start_clearance!r}, "
+                          f"{full_clearance!r}")
+    return float(2.0 * np.arcsin(r / d_start)), float(2.0 * np.arcsin(r / d_full))
 
 
 @dataclass(frozen=True)
@@ -673,14 +718,23 @@ class HybridAutomaton:
         self.state = State.IDLE
         self.history: list[State] = [State.IDLE]
         self.last_error = float("nan")
+        self._last_full: tuple[dict[str, float], dict[str, float]] | None = None
+        self._bridged = 0
 
     def _enter(self, state: State) -> None:
         self.state = state
         if self.history[-1] != state:
             self.history.append(state)
 
-    def step(self, current: Snapshot | None) -> Decision:
-        """Process one observation; return the state, motion vector and error."""
+    def step(self, current: Snapshot | None,
+             widths: Mapping[str, float] | None = None) -> Decision:
+        """Process one observation; return the state, motion vector and error.
+
+        ``widths`` (optional): apparent angular width (rad) of each landmark, e.g. the
+        tracker's ``Detection.width``.  When given, the law's motion vector is bent
+        around landmarks wider than ``config.keepout_start_width``
+        (:func:`anglenav_ros.laws.keep_out_motion`); a missing id counts as unknown.
+        """
         if current is None:
             if self.state not in (State.LOST, State.IDLE, State.REACHED):
                 self._resume = self.state
@@ -699,9 +753,85 @@ class HybridAutomaton:
         self.last_error = float(batch.error[0])
         state = _STATES[int(batch.state[0])]
         self._enter(state)
+        extras: dict[str, float] = {}
         if state == State.REACHED:
             motion = self._zero.copy()
+        elif widths is not None:
+            cfg = self.config
+            w = np.array([float(widths.get(i, np.nan)) for i in current.ids])
+            bent = keep_out_motion(motion, current.bearings, w, cfg.keepout_start_width,
+                                   cfg.keepout_full_width)
+            if not np.array_equal(bent, motion):
+                extras["keep_out"] = 1.0
+            motion = bent
         law = {State.BASIC_UNCERTAIN: "basic", State.BASIC_CERTAIN: "basic",
                State.COMPLEMENTARY: "complementary"}.get(state, "none")
         rule = RULE_NAMES[int(batch.decided_by[0])]
-        return Decision(state, motion, self.last_error, law, rule)
+        return Decision(state, motion, self.last_error, law, rule, extras)
+
+    def step_partial(self, bearings: Mapping[str, float],
+                     widths: Mapping[str, float] | None = None) -> Decision:
+        """Step on whatever landmarks were seen: ``{id: bearing}`` (missing ids absent).
+
+        Every goal landmark seen: :meth:`step` on that snapshot (with ``widths``).
+        Otherwise LOST (zero motion, as :meth:`step` with ``None``), unless
+        ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and at
+        the last complete observation j's bearing lay within half the apparent width
+        of a visible landmark i that looked wider than j (i is nearer, so j is hidden
+        behind it: the robot is on the line through both, Sec. II-A's collinear
+        case); with no complete observation yet, i is the widest landmark seen (an
+        occluder is nearer than what it hides).  Then j is taken at i's current bearing (its true bearing is within
+        i's half-width of it), ``extras["occluded"]`` is 1, the goal test cannot
+        pass on such an observation, and after ``bridge_max_frames`` bridged
+        observations in a row the robot is LOST after all.  Without bridging a
+        robot stopped in a landmark's shadow sees the same thing for ever; with it,
+        the law keeps moving it, and the shadow (a strip about one landmark wide) is
+        left within a few observations.  Only for three landmarks.
+        """
+        ids = self.goal.ids
+        seen = {i: float(bearings[i]) for i in ids if i in bearings}
+        missing = [i for i in ids if i not in seen]
+        if not missing:
+            snap = Snapshot.from_mapping(seen, ids)
+            self._last_full = (dict(seen), dict(widths) if widths is not None else {})
+            self._bridged = 0
+            return self.step(snap, widths)
+        occluder = self._occluder(missing, seen, widths) if self.config.bridge_occlusion \
+            else None
+        if occluder is None or self._bridged >= self.config.bridge_max_frames:
+            return self.step(None)
+        self._bridged += 1
+        filled = dict(seen)
+        filled[missing[0]] = seen[occluder]
+        batch = self._batch
+        assert isinstance(batch, BatchAutomaton)
+        batch.reached_streak[:] = -1  # a bridged observation never counts for the goal
+        decision = self.step(Snapshot.from_mapping(filled, ids), widths)
+        batch.reached_streak[:] = 0
+        return Decision(decision.state, decision.motion, decision.error, decision.law,
+                        decision.rule, {**decision.extras, "occluded": 1.0})
+
+    def _occluder(self, missing: list[str], seen: Mapping[str, float],
+                  widths: Mapping[str, float] | None) -> str | None:
+        """The visible landmark hiding the single ``missing`` one, or None."""
+        if len(missing) != 1 or self.goal.n != 3 or widths is None:
+            return None
+        if self._last_full is None:
+            # Hidden from the first observation on (e.g. started in a shadow): the
+            # occluder is nearer than the hidden landmark, so it is the widest one seen.
+            known = {i: float(widths[i]) for i in seen if np.isfinite(widths.get(i, np.nan))}
+            return max(known, key=known.__getitem__) if known else None
+        last_bearings, last_widths = self._last_full
+        j = missing[0]
+        width_j = float(last_widths.get(j, np.nan))
+        for i, bearing in seen.items():
+            width_i = float(widths.get(i, np.nan))
+            if not (np.isfinite(width_i) and np.isfinite(width_j) and width_i > width_j):
+                continue
+            gap = abs(float(np.pi - np.mod(np.pi - (last_bearings[j] - last_bearings[i]),
+                                           2.0 * np.pi)))
+            moved = abs(float(np.pi - np.mod(np.pi - (bearing - last_bearings[i]),
+                                             2.0 * np.pi)))
+            if gap <= 0.5 * width_i + moved:
+                return i
+        return None

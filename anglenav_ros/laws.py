@@ -29,6 +29,7 @@ __all__ = [
     "component_vectors",
     "eq1_magnitude",
     "goal_reached",
+    "keep_out_motion",
     "nearest_landmark_pair",
     "nearest_pair_index",
     "pi_difference",
@@ -135,3 +136,47 @@ def goal_reached(current: Snapshot, goal: Snapshot, tolerance: float) -> bool:
     """Goal test of Sec. II-B: every |Delta theta_ij| under ``tolerance`` rad."""
     current = check_compatible(current, goal)
     return bool(np.all(angular_errors(current.bearings, goal.separations()) < tolerance))
+
+
+def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
+                    start_width: float, full_width: float) -> FloatArray:
+    """Bend M tangentially around landmarks that look too wide (too near), shape (..., 2).
+
+    The laws assume point landmarks (Sec. II-A); a real landmark is a solid body the
+    basic law's field can run straight into (Sec. II-C-1: T5/T6 "reach one of the
+    landmarks"), and the paper leaves obstacle avoidance to be combined with the laws
+    (Sec. I).  The apparent angular width w_k of landmark k (what the tracker measures)
+    grows as 2 asin(r / d) when the robot closes in, so it tells nearness without range.
+    Above ``start_width`` M is rotated (its length kept, so the shaper's speed is too)
+    away from landmark k, toward the tangent on M's side (CCW when M points straight
+    at it), until its component toward k is (1 - s) of what it was, with
+    s = (w_k - start) / (full - start) clipped to [0, 1]: at ``full_width`` M keeps
+    no approach component at all.
+    Components of M away from a landmark, and landmarks with non-finite widths
+    (unknown), are left alone.  ``bearings`` and ``widths`` are (..., n) rad.
+    """
+    if not (np.isfinite(start_width) and np.isfinite(full_width)
+            and 0.0 < start_width < full_width):
+        raise ValueError(f"keep-out widths need 0 < start < full, got {start_width!r}, "
+                         f"{full_width!r}")
+    m = np.array(motion, dtype=float, ndmin=2)
+    b = np.array(bearings, dtype=float, ndmin=2)
+    w = np.array(widths, dtype=float, ndmin=2)
+    known = np.isfinite(w)
+    share = np.clip((np.where(known, w, 0.0) - start_width) / (full_width - start_width),
+                    0.0, 1.0)
+    rows = np.arange(b.shape[0])
+    # Narrowest first, so the nearest (widest) landmark's constraint holds in the output.
+    for k in np.argsort(np.where(known, w, -1.0), axis=-1).T:
+        bk, sk = b[rows, k], share[rows, k]
+        radial = np.stack((np.cos(bk), np.sin(bk)), axis=-1)
+        tangent = np.stack((-np.sin(bk), np.cos(bk)), axis=-1)
+        towards = (m * radial).sum(axis=-1)
+        across = (m * tangent).sum(axis=-1)
+        side = np.where(across < 0.0, -1.0, 1.0)
+        kept = np.where(towards > 0.0, (1.0 - sk) * towards, towards)
+        # rotate M (same length) until only ``kept`` of it points at the landmark
+        lateral = side * np.sqrt(np.maximum((m * m).sum(axis=-1) - kept * kept, 0.0))
+        lateral = np.where(towards > 0.0, lateral, across)
+        m = kept[:, None] * radial + lateral[:, None] * tangent
+    return m.reshape(np.shape(motion))

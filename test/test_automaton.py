@@ -265,3 +265,73 @@ def test_triple_automaton_never_reports_a_triple_goal_as_reached() -> None:
     # Wherever it ended, a REACHED state always means the all-pair test held.
     if auto.state[0] == 4:
         assert np.linalg.norm(position - goal) < 0.05
+
+
+# --------------------------------------------------------------------------- keep-out, occlusion
+
+
+def _lab_snapshot(x: float, y: float, yaw: float = 0.0) -> Snapshot:
+    return snapshot_at(LAB, np.array([x, y]), yaw, ("L1", "L2", "L3"))
+
+
+def test_widths_bend_the_motion_around_a_near_landmark() -> None:
+    goal = _lab_snapshot(*GOALS["B"])
+    plain, bent = HybridAutomaton(goal), HybridAutomaton(goal)
+    here = _lab_snapshot(7.5, 5.6, yaw=-np.pi / 2)  # 0.6 m above L2, heading at it
+    far = {"L1": 0.1, "L2": 0.1, "L3": 0.1}
+    near = {"L1": 0.1, "L2": 2.0 * np.arcsin(0.15 / 0.6), "L3": 0.1}
+    m_plain = plain.step(here).motion
+    assert_allclose(bent.step(here, far).motion, m_plain)
+    decision = bent.step(here, near)
+    to_l2 = np.array([np.cos(here.bearings[1]), np.sin(here.bearings[1])])
+    assert m_plain @ to_l2 > 0  # the basic law drives into L2 here (the case)
+    assert decision.motion @ to_l2 <= 1e-9 and decision.extras["keep_out"] == 1.0
+    assert np.linalg.norm(decision.motion) == pytest.approx(np.linalg.norm(m_plain), rel=0.05)
+
+
+def test_step_partial_bridges_a_landmark_hidden_behind_another_only_when_enabled() -> None:
+    goal = _lab_snapshot(*GOALS["B"])
+    widths = {"L1": 0.08, "L2": 0.15, "L3": 0.1}
+    before = _lab_snapshot(9.0, 5.02)  # nearly on the L1-L2 line, east of L2
+    after = {"L2": float(before.bearings[1]), "L3": float(before.bearings[2])}
+    off = HybridAutomaton(goal)
+    off.step_partial(dict(zip(before.ids, before.bearings.tolist())), widths)
+    assert off.step_partial(after, widths).state == State.LOST
+    on = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True, bridge_max_frames=2))
+    on.step_partial(dict(zip(before.ids, before.bearings.tolist())), widths)
+    decision = on.step_partial(after, widths)
+    assert decision.state == State.BASIC_UNCERTAIN and decision.extras["occluded"] == 1.0
+    assert np.linalg.norm(decision.motion) > 0
+    on.step_partial(after, widths)
+    assert on.step_partial(after, widths).state == State.LOST  # bridge_max_frames used up
+    # a missing landmark far from every visible one is lost, bridging or not
+    fresh = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True))
+    away = _lab_snapshot(9.0, 3.0)
+    fresh.step_partial(dict(zip(away.ids, away.bearings.tolist())), widths)
+    assert fresh.step_partial({"L2": float(away.bearings[1]), "L3": float(away.bearings[2])},
+                              widths).state == State.LOST
+
+
+def test_bridged_observations_never_reach_the_goal() -> None:
+    goal = _lab_snapshot(9.0, 5.02)
+    auto = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True))
+    full = dict(zip(goal.ids, goal.bearings.tolist()))
+    widths = {"L1": 0.08, "L2": 0.15, "L3": 0.1}
+    auto.step_partial(full, widths)
+    hidden = {"L2": full["L2"], "L3": full["L3"]}
+    for _ in range(6):
+        assert auto.step_partial(hidden, widths).state != State.REACHED
+    states = [auto.step_partial(full, widths).state for _ in range(3)]
+    assert states[-1] == State.REACHED
+
+
+def test_keepout_config_is_checked() -> None:
+    from anglenav_ros.automaton import keep_out_widths
+
+    with pytest.raises(ConfigError):
+        AutomatonConfig(keepout_start_width=0.5, keepout_full_width=0.3)
+    start, full = keep_out_widths(0.15, 0.26, 0.79, 0.24)
+    assert start == pytest.approx(AutomatonConfig().keepout_start_width)
+    assert full == pytest.approx(AutomatonConfig().keepout_full_width)
+    with pytest.raises(ConfigError):
+        keep_out_widths(0.15, 0.26, 0.1, 0.2)

@@ -263,3 +263,50 @@ def test_exact_local_dot_product_condition(values: list, angle: float, eps: floa
     if abs(quad) < 1e-2 * np.abs(s).max():
         return  # too close to the zero cone for a finite eps
     assert (dot(lm, a, a + eps * u) > 0) == (quad > 0)
+
+
+# --------------------------------------------------------------------------- keep-out
+
+
+def test_keep_out_turns_the_approach_component_to_the_tangent() -> None:
+    from anglenav_ros.laws import keep_out_motion
+
+    bearings = np.array([0.0, 2.0, -2.0])
+    far = np.array([0.1, 0.1, 0.1])
+    near = np.array([0.5, 0.1, 0.1])
+    # narrower than the start width: unchanged
+    assert_allclose(keep_out_motion([1.0, 0.2], bearings, far, 0.3, 0.5), [1.0, 0.2])
+    # at the full width no approach component is left; the tangent keeps M's side
+    bent = keep_out_motion([1.0, -0.2], bearings, near, 0.3, 0.5)
+    assert_allclose(bent, [0.0, -math.hypot(1.0, 0.2)], atol=1e-12)
+    # straight at it: CCW around it, same length
+    bent = keep_out_motion([1.0, 0.0], bearings, near, 0.3, 0.5)
+    assert_allclose(bent, [0.0, 1.0], atol=1e-12)
+    # half-way between the widths: half the approach component is turned
+    assert_allclose(keep_out_motion([1.0, 0.0], bearings, np.array([0.4, 0.1, 0.1]),
+                                    0.3, 0.5), [0.5, math.sqrt(0.75)], atol=1e-12)
+    # moving away, or an unknown width: unchanged
+    assert_allclose(keep_out_motion([-1.0, 0.3], bearings, near, 0.3, 0.5), [-1.0, 0.3])
+    assert_allclose(keep_out_motion([1.0, 0.0], bearings, np.array([np.nan, 0.1, 0.1]),
+                                    0.3, 0.5), [1.0, 0.0])
+
+
+def test_keep_out_batch_matches_rows_and_rejects_bad_widths() -> None:
+    from anglenav_ros.laws import keep_out_motion
+
+    rng = np.random.default_rng(4)
+    m = rng.normal(size=(20, 2))
+    b = rng.uniform(-np.pi, np.pi, size=(20, 3))
+    w = rng.uniform(0.0, 0.7, size=(20, 3))
+    batch = keep_out_motion(m, b, w, 0.3, 0.5)
+    assert_allclose(np.linalg.norm(batch, axis=-1), np.linalg.norm(m, axis=-1))
+    rows = np.array([keep_out_motion(m[k], b[k], w[k], 0.3, 0.5) for k in range(20)])
+    assert_allclose(batch, rows)
+    # never an approach component toward a landmark at or over the full width
+    for k in range(20):
+        for j in np.flatnonzero(w[k] >= 0.5):
+            toward = batch[k] @ [np.cos(b[k, j]), np.sin(b[k, j])]
+            others_full = np.sum(w[k] >= 0.5) > 1
+            assert toward <= 1e-9 or others_full
+    with pytest.raises(ValueError):
+        keep_out_motion([1.0, 0.0], b[0], w[0], 0.5, 0.3)
