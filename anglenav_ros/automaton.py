@@ -154,8 +154,8 @@ class AutomatonConfig:
         Defaults: 0.3 m cylinders seen from 1.2 m and 0.65 m centre distance (a
         0.26 m robot touches one at 0.41 m); see :func:`keep_out_widths`.
     bridge_occlusion: (off by default) in :meth:`HybridAutomaton.step_partial`, a
-        single missing landmark whose last bearing lay within the apparent
-        half-width of a nearer visible landmark is taken as hidden behind it, at
+        single missing landmark whose last bearing lay within the apparent width of
+        a nearer visible landmark is taken as hidden behind it, at
         the occluder's bearing, for at most ``bridge_max_frames`` observations.
     """
 
@@ -776,8 +776,9 @@ class HybridAutomaton:
         Every goal landmark seen: :meth:`step` on that snapshot (with ``widths``).
         Otherwise LOST (zero motion, as :meth:`step` with ``None``), unless
         ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and at
-        the last complete observation j's bearing lay within half the apparent width
-        of a visible landmark i that looked wider than j (i is nearer, so j is hidden
+        the last complete observation j's bearing lay within the apparent width of a
+        visible landmark i that looked wider than j (their silhouettes touched or
+        nearly so; plus how far i's bearing moved since; i is nearer, so j is hidden
         behind it: the robot is on the line through both, Sec. II-A's collinear
         case); with no complete observation yet, i is the widest landmark seen (an
         occluder is nearer than what it hides).  Then j is taken at i's current bearing (its true bearing is within
@@ -802,7 +803,8 @@ class HybridAutomaton:
             return self.step(None)
         self._bridged += 1
         filled = dict(seen)
-        filled[missing[0]] = seen[occluder]
+        filled[missing[0]] = seen[occluder] + self._hidden_offset(missing[0], occluder,
+                                                                  widths)
         batch = self._batch
         assert isinstance(batch, BatchAutomaton)
         batch.reached_streak[:] = -1  # a bridged observation never counts for the goal
@@ -810,6 +812,21 @@ class HybridAutomaton:
         batch.reached_streak[:] = 0
         return Decision(decision.state, decision.motion, decision.error, decision.law,
                         decision.rule, {**decision.extras, "occluded": 1.0})
+
+    def _hidden_offset(self, hidden: str, occluder: str,
+                       widths: Mapping[str, float] | None) -> float:
+        """Bearing of ``hidden`` relative to ``occluder``: where it was last, within its width.
+
+        The hidden landmark went behind the occluder on one side; keeping that side
+        (not an exact collinearity, which the laws read as the robot being on the
+        landmark line) lets the law carry the robot on across the shadow.
+        """
+        if self._last_full is None or widths is None:
+            return 0.0
+        last = self._last_full[0]
+        offset = float(np.pi - np.mod(np.pi - (last[hidden] - last[occluder]), 2.0 * np.pi))
+        half = 0.5 * float(widths.get(occluder, 0.0))
+        return float(np.clip(offset, -half, half)) if np.isfinite(half) else 0.0
 
     def _occluder(self, missing: list[str], seen: Mapping[str, float],
                   widths: Mapping[str, float] | None) -> str | None:
@@ -832,6 +849,8 @@ class HybridAutomaton:
                                            2.0 * np.pi)))
             moved = abs(float(np.pi - np.mod(np.pi - (bearing - last_bearings[i]),
                                              2.0 * np.pi)))
-            if gap <= 0.5 * width_i + moved:
+            # Silhouettes touching means gap <= (w_i + w_j) / 2 < w_i; the tracker's
+            # width of a half-hidden j is only its visible sliver, so test against w_i.
+            if gap <= width_i + moved:
                 return i
         return None

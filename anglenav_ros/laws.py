@@ -174,9 +174,12 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
         towards = (m * radial).sum(axis=-1)
         across = (m * tangent).sum(axis=-1)
         side = np.where(across < 0.0, -1.0, 1.0)
-        kept = np.where(towards > 0.0, (1.0 - sk) * towards, towards)
+        act = (towards > 0.0) & (sk > 0.0)
+        if not act.any():
+            continue
+        kept = (1.0 - sk) * towards
         # rotate M (same length) until only ``kept`` of it points at the landmark
         lateral = side * np.sqrt(np.maximum((m * m).sum(axis=-1) - kept * kept, 0.0))
-        lateral = np.where(towards > 0.0, lateral, across)
-        m = kept[:, None] * radial + lateral[:, None] * tangent
+        bent = kept[:, None] * radial + lateral[:, None] * tangent
+        m = np.where(act[:, None], bent, m)
     return m.reshape(np.shape(motion))
