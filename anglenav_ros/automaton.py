@@ -53,6 +53,17 @@ use a margin (``hull_margin``, ``circle_margin``) as hysteresis, and every
 transition made from A's observations needs ``confirm_count`` consecutive
 agreeing observations.  The motion vector always uses the raw current bearings.
 
+Solid landmarks (our additions for a real robot; the paper's robot is a point
+and its landmarks are points, Sec. II-A, and it leaves obstacle avoidance to be
+combined with the laws, Sec. I).  Given the landmarks' apparent widths,
+:meth:`HybridAutomaton.step` bends the law's motion vector around a landmark
+that looks too wide, i.e. too near (:func:`anglenav_ros.laws.keep_out_motion`):
+the basic law's field runs straight into landmarks (T5/T6 of Sec. II-C-1).
+:meth:`HybridAutomaton.step_partial` takes whatever landmarks were seen; with
+``bridge_occlusion`` (off by default: the homing node's rule is that a missing
+landmark stops the base) one landmark hidden behind a nearer one is carried at
+the occluder's bearing instead of stopping the robot in its shadow for ever.
+
 The transition code is vectorised (:class:`BatchAutomaton`, used by the
 reachability study over thousands of goals); :class:`HybridAutomaton` is the
 per-robot wrapper (a batch of one) with history and lost-snapshot handling.
