@@ -730,6 +730,7 @@ class HybridAutomaton:
         self.history: list[State] = [State.IDLE]
         self.last_error = float("nan")
         self._last_full: tuple[dict[str, float], dict[str, float]] | None = None
+        self._keepout_side = np.zeros(self.goal.n)
         self._bridged = 0
 
     def _enter(self, state: State) -> None:
@@ -770,8 +771,16 @@ class HybridAutomaton:
         elif widths is not None:
             cfg = self.config
             w = np.array([float(widths.get(i, np.nan)) for i in current.ids])
-            bent = keep_out_motion(motion, current.bearings, w, cfg.keepout_start_width,
-                                   cfg.keepout_full_width)
+            b = current.bearings
+            # Go round a landmark on the side first taken, until it looks narrow again.
+            near = np.isfinite(w) & (w > cfg.keepout_start_width)
+            self._keepout_side[~near] = 0.0
+            towards = motion @ np.stack((np.cos(b), np.sin(b)))
+            across = motion @ np.stack((-np.sin(b), np.cos(b)))
+            new = near & (self._keepout_side == 0.0) & (towards > 0.0)
+            self._keepout_side[new] = np.where(across[new] < 0.0, -1.0, 1.0)
+            bent = keep_out_motion(motion, b, w, cfg.keepout_start_width,
+                                   cfg.keepout_full_width, self._keepout_side)
             if not np.array_equal(bent, motion):
                 extras["keep_out"] = 1.0
             motion = bent

@@ -139,7 +139,8 @@ def goal_reached(current: Snapshot, goal: Snapshot, tolerance: float) -> bool:
 
 
 def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
-                    start_width: float, full_width: float) -> FloatArray:
+                    start_width: float, full_width: float,
+                    sides: ArrayLike | None = None) -> FloatArray:
     """Bend M tangentially around landmarks that look too wide (too near), shape (..., 2).
 
     The laws assume point landmarks (Sec. II-A); a real landmark is a solid body the
@@ -154,6 +155,9 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
     no approach component at all.
     Components of M away from a landmark, and landmarks with non-finite widths
     (unknown), are left alone.  ``bearings`` and ``widths`` are (..., n) rad.
+    ``sides`` (..., n), optional: +1 (CCW) / -1 (CW) forces the way around each
+    landmark, 0 lets M's side choose (a caller keeping the side it started on goes
+    round the landmark instead of dithering where M points straight at it).
     """
     if not (np.isfinite(start_width) and np.isfinite(full_width)
             and 0.0 < start_width < full_width):
@@ -166,6 +170,7 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
     share = np.clip((np.where(known, w, 0.0) - start_width) / (full_width - start_width),
                     0.0, 1.0)
     rows = np.arange(b.shape[0])
+    forced = np.zeros_like(b) if sides is None else np.array(sides, dtype=float, ndmin=2)
     # Narrowest first, so the nearest (widest) landmark's constraint holds in the output.
     for k in np.argsort(np.where(known, w, -1.0), axis=-1).T:
         bk, sk = b[rows, k], share[rows, k]
@@ -174,6 +179,7 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
         towards = (m * radial).sum(axis=-1)
         across = (m * tangent).sum(axis=-1)
         side = np.where(across < 0.0, -1.0, 1.0)
+        side = np.where(forced[rows, k] != 0.0, np.sign(forced[rows, k]), side)
         act = (towards > 0.0) & (sk > 0.0)
         if not act.any():
             continue

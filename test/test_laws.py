@@ -310,3 +310,15 @@ def test_keep_out_batch_matches_rows_and_rejects_bad_widths() -> None:
             assert toward <= 1e-9 or others_full
     with pytest.raises(ValueError):
         keep_out_motion([1.0, 0.0], b[0], w[0], 0.5, 0.3)
+
+
+def test_keep_out_forced_side() -> None:
+    from anglenav_ros.laws import keep_out_motion
+
+    bearings = np.array([0.0, 2.0, -2.0])
+    near = np.array([0.5, 0.1, 0.1])
+    # M slightly left of the landmark, but the caller keeps going round clockwise
+    bent = keep_out_motion([1.0, 0.1], bearings, near, 0.3, 0.5, sides=[-1.0, 0.0, 0.0])
+    assert_allclose(bent, [0.0, -math.hypot(1.0, 0.1)], atol=1e-12)
+    free = keep_out_motion([1.0, 0.1], bearings, near, 0.3, 0.5, sides=[0.0, 0.0, 0.0])
+    assert_allclose(free, [0.0, math.hypot(1.0, 0.1)], atol=1e-12)
