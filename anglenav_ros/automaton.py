@@ -167,7 +167,9 @@ class AutomatonConfig:
     bridge_occlusion: (off by default) in :meth:`HybridAutomaton.step_partial`, a
         single missing landmark whose last bearing lay within the apparent width of
         a nearer visible landmark is taken as hidden behind it, at
-        the occluder's bearing, for at most ``bridge_max_frames`` observations.
+        the occluder's bearing, for at most ``bridge_max_frames`` observations
+        (900: 90 s at 10 Hz; a B21R alone needs pi / 0.1 rad/s = 31 s to turn round
+        before it can drive out of a shadow, and 300 observations ran out on it).
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -192,7 +194,7 @@ class AutomatonConfig:
     keepout_start_width: float = float(2.0 * np.arcsin(0.15 / 1.2))
     keepout_full_width: float = float(2.0 * np.arcsin(0.15 / 0.65))
     bridge_occlusion: bool = False
-    bridge_max_frames: int = 300
+    bridge_max_frames: int = 900
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
