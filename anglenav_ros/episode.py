@@ -58,10 +58,13 @@ class TrackerSensor:
 
     def __init__(self, tracker: Any) -> None:
         self.tracker = tracker
+        self.last_widths: dict[str, float] = {}
 
     def __call__(self, image: np.ndarray, truth: Mapping[str, Any]) -> dict[str, float]:
         """Run the tracker on ``image``; ground truth is ignored."""
-        return {ident: float(det.bearing) for ident, det in self.tracker.process(image).items()}
+        detections = self.tracker.process(image)
+        self.last_widths = {ident: float(det.width) for ident, det in detections.items()}
+        return {ident: float(det.bearing) for ident, det in detections.items()}
 
     def reset(self) -> None:
         """Reset the tracker's state."""
@@ -77,9 +80,11 @@ class TruthSensor:
 
     def __init__(self, min_visible: float = 0.0) -> None:
         self.min_visible = float(min_visible)
+        self.last_widths: dict[str, float] = {}
 
     def __call__(self, image: np.ndarray, truth: Mapping[str, Any]) -> dict[str, float]:
         """Return the true bearing of every sufficiently visible landmark."""
+        self.last_widths = {ident: 2.0 * float(t.angular_radius) for ident, t in truth.items()}
         return {ident: float(t.bearing) for ident, t in truth.items()
                 if t.visible_fraction >= self.min_visible}
 
@@ -109,6 +114,10 @@ class EpisodeConfig:
     settle_time : s the base gets to ramp to a stop after *reached* before the error is
         measured.
     check_collisions : a touch of a wall or an obstacle ends the run (``collision``).
+    solid_landmarks : pass the sensor's apparent landmark widths and partial bearings to
+        the automaton (``HybridAutomaton.step_partial``): keep-out around near landmarks,
+        and occlusion bridging when the automaton config enables it.  Off, the loop is the
+        homing node's: a missing landmark means LOST and a stopped base.
     """
 
     camera_rate: float = 10.0
@@ -118,6 +127,7 @@ class EpisodeConfig:
     goal_frames: int = 1
     settle_time: float = 2.0
     check_collisions: bool = True
+    solid_landmarks: bool = False
 
     def __post_init__(self) -> None:
         for name in ("camera_rate", "physics_rate", "max_time"):
@@ -188,15 +198,22 @@ class _Loop:
 
     def observe(self) -> Snapshot | None:
         """Render the current view, run the sensor; None unless every landmark is seen."""
+        bearings, _ = self.observe_partial()
+        if any(ident not in bearings for ident in self.ids):
+            return None
+        return Snapshot.from_mapping({i: bearings[i] for i in self.ids}, self.ids)
+
+    def observe_partial(self) -> tuple[dict[str, float], dict[str, float]]:
+        """Render and sense: bearings of the landmarks seen (noise added), their widths."""
         x, y, yaw = self.base.pose
         frame = self.renderer.render(x, y, yaw, self.t)
         bearings = self.sensor(frame.image, frame.truth)
-        if any(ident not in bearings for ident in self.ids):
-            return None
         if self.config.bearing_noise > 0:
             noise = self.rng.normal(0.0, self.config.bearing_noise, size=len(self.ids))
-            bearings = {ident: bearings[ident] + float(n) for ident, n in zip(self.ids, noise)}
-        return Snapshot.from_mapping({i: bearings[i] for i in self.ids}, self.ids)
+            bearings = {ident: bearings[ident] + float(n)
+                        for ident, n in zip(self.ids, noise) if ident in bearings}
+        widths = dict(getattr(self.sensor, "last_widths", {}))
+        return bearings, widths
 
 
 def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
@@ -268,10 +285,16 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     failure = "timeout"
     reached = False
     while loop.t < cfg.max_time:
-        current = loop.observe()
+        if cfg.solid_landmarks:
+            bearings, widths = loop.observe_partial()
+            decision = automaton.step_partial(bearings, widths)
+            stopped = decision.state == State.LOST
+        else:
+            current = loop.observe()
+            decision = automaton.step(current)
+            stopped = current is None
         frames += 1
-        decision = automaton.step(current)
-        if current is None:
+        if stopped:
             lost += 1
         if decision.law != "none" and (not laws or laws[-1] != decision.law):
             laws.append(decision.law)
@@ -286,7 +309,7 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
             break
         # Speed follows the largest |Delta theta| as on the robot (the homing node does
         # the same): under the complementary law |M| nearly cancels far from the goal.
-        command = (shaper.stop(dt) if current is None
+        command = (shaper.stop(dt) if stopped
                    else shaper.step(decision.motion, dt, decision.error))
         touched = None
         for _ in range(substeps):

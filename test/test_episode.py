@@ -135,3 +135,18 @@ def test_experiment_cli_writes_the_table(tmp_path: Path) -> None:
     assert data["A"]["runs"] == 1 and data["speed"]["real_time_factor"] > 0
     assert "Table II-like" in md.read_text()
     assert experiment_cli.main(["--goals", "Z", "--runs", "1", "--quiet"]) == 2
+
+
+def test_solid_landmarks_mode_steers_round_a_landmark_in_the_way() -> None:
+    """Goal B from (10, 7): the basic law heads into L2; keep-out takes the robot round it."""
+    from anglenav_ros.episode import EpisodeConfig, TruthSensor, run_episode
+    from anglenav_ros.world import load_lab_world
+
+    world = load_lab_world()
+    goal, start = (10.0, 2.0, 0.0), (10.0, 7.0, 0.0)
+    plain = run_episode(world, goal, start, sensor=TruthSensor(),
+                        config=EpisodeConfig(max_time=120.0), seed=1)
+    solid = run_episode(world, goal, start, sensor=TruthSensor(),
+                        config=EpisodeConfig(max_time=120.0, solid_landmarks=True), seed=1)
+    assert plain.failure.startswith("collision")
+    assert not solid.failure.startswith("collision"), solid.failure

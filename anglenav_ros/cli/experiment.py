@@ -85,6 +85,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, metavar="OUT", help="write the results as JSON")
     p.add_argument("--md", default=None, metavar="OUT", help="write the tables as Markdown")
     p.add_argument("--plot", default=None, metavar="OUT", help="PNG of every run's path")
+    p.add_argument("--solid-landmarks", action="store_true",
+                   help="keep-out around near landmarks (from their apparent width) and "
+                        "occlusion bridging for a landmark hidden behind another; off, the "
+                        "loop is the homing node's (a missing landmark stops the base)")
     p.add_argument("--sweep", default=None, metavar="DEGS",
                    help="also sweep bearing noise over these levels, e.g. 0,0.1,0.3,1")
     p.add_argument("--sweep-runs", type=int, default=10, help="runs per goal per noise level")
@@ -110,12 +114,15 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
                                    if k in params})
     if args.goal_tolerance is not None:
         automaton = replace(automaton, goal_tolerance=math.radians(args.goal_tolerance))
+    if args.solid_landmarks:
+        automaton = replace(automaton, bridge_occlusion=True)
     return ExperimentSettings(
         runs=args.runs, seed=args.seed, sensing=args.sensing,
         bearing_noise_deg=args.bearing_noise, success_radius=args.success_radius,
         effects=Effects.none() if args.ideal_camera else Effects(),
         episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time,
-                              check_collisions=not args.point_robot),
+                              check_collisions=not args.point_robot,
+                              solid_landmarks=args.solid_landmarks),
         automaton=automaton, gains=gains, limits=limits, tracker_config=args.tracker_config)
 
 
@@ -264,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
                        "camera_rate_hz": settings.episode.camera_rate,
                        "k_linear": settings.gains.k_linear,
                        "point_robot": not settings.episode.check_collisions,
+                       "solid_landmarks": settings.episode.solid_landmarks,
                        "goal_tolerance_deg": math.degrees(settings.automaton.goal_tolerance),
                        "wall_time_s": time.perf_counter() - started}
     if sweep:
