@@ -805,8 +805,9 @@ class HybridAutomaton:
         case); with no complete observation yet, i is the widest landmark seen (an
         occluder is nearer than what it hides).  Then j is taken at i's current
         bearing (its true bearing is within i's half-width of it),
-        ``extras["occluded"]`` is 1, the goal test cannot pass on such an observation, and after ``bridge_max_frames`` bridged
-        observations in a row the robot is LOST after all.  Without bridging a
+        ``extras["occluded"]`` is 1, the goal test cannot pass on such an
+        observation, and after ``bridge_max_frames`` bridged observations in a row
+        the robot is LOST after all.  Without bridging a
         robot stopped in a landmark's shadow sees the same thing for ever; with it,
         the law keeps moving it, and the shadow (a strip about one landmark wide) is
         left within a few observations.  Only for three landmarks.
