@@ -44,6 +44,7 @@ from anglenav_ros.camera import (
     camera_from_config,
 )
 from anglenav_ros.colour import ColourClassifier, ColourModel
+from anglenav_ros.config_files import read_yaml
 from anglenav_ros.errors import ConfigError, ImageError
 from anglenav_ros.paths import share_path
 
@@ -202,14 +203,7 @@ class TrackerConfig:
                   ignore: Iterable[str] = NODE_KEYS) -> TrackerConfig:
         """Read tracker.yaml (``/tracker: ros__parameters:`` form, or a bare mapping)."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"{path}: cannot read tracker config: {exc.strerror}") from None
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        data = read_yaml(path, "tracker config")
         return cls.from_dict(ros_parameters(data, node_name, str(path)), str(path), ignore)
 
     def to_dict(self) -> dict[str, Any]:

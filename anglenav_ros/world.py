@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from anglenav_ros.config_files import read_yaml
 from anglenav_ros.errors import ConfigError
 from anglenav_ros.paths import share_path
 
@@ -390,14 +390,7 @@ class World:
     def from_yaml(cls, path: str | Path) -> World:
         """Load a scene file; ConfigError names the file on a missing or malformed one."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"{path}: cannot read scene file ({exc.strerror})") from exc
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+        data = read_yaml(path, "scene file")
         if isinstance(data, Mapping) and "world" in data:
             data = data["world"]
         return cls.from_dict(data, source=str(path))
