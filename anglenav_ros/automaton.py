@@ -804,7 +804,13 @@ class HybridAutomaton:
         behind it: the robot is on the line through both, Sec. II-A's collinear
         case); with no complete observation yet, i is the widest landmark seen (an
         occluder is nearer than what it hides).  Then j is taken at i's current
-        bearing (its true bearing is within i's half-width of it),
+        bearing: its true bearing is within i's half-width of it, on a side the
+        robot cannot see, so the centre is the estimate with the least worst-case
+        error.  (Eq. 1-2 are continuous across the landmark line, where theta_ij
+        jumps between 0 and 2 pi, so no side has to be chosen.  Keeping the side
+        j was last seen on was tried first: once the robot had crossed the line
+        inside the shadow, that estimate was off by a whole width and turned the
+        motion back, and the robot shuttled in and out of the shadow.)
         ``extras["occluded"]`` is 1, the goal test cannot pass on such an
         observation, and after ``bridge_max_frames`` bridged observations in a row
         the robot is LOST after all.  Without bridging a
@@ -826,8 +832,7 @@ class HybridAutomaton:
             return self.step(None)
         self._bridged += 1
         filled = dict(seen)
-        filled[missing[0]] = seen[occluder] + self._hidden_offset(missing[0], occluder,
-                                                                  widths)
+        filled[missing[0]] = seen[occluder]
         batch = self._batch
         assert isinstance(batch, BatchAutomaton)
         batch.reached_streak[:] = -1  # a bridged observation never counts for the goal
@@ -835,21 +840,6 @@ class HybridAutomaton:
         batch.reached_streak[:] = 0
         return Decision(decision.state, decision.motion, decision.error, decision.law,
                         decision.rule, {**decision.extras, "occluded": 1.0})
-
-    def _hidden_offset(self, hidden: str, occluder: str,
-                       widths: Mapping[str, float] | None) -> float:
-        """Bearing of ``hidden`` relative to ``occluder``: where it was last, within its width.
-
-        The hidden landmark went behind the occluder on one side; keeping that side
-        (not an exact collinearity, which the laws read as the robot being on the
-        landmark line) lets the law carry the robot on across the shadow.
-        """
-        if self._last_full is None or widths is None:
-            return 0.0
-        last = self._last_full[0]
-        offset = float(np.pi - np.mod(np.pi - (last[hidden] - last[occluder]), 2.0 * np.pi))
-        half = 0.5 * float(widths.get(occluder, 0.0))
-        return float(np.clip(offset, -half, half)) if np.isfinite(half) else 0.0
 
     def _occluder(self, missing: list[str], seen: Mapping[str, float],
                   widths: Mapping[str, float] | None) -> str | None:

@@ -312,6 +312,32 @@ def test_step_partial_bridges_a_landmark_hidden_behind_another_only_when_enabled
                               widths).state == State.LOST
 
 
+@pytest.mark.parametrize("entry_side", [1.0, -1.0])
+def test_bridged_motion_still_heads_on_after_the_robot_crossed_the_shadow(
+        entry_side: float) -> None:
+    # L2 hidden behind L3, robot south-west of L3 homing to C (the basic law's path
+    # crosses the L2-L3 line there).  Whichever side L2 went behind L3 on, the bridged
+    # motion must agree with the motion on the true bearings on either side of the line.
+    goal = _lab_snapshot(*GOALS["C"])
+    l2, l3 = np.array([7.5, 5.0]), np.array([6.0, 3.0])
+    along = (l3 - l2) / np.linalg.norm(l3 - l2)
+    normal = np.array([-along[1], along[0]])
+    on_line = l3 + 1.4 * along
+    widths = {"L1": 0.05, "L2": 0.08, "L3": 2.0 * np.arcsin(0.15 / 1.4)}
+    for now_side in (1.0, -1.0):
+        auto = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True))
+        before = _lab_snapshot(*(on_line + 0.3 * entry_side * normal))
+        auto.step_partial(dict(zip(before.ids, before.bearings.tolist())), widths)
+        here = _lab_snapshot(*(on_line + 0.02 * now_side * normal))
+        seen = {"L1": float(here.bearings[0]), "L3": float(here.bearings[2])}
+        bridged = auto.step_partial(seen, widths)
+        assert bridged.extras["occluded"] == 1.0
+        true_motion = basic_law(here, goal)
+        cos = bridged.motion @ true_motion / (np.linalg.norm(bridged.motion)
+                                              * np.linalg.norm(true_motion))
+        assert cos > np.cos(np.deg2rad(15.0))
+
+
 def test_bridged_observations_never_reach_the_goal() -> None:
     goal = _lab_snapshot(9.0, 5.02)
     auto = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True))
