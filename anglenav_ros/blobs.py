@@ -45,6 +45,7 @@ __all__ = [
     "BandDetector",
     "find_runs",
     "measure_shape",
+    "strip_row_indices",
     "subpixel_edges",
 ]
 
@@ -255,6 +256,8 @@ class BandDetector:
         reach = settings.edge_window + settings.max_gap_px + 3
         self._offsets = np.arange(-reach, reach + 1)
         self._rad_per_px = camera.radians_per_pixel
+        self._strip_rows = strip_row_indices(camera, settings)
+        self._strip_horizon = _strip_horizon(camera, settings, self._strip_rows)
 
     def _bearing(self, continuous_column: float) -> float:
         cam = self.camera
@@ -310,39 +313,63 @@ class BandDetector:
 
     def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
         """Shape of the blob through ``candidate`` (:func:`measure_shape`)."""
-        return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings)
+        return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
+                             self._strip_rows, self._strip_horizon)
+
+
+def strip_row_indices(camera: CylindricalCamera,
+                      settings: DetectionSettings) -> NDArray[np.intp]:
+    """Image rows of the shape strip: ``strip_rows`` spread over the height (unique)."""
+    return np.unique(np.rint(np.linspace(0, camera.height - 1,
+                                         settings.strip_rows)).astype(np.intp))
+
+
+def _strip_horizon(camera: CylindricalCamera, settings: DetectionSettings,
+                   rows: NDArray[np.intp]) -> int:
+    """Index of the strip row nearest the band's centre."""
+    band_centre = camera.horizon + settings.band_offset * camera.height
+    return int(np.argmin(np.abs(rows - band_centre)))
 
 
 def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
                   classifier: ColourClassifier, candidate: Candidate,
-                  settings: DetectionSettings) -> Shape | None:
+                  settings: DetectionSettings, rows: NDArray[np.intp] | None = None,
+                  horizon: int | None = None) -> Shape | None:
     """Vertical extent, fill and aspect of the connected blob through ``candidate``.
 
-    None when no component of its colour lies on the band at its columns.
+    None when no component of its colour lies on the band at its columns.  ``rows``
+    (:func:`strip_row_indices`) and ``horizon`` (the index among them nearest the band)
+    may be passed in precomputed.
     """
     h, w = camera.height, camera.width
+    if rows is None:
+        rows = strip_row_indices(camera, settings)
+    if horizon is None:
+        horizon = _strip_horizon(camera, settings, rows)
     length = candidate.end - candidate.start + 1
     margin = max(3, length // 3)
     step = max(1, (length + 2 * margin) // 48)
-    strip_cols = np.arange(candidate.start - margin, candidate.end + margin + 1, step)
-    strip_rows = np.unique(np.rint(np.linspace(0, h - 1, settings.strip_rows)).astype(np.intp))
-    strip = panorama[np.ix_(strip_rows, strip_cols % w)]
+    first, last = candidate.start - margin, candidate.end + margin
+    if first >= 0 and last < w:  # no seam: a strided view, then the rows
+        strip = panorama[:, first:last + 1:step][rows]
+    else:
+        strip = panorama[np.ix_(rows, np.arange(first, last + 1, step) % w)]
     mask = (classifier.classify(strip) == candidate.label).view(np.uint8)
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _VERTICAL_OPEN)
     count, comp, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if count < 2:
         return None
-    band_centre = camera.horizon + settings.band_offset * h
-    horizon = int(np.argmin(np.abs(strip_rows - band_centre)))
-    inside = (strip_cols >= candidate.start) & (strip_cols <= candidate.end)
-    ids = comp[max(horizon - 1, 0):horizon + 2][:, inside].ravel()
-    ids = ids[ids > 0]
-    if ids.size == 0:
+    # Strip columns first + k * step inside the run: k from ceil(margin / step) on.
+    k0, k1 = -(-margin // step), (candidate.end - first) // step
+    votes = np.bincount(comp[max(horizon - 1, 0):horizon + 2, k0:k1 + 1].ravel(),
+                        minlength=count)
+    votes[0] = 0
+    if not votes.any():
         return None
-    ident = int(np.bincount(ids).argmax())
+    ident = int(votes.argmax())
     x0, y0, wc, hc, area = (int(v) for v in stats[ident])
-    top, bottom = int(strip_rows[y0]), int(strip_rows[y0 + hc - 1])
-    height_px = bottom - top + h / strip_rows.size
+    top, bottom = int(rows[y0]), int(rows[y0 + hc - 1])
+    height_px = bottom - top + h / rows.size
     width_px = max(candidate.right - candidate.left, float(wc * step), 1.0)
     return Shape(top=top, bottom=bottom, fill=area / float(wc * hc),
                  aspect=height_px / width_px)
