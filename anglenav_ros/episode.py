@@ -22,6 +22,7 @@ import numpy as np
 
 from anglenav_ros.automaton import AutomatonConfig, Decision, HybridAutomaton, State
 from anglenav_ros.base import BaseLimits, CommandShaper, ShaperGains
+from anglenav_ros.clearance import ClearanceConfig, keep_clear_motion
 from anglenav_ros.errors import ConfigError
 from anglenav_ros.kinematics import Pose2D, UnicycleBase
 from anglenav_ros.render import Effects, Renderer
@@ -118,6 +119,10 @@ class EpisodeConfig:
         the automaton (``HybridAutomaton.step_partial``): keep-out around near landmarks,
         and occlusion bridging when the automaton config enables it.  Off, the loop is the
         homing node's: a missing landmark means LOST and a stopped base.
+    range_beams : beams of the simulated range sensor (a B21R's ring of 24 sonars) that
+        feeds the range guard (:mod:`anglenav_ros.clearance`); 0 = no sensor, no guard.
+    range_max : m, the sensor's reach.
+    clearance : where the range guard bends the motion vector.
     """
 
     camera_rate: float = 10.0
@@ -128,6 +133,9 @@ class EpisodeConfig:
     settle_time: float = 2.0
     check_collisions: bool = True
     solid_landmarks: bool = False
+    range_beams: int = 24
+    range_max: float = 3.0
+    clearance: ClearanceConfig = field(default_factory=ClearanceConfig)
 
     def __post_init__(self) -> None:
         for name in ("camera_rate", "physics_rate", "max_time"):
@@ -138,6 +146,12 @@ class EpisodeConfig:
         if not (math.isfinite(self.bearing_noise) and self.bearing_noise >= 0):
             raise ConfigError(f"EpisodeConfig.bearing_noise: must be >= 0 rad, got "
                               f"{self.bearing_noise!r}")
+        if int(self.range_beams) != self.range_beams or self.range_beams < 0:
+            raise ConfigError(f"EpisodeConfig.range_beams: must be an integer >= 0, got "
+                              f"{self.range_beams!r}")
+        if not (self.range_max > 0):
+            raise ConfigError(f"EpisodeConfig.range_max: must be > 0 m, got "
+                              f"{self.range_max!r}")
         if int(self.goal_frames) != self.goal_frames or self.goal_frames < 1:
             raise ConfigError(f"EpisodeConfig.goal_frames: must be an integer >= 1, got "
                               f"{self.goal_frames!r}")
@@ -214,6 +228,16 @@ class _Loop:
                         for ident, n in zip(self.ids, noise) if ident in bearings}
         widths = dict(getattr(self.sensor, "last_widths", {}))
         return bearings, widths
+
+    def guard(self, motion: np.ndarray) -> np.ndarray:
+        """Range guard on M: bend it away from what the range sensor sees near."""
+        beams = self.config.range_beams
+        if beams == 0:
+            return motion
+        x, y, yaw = self.base.pose
+        angles = np.linspace(-math.pi, math.pi, beams, endpoint=False)
+        ranges = self.world.ranges(x, y, yaw, angles, self.config.range_max)
+        return keep_clear_motion(motion, angles, ranges, self.config.clearance)
 
 
 def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
@@ -310,7 +334,7 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
         # Speed follows the largest |Delta theta| as on the robot (the homing node does
         # the same): under the complementary law |M| nearly cancels far from the goal.
         command = (shaper.stop(dt) if stopped
-                   else shaper.step(decision.motion, dt, decision.error))
+                   else shaper.step(loop.guard(decision.motion), dt, decision.error))
         touched = None
         for _ in range(substeps):
             base.step(command.vx, command.wz, h, vy=command.vy)

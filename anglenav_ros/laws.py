@@ -23,6 +23,7 @@ __all__ = [
     "angular_errors",
     "basic_law",
     "basic_motion",
+    "bend_away",
     "bisectors",
     "complementary_law",
     "complementary_motion",
@@ -163,16 +164,31 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
             and 0.0 < start_width < full_width):
         raise ValueError(f"keep-out widths need 0 < start < full, got {start_width!r}, "
                          f"{full_width!r}")
-    m = np.array(motion, dtype=float, ndmin=2)
-    b = np.array(bearings, dtype=float, ndmin=2)
     w = np.array(widths, dtype=float, ndmin=2)
     known = np.isfinite(w)
     share = np.clip((np.where(known, w, 0.0) - start_width) / (full_width - start_width),
                     0.0, 1.0)
+    return bend_away(motion, bearings, share, sides)
+
+
+def bend_away(motion: ArrayLike, bearings: ArrayLike, shares: ArrayLike,
+              sides: ArrayLike | None = None) -> FloatArray:
+    """Rotate M (length kept) away from obstacles at ``bearings``, shape (..., 2).
+
+    ``shares`` (..., n) in [0, 1] say how much of M's component toward each obstacle is
+    removed: 0 leaves it, 1 leaves M tangent to that obstacle.  M is turned toward the
+    tangent on its own side (CCW when it points straight at the obstacle), or on the
+    side ``sides`` (..., n; +1 CCW, -1 CW, 0 = M's side) forces.  Obstacles are applied
+    in increasing share, so the nearest one's constraint holds in the output.  The
+    common kernel of the landmark keep-out (:func:`keep_out_motion`) and the range
+    guard (:mod:`anglenav_ros.clearance`).
+    """
+    m = np.array(motion, dtype=float, ndmin=2)
+    b = np.array(bearings, dtype=float, ndmin=2)
+    share = np.clip(np.nan_to_num(np.array(shares, dtype=float, ndmin=2), nan=0.0), 0.0, 1.0)
     rows = np.arange(b.shape[0])
     forced = np.zeros_like(b) if sides is None else np.array(sides, dtype=float, ndmin=2)
-    # Narrowest first, so the nearest (widest) landmark's constraint holds in the output.
-    for k in np.argsort(np.where(known, w, -1.0), axis=-1).T:
+    for k in np.argsort(share, axis=-1, kind="stable").T:
         bk, sk = b[rows, k], share[rows, k]
         radial = np.stack((np.cos(bk), np.sin(bk)), axis=-1)
         tangent = np.stack((-np.sin(bk), np.cos(bk)), axis=-1)
@@ -184,7 +200,7 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
         if not act.any():
             continue
         kept = (1.0 - sk) * towards
-        # rotate M (same length) until only ``kept`` of it points at the landmark
+        # rotate M (same length) until only ``kept`` of it points at the obstacle
         lateral = side * np.sqrt(np.maximum((m * m).sum(axis=-1) - kept * kept, 0.0))
         bent = kept[:, None] * radial + lateral[:, None] * tangent
         m = np.where(act[:, None], bent, m)

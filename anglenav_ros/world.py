@@ -336,6 +336,33 @@ class World:
                 return c.ident
         return None
 
+    def ranges(self, x: float, y: float, yaw: float, angles: np.ndarray,
+               max_range: float = math.inf) -> np.ndarray:
+        """Simulated range sensor: distance (m) from (x, y) along each beam to the first hit.
+
+        ``angles`` are beam directions in the robot frame (rad, CCW, 0 = ahead).  Walls,
+        landmarks and distractors are hit (what :meth:`collides` treats as obstacles);
+        beams with nothing within ``max_range`` read ``inf``.
+        """
+        phi = yaw + np.asarray(angles, dtype=float)
+        c, s = np.cos(phi), np.sin(phi)
+        room = self.room
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tx = np.where(c > 0, (room.x_max - x) / c, np.where(c < 0, (room.x_min - x) / c,
+                                                               np.inf))
+            ty = np.where(s > 0, (room.y_max - y) / s, np.where(s < 0, (room.y_min - y) / s,
+                                                               np.inf))
+        hit = np.maximum(np.minimum(tx, ty), 0.0)
+        for cyl in (*self.landmarks, *self.distractors):
+            ox, oy = cyl.x - x, cyl.y - y
+            along = ox * c + oy * s
+            perp2 = ox * ox + oy * oy - along * along
+            inside = cyl.radius ** 2 - perp2
+            ok = (inside >= 0) & (along > 0)
+            t = along - np.sqrt(np.maximum(inside, 0.0))
+            hit = np.where(ok & (t >= 0) & (t < hit), t, hit)
+        return np.where(hit <= max_range, hit, np.inf)
+
     def circumcircle(self) -> tuple[float, float, float]:
         """Return (cx, cy, r) of the circle through the first three landmarks (Sec. II-C)."""
         if len(self.landmarks) < 3:

@@ -67,9 +67,11 @@ def test_complementary_goal_with_ideal_bearings(lab: World, ideal: Renderer) -> 
 
 
 def test_collision_and_timeout_end_a_run(lab: World, ideal: Renderer) -> None:
-    # from inside the triangle straight at L3 on the way to C: the B21R footprint hits it
+    # from inside the triangle straight at L3 on the way to C: without the range guard
+    # (no range sensor) the B21R footprint hits it
     hit = run_episode(lab, (*lab.goals["C"], 0.0), (6.0, 4.2, -math.pi / 2), renderer=ideal,
-                      sensor=TruthSensor(), gains=FAST, config=EpisodeConfig(max_time=30.0))
+                      sensor=TruthSensor(), gains=FAST,
+                      config=EpisodeConfig(max_time=30.0, range_beams=0))
     assert not hit.reached and hit.failure == "collision with L3"
     assert math.hypot(hit.final_pose[0] - 6.0, hit.final_pose[1] - 3.0) < 0.15 + 0.26
     slow = run_episode(lab, (*lab.goals["A"], 0.0), (3.0, 6.0, 0.0), renderer=ideal,
@@ -144,9 +146,11 @@ def test_solid_landmarks_mode_steers_round_a_landmark_in_the_way() -> None:
 
     world = load_lab_world()
     goal, start = (10.0, 2.0, 0.0), (10.0, 7.0, 0.0)
+    # no range sensor: the landmark widths alone must keep the base off L2
     plain = run_episode(world, goal, start, sensor=TruthSensor(),
-                        config=EpisodeConfig(max_time=120.0), seed=1)
+                        config=EpisodeConfig(max_time=120.0, range_beams=0), seed=1)
     solid = run_episode(world, goal, start, sensor=TruthSensor(),
-                        config=EpisodeConfig(max_time=120.0, solid_landmarks=True), seed=1)
+                        config=EpisodeConfig(max_time=120.0, solid_landmarks=True,
+                                             range_beams=0), seed=1)
     assert plain.failure.startswith("collision")
     assert not solid.failure.startswith("collision"), solid.failure
