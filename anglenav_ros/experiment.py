@@ -12,6 +12,7 @@ extra bearing noise answers the paper's open question on sensing uncertainty (Se
 from __future__ import annotations
 
 import math
+import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -159,52 +160,137 @@ def _sensor(settings: ExperimentSettings) -> Sensor:
     return TrackerSensor(make_tracker(settings.tracker_config))
 
 
+@dataclass(frozen=True)
+class _Job:
+    """One planned run: everything random about it is drawn before any run starts."""
+
+    index: int
+    name: str
+    goal: tuple[float, float, float]
+    start: tuple[float, float, float]
+    seed: int
+    render_seed: int
+
+
+def _plan(world: World, settings: ExperimentSettings, names: Sequence[str]
+          ) -> tuple[list[_Job], dict[str, list[str]]]:
+    """Starts, goal headings and seeds of every run, from ``settings.seed`` alone.
+
+    Drawn up front so that the results do not depend on how many processes run them.
+    """
+    rng = np.random.default_rng(settings.seed)
+    landmarks = world.landmark_xy()
+    jobs: list[_Job] = []
+    regions: dict[str, list[str]] = {}
+    for name in names:
+        gx, gy = world.goals[name]
+        starts = sample_starts(world, (gx, gy), settings.runs, rng, settings.start_clearance,
+                               settings.min_start_distance)
+        regions[name] = [REGIONS[int(classify_regions(np.array(s[:2]), landmarks))]
+                         for s in starts]
+        for start in starts:
+            goal = (gx, gy, float(rng.uniform(-math.pi, math.pi)))
+            jobs.append(_Job(len(jobs), name, goal, start, int(rng.integers(2**31)),
+                             int(rng.integers(2**31))))
+    return jobs, regions
+
+
+class _Runner:
+    """Runs planned jobs with one sensor (the tracker is built once per process)."""
+
+    def __init__(self, world: World, settings: ExperimentSettings) -> None:
+        self.world, self.settings = world, settings
+        self.sensor = _sensor(settings)
+        self.episode = replace(settings.episode,
+                               bearing_noise=math.radians(settings.bearing_noise_deg))
+
+    def __call__(self, job: _Job) -> EpisodeResult:
+        s = self.settings
+        renderer = Renderer(self.world, effects=s.effects, seed=job.render_seed)
+        return run_episode(self.world, job.goal, job.start, renderer=renderer,
+                           sensor=self.sensor, automaton_config=s.automaton,
+                           limits=s.limits, gains=s.gains, config=self.episode,
+                           seed=job.seed)
+
+
+_WORKER: _Runner | None = None
+
+
+def _worker_init(world: World, settings: ExperimentSettings) -> None:
+    global _WORKER
+    import cv2
+
+    cv2.setNumThreads(1)  # one process per core: no thread pools competing for it
+    _WORKER = _Runner(world, settings)
+
+
+def _worker_run(job: _Job) -> tuple[int, EpisodeResult]:
+    assert _WORKER is not None
+    return job.index, _WORKER(job)
+
+
 def run_experiment(world: World, settings: ExperimentSettings,
                    goals: Sequence[str] | None = None,
-                   on_run: Callable[[str, EpisodeResult], None] | None = None
-                   ) -> dict[str, Any]:
-    """Run ``settings.runs`` episodes per goal; return per-goal summaries and the runs."""
+                   on_run: Callable[[str, EpisodeResult], None] | None = None,
+                   jobs: int = 1) -> dict[str, Any]:
+    """Run ``settings.runs`` episodes per goal; return per-goal summaries and the runs.
+
+    ``jobs`` > 1 runs episodes in that many worker processes; every run's starts and
+    seeds are drawn before, so the results are the same for any ``jobs``.
+    """
     names = list(goals) if goals else [g for g in TABLE2_ORDER if g in world.goals] \
         or sorted(world.goals)
     unknown = [g for g in names if g not in world.goals]
     if unknown:
         raise ConfigError(f"{world.source}: unknown goal(s) {unknown}; have "
                           f"{sorted(world.goals)}")
-    rng = np.random.default_rng(settings.seed)
-    renderer = Renderer(world, effects=settings.effects, seed=int(rng.integers(2**31)))
-    sensor = _sensor(settings)
-    episode = replace(settings.episode,
-                      bearing_noise=math.radians(settings.bearing_noise_deg))
+    if int(jobs) != jobs or jobs < 1:
+        raise ConfigError(f"jobs must be an integer >= 1, got {jobs!r}")
+    planned, regions = _plan(world, settings, names)
+    results: list[EpisodeResult | None] = [None] * len(planned)
+    elapsed_start = time.perf_counter()
+    if jobs == 1:
+        runner = _Runner(world, settings)
+        for job in planned:
+            results[job.index] = runner(job)
+            if on_run is not None:
+                on_run(job.name, results[job.index])  # type: ignore[arg-type]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=int(jobs), mp_context=context,
+                                 initializer=_worker_init,
+                                 initargs=(world, settings)) as pool:
+            futures = [pool.submit(_worker_run, job) for job in planned]
+            for future in as_completed(futures):
+                index, result = future.result()
+                results[index] = result
+                if on_run is not None:
+                    on_run(planned[index].name, result)
+    elapsed = time.perf_counter() - elapsed_start
     summary: dict[str, Any] = {}
     runs: dict[str, list[dict[str, Any]]] = {}
     landmarks = world.landmark_xy()
     for name in names:
         gx, gy = world.goals[name]
-        starts = sample_starts(world, (gx, gy), settings.runs, rng, settings.start_clearance,
-                               settings.min_start_distance)
-        regions = [REGIONS[int(classify_regions(np.array(s[:2]), landmarks))]
-                   for s in starts]
-        results = []
-        for start in starts:
-            goal = (gx, gy, float(rng.uniform(-math.pi, math.pi)))
-            result = run_episode(world, goal, start, renderer=renderer, sensor=sensor,
-                                 automaton_config=settings.automaton,
-                                 limits=settings.limits, gains=settings.gains,
-                                 config=episode, seed=int(rng.integers(2**31)))
-            results.append(result)
-            if on_run is not None:
-                on_run(name, result)
-        summary[name] = summarise_goal(results, settings.success_radius, regions)
+        mine = [r for job, r in zip(planned, results) if job.name == name and r is not None]
+        summary[name] = summarise_goal(mine, settings.success_radius, regions[name])
         summary[name]["goal_region"] = REGIONS[int(classify_regions(np.array([gx, gy]),
                                                                     landmarks))]
         summary[name]["paper_mean_error_cm"], summary[name]["paper_std_error_cm"] = \
             PAPER_TABLE2.get(name, (float("nan"), float("nan")))
-        runs[name] = [dict(r.summary(), start_region=reg) for r, reg in zip(results, regions)]
+        runs[name] = [dict(r.summary(), start_region=reg)
+                      for r, reg in zip(mine, regions[name])]
     sim = sum(r["sim_time_s"] for rs in runs.values() for r in rs)
     wall = sum(r["wall_time_s"] for rs in runs.values() for r in rs)
     return {"goals": summary, "runs": runs,
             "speed": {"sim_time_s": sim, "wall_time_s": wall,
-                      "real_time_factor": sim / wall if wall > 0 else float("nan")}}
+                      "real_time_factor": sim / wall if wall > 0 else float("nan"),
+                      "jobs": int(jobs), "elapsed_s": elapsed,
+                      "overall_real_time_factor": sim / elapsed if elapsed > 0
+                      else float("nan")}}
 
 
 def _fmt(value: float, digits: int = 2) -> str:
@@ -241,5 +327,10 @@ def markdown_report(result: dict[str, Any], title: str = "Simulated experiment")
     speed = result.get("speed", {})
     if speed:
         lines += ["", f"Simulated {speed['sim_time_s']:.0f} s in {speed['wall_time_s']:.0f} s "
-                      f"of wall time: {speed['real_time_factor']:.1f}x real time."]
+                      f"of wall time per loop: {speed['real_time_factor']:.1f}x real time "
+                      "for one loop on one core."]
+        if "elapsed_s" in speed:
+            lines += ["", f"With {speed['jobs']} process(es): {speed['elapsed_s']:.0f} s "
+                          f"elapsed, {speed['overall_real_time_factor']:.1f}x real time "
+                          "overall."]
     return "\n".join(lines) + "\n"

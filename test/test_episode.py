@@ -129,7 +129,8 @@ def test_experiment_cli_writes_the_table(tmp_path: Path) -> None:
     md = tmp_path / "t.md"
     code = experiment_cli.main(["--runs", "1", "--goals", "A", "--sensing", "truth",
                                 "--k-linear", "20", "--max-time", "150", "--seed", "4",
-                                "--json", str(out), "--md", str(md), "--quiet"])
+                                "--jobs", "1", "--json", str(out), "--md", str(md),
+                                "--quiet"])
     assert code == 0
     data = json.loads(out.read_text())
     for key in ("mean_error_cm", "std_error_cm", "success_rate", "mean_time_s", "path_ratio"):
@@ -154,3 +155,19 @@ def test_solid_landmarks_mode_steers_round_a_landmark_in_the_way() -> None:
                                              range_beams=0), seed=1)
     assert plain.failure.startswith("collision")
     assert not solid.failure.startswith("collision"), solid.failure
+
+
+@pytest.mark.slow
+def test_experiment_results_do_not_depend_on_the_number_of_processes(lab: World) -> None:
+    from anglenav_ros.experiment import ExperimentSettings, run_experiment
+
+    settings = ExperimentSettings(runs=2, seed=5, sensing="truth",
+                                  episode=EpisodeConfig(max_time=20.0))
+    one = run_experiment(lab, settings, ["A", "C"], jobs=1)
+    two = run_experiment(lab, settings, ["A", "C"], jobs=2)
+    for name in ("A", "C"):
+        for a, b in zip(one["runs"][name], two["runs"][name], strict=True):
+            assert a["start"] == b["start"] and a["final_pose"] == b["final_pose"]
+    assert two["speed"]["jobs"] == 2 and two["speed"]["overall_real_time_factor"] > 0
+    with pytest.raises(ConfigError, match="jobs"):
+        run_experiment(lab, settings, ["A"], jobs=0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import replace
@@ -85,10 +86,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, metavar="OUT", help="write the results as JSON")
     p.add_argument("--md", default=None, metavar="OUT", help="write the tables as Markdown")
     p.add_argument("--plot", default=None, metavar="OUT", help="PNG of every run's path")
-    p.add_argument("--solid-landmarks", action="store_true",
+    p.add_argument("--solid-landmarks", action=argparse.BooleanOptionalAction, default=None,
                    help="keep-out around near landmarks (from their apparent width) and "
-                        "occlusion bridging for a landmark hidden behind another; off, the "
-                        "loop is the homing node's (a missing landmark stops the base)")
+                        "occlusion bridging for a landmark hidden behind another, as the "
+                        "homing node's solid_landmarks parameter (default: its config); "
+                        "off, a missing landmark stops the base")
+    p.add_argument("--range-beams", type=int, default=24,
+                   help="beams of the simulated range sensor feeding the range guard "
+                        "(a B21R's 24 sonars); 0 = none")
+    p.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
+                   help="worker processes (results do not depend on it)")
     p.add_argument("--sweep", default=None, metavar="DEGS",
                    help="also sweep bearing noise over these levels, e.g. 0,0.1,0.3,1")
     p.add_argument("--sweep-runs", type=int, default=10, help="runs per goal per noise level")
@@ -114,7 +121,9 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
                                    if k in params})
     if args.goal_tolerance is not None:
         automaton = replace(automaton, goal_tolerance=math.radians(args.goal_tolerance))
-    if args.solid_landmarks:
+    solid = bool(params.get("solid_landmarks", False)) if args.solid_landmarks is None \
+        else bool(args.solid_landmarks)
+    if solid:
         automaton = replace(automaton, bridge_occlusion=True)
     return ExperimentSettings(
         runs=args.runs, seed=args.seed, sensing=args.sensing,
@@ -122,17 +131,17 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
         effects=Effects.none() if args.ideal_camera else Effects(),
         episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time,
                               check_collisions=not args.point_robot,
-                              solid_landmarks=args.solid_landmarks),
+                              solid_landmarks=solid, range_beams=args.range_beams),
         automaton=automaton, gains=gains, limits=limits, tracker_config=args.tracker_config)
 
 
 def _run(world: World, settings: ExperimentSettings, goals: list[str], label: str,
-         quiet: bool) -> dict[str, Any]:
+         quiet: bool, jobs: int = 1) -> dict[str, Any]:
     with Progress(settings.runs * len(goals), label, enabled=not quiet) as bar:
         def on_run(name: str, result: EpisodeResult) -> None:
             bar.advance()
 
-        return run_experiment(world, settings, goals, on_run=on_run)
+        return run_experiment(world, settings, goals, on_run=on_run, jobs=jobs)
 
 
 def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
@@ -230,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
         settings = settings_from_args(args)
         goals = [g.strip() for g in args.goals.split(",") if g.strip()]
         started = time.perf_counter()
-        result = _run(world, settings, goals, "experiment", args.quiet)
+        result = _run(world, settings, goals, "experiment", args.quiet, args.jobs)
         report = markdown_report(result, f"Simulated Table II ({settings.runs} runs per goal, "
                                          f"sensing: {settings.sensing}, bearing noise "
                                          f"{settings.bearing_noise_deg:g} deg)")
@@ -242,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
                 s = replace(settings, runs=args.sweep_runs, bearing_noise_deg=level,
                             automaton=sweep_automaton(settings.automaton, level))
                 tolerances[f"{level:g}"] = math.degrees(s.automaton.goal_tolerance)
-                res = _run(world, s, goals, f"noise {level:g} deg", args.quiet)
+                res = _run(world, s, goals, f"noise {level:g} deg", args.quiet, args.jobs)
                 sweep[f"{level:g}"] = {n: {k: g[k] for k in (*_SUMMARY_KEYS, "failures")}
                                        for n, g in res["goals"].items()}
             report += ("\n## Bearing-noise sweep\n\nGoal test per level: every |Delta theta| "
@@ -272,6 +281,8 @@ def main(argv: list[str] | None = None) -> int:
                        "k_linear": settings.gains.k_linear,
                        "point_robot": not settings.episode.check_collisions,
                        "solid_landmarks": settings.episode.solid_landmarks,
+                       "range_beams": settings.episode.range_beams,
+                       "jobs": args.jobs,
                        "goal_tolerance_deg": math.degrees(settings.automaton.goal_tolerance),
                        "wall_time_s": time.perf_counter() - started}
     if sweep:
