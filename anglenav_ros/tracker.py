@@ -13,6 +13,14 @@ sub-pixel bearing, and a per-landmark track chooses among them:
   width and its own cleanliness wins; when several blobs compete, or the track is young,
   blob shapes are checked (tall, filled, on the horizon) so a distractor of similar hue is
   rejected;
+* *width*: an alpha-beta filter on the log apparent width follows it and its rate of
+  change (the width grows as the robot drives at a landmark), from clean views only;
+* *partial occlusion*: a blob narrower than the predicted width (by more than the
+  width noise) is partly hidden.  Its centre is put half the predicted width from the
+  landmark's own edge; which edge that is, is weighed from how near each lies to where
+  the bearing prediction puts it and from the side the occluder covered in the previous
+  view (or, when the landmark comes out from behind it, the other side); when the two
+  are even the blob's own centre results;
 * *occlusion*: nothing in the gate means the landmark is reported missing, never
   guessed; when it reappears inside the widened gate it is recaptured (the paper's person
   walking in front of the landmarks);  after ``forget_after`` seconds unseen, the track is
@@ -21,7 +29,8 @@ sub-pixel bearing, and a per-landmark track chooses among them:
 
 Confidence in [0, 1] is the product of the blob's colour vote, the fraction of rows
 that gave both edges, the agreement of those rows, its width agreement with the track
-and its closeness to the prediction.
+and its closeness to the prediction; halved for a partly hidden blob whose own edge is
+a guess.
 """
 
 from __future__ import annotations
@@ -294,14 +303,54 @@ def nest_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: Gains of the alpha-beta filter on the log apparent width (per view) and the largest
+#: rate of change of log width it keeps (1/s: a landmark 0.5 m away approached at
+#: 0.5 m/s).
+_WIDTH_GAIN = 0.4
+_WIDTH_RATE_GAIN = 0.08
+_MAX_WIDTH_RATE = 1.0
+#: Least width noise of a clean blob: this many pixels plus this fraction of the width.
+_WIDTH_NOISE_PX = 0.2
+_WIDTH_NOISE_FRACTION = 0.02
+#: A landmark seen narrower than predicted in every view for this long (s) is taken at
+#: its new width.
+_MAX_OCCLUDED_TIME = 2.0
+#: Bearing prediction noise of a track one frame on: at least this many pixels (more
+#: when its innovations have been larger); plus a rate error (rad/s) and half a bearing
+#: acceleration (rad/s^2) over any frames it went unseen.
+_PREDICTION_NOISE_PX = 0.5
+_RATE_NOISE = 0.03
+_BEARING_ACCELERATION = 0.3
+#: Probability that an occluder is on the side expected from the previous view (it
+#: keeps moving the way it did relative to the landmark).
+_SIDE_PRIOR = 0.95
+
+
 @dataclass
 class _Track:
+    """State of one landmark's track.
+
+    ``width`` (rad), ``width_rate`` (d ln width / dt, 1/s) and ``width_var`` (mean
+    squared innovation of ln width) follow the apparent width through clean views only;
+    ``bearing_var`` (rad^2) is the mean squared innovation of the bearing and ``step``
+    (s) the time between its last two views.
+    ``occluder`` in [-1, 1] is where an occluder covered the landmark in the last partly
+    hidden view (+1 right, -1 left in panorama columns, 0 unknown or none) and
+    ``occluded_since`` the time that occlusion began.
+    """
+
     bearing: float
     rate: float
     width: float
     time: float
     seen: int = 1
     missing: bool = False
+    width_rate: float = 0.0
+    width_var: float = 0.0
+    bearing_var: float = 0.0
+    step: float = 0.0
+    occluder: float = 0.0
+    occluded_since: float | None = None
 
 
 class BlobTracker:
@@ -410,16 +459,18 @@ class BlobTracker:
             confidence = best_score * (1.0 - ambiguity)
             if confidence < settings.min_confidence:
                 return None
-            self._tracks[label] = _Track(best.bearing, 0.0, best.width, now)
+            self._tracks[label] = _Track(best.bearing, 0.0, best.width, now, bearing_var=(
+                self.panorama_camera.radians_per_pixel ** 2))
             return self._detection(best, confidence, recaptured=False)
         dt = max(now - track.time, 1e-6)
         predicted = _wrap(track.bearing + track.rate * dt)
-        gate = settings.gate_margin + 0.5 * track.width + settings.max_rate_change * dt
+        width = track.width * math.exp(track.width_rate * dt)
+        gate = settings.gate_margin + 0.5 * width + settings.max_rate_change * dt
         in_gate = []
         for c in candidates:
             miss = abs(_wrap(c.bearing - predicted))
             if miss <= gate:
-                ratio = math.log(max(c.width, 1e-9) / max(track.width, 1e-9))
+                ratio = math.log(max(c.width, 1e-9) / max(width, 1e-9))
                 size = math.exp(-0.5 * (ratio / settings.width_tolerance) ** 2)
                 near = math.exp(-0.5 * (miss / (0.5 * gate)) ** 2)
                 in_gate.append((self._blob_quality(c) * size, near, c))
@@ -438,38 +489,104 @@ class BlobTracker:
         if len(in_gate) > 1:
             second = in_gate[1][0] * in_gate[1][1]
             confidence *= 1.0 - 0.5 * second / max(quality * near, 1e-12)
+        recaptured = track.missing
+        hidden = self._hidden_weight(best, width, track.width_var) if track.seen >= 2 else 0.0
+        bearing, occluder, sure = best.bearing, 0.0, 1.0
+        if hidden > 0.0:
+            # Partly hidden: centre on the landmark's own edge and the predicted width.
+            gap = max(0.0, dt - track.step)  # time unseen beyond one frame
+            spread = math.hypot(_PREDICTION_NOISE_PX * self.panorama_camera.radians_per_pixel,
+                                math.sqrt(track.bearing_var)) \
+                + _RATE_NOISE * gap + 0.5 * _BEARING_ACCELERATION * gap * gap
+            expected = -track.occluder if recaptured else track.occluder
+            p_left, centre = self._occluded_centre(best, predicted, width, spread, expected)
+            bearing = _wrap(best.bearing + hidden * _wrap(centre - best.bearing))
+            occluder = hidden * (2.0 * p_left - 1.0)
+            sure = 1.0 - hidden * (1.0 - abs(2.0 * p_left - 1.0))
+            confidence *= 0.5 + 0.5 * sure  # halved when the own edge is a guess
         if confidence < settings.min_confidence:
             return None
-        recaptured = track.missing
-        occluded = best.width < 0.85 * track.width and track.seen >= 5
-        bearing = best.bearing
-        if occluded and not recaptured:
-            bearing = self._occluded_centre(best, predicted, track.width)
         innovation = _wrap(bearing - predicted)
-        rate = 0.0 if dt > 0.5 or recaptured else track.rate + 0.5 * innovation / dt
-        gain = 0.05 if occluded else 0.3
-        self._tracks[label] = _Track(bearing, rate,
-                                     track.width + gain * (best.width - track.width),
-                                     now, track.seen + 1, False)
+        if track.seen == 1 and not recaptured:
+            rate = innovation / dt  # two views: the rate they give
+        else:
+            rate = track.rate + 0.5 * sure * innovation / dt
+        bearing_var = track.bearing_var
+        if track.seen >= 2:  # not the second view, whose innovation is the unknown rate
+            bearing_var += 0.3 * (innovation * innovation - bearing_var)
+        self._tracks[label] = self._next_track(track, bearing, rate, bearing_var, width,
+                                               best.width, now, dt, hidden, occluder)
         return self._detection(best, max(0.0, min(1.0, confidence)), recaptured, bearing)
 
-    def _occluded_centre(self, c: Candidate, predicted: float, width: float) -> float:
-        """Centre of a partly hidden landmark from its unhidden edge and the track's width.
+    def _hidden_weight(self, c: Candidate, width: float, width_var: float) -> float:
+        """How surely a blob narrower than the predicted ``width`` is partly hidden, 0..1.
 
-        The edge that stays where the prediction puts it is the landmark's own; the
-        other is the occluder's.  Falls back to the visible blob's centre when neither
-        edge agrees with the prediction.
+        0 within one standard deviation of a clean blob's log-width noise (at least
+        ``_WIDTH_NOISE_PX`` plus ``_WIDTH_NOISE_FRACTION``, more for a track whose width
+        has been hard to predict), 1 from three.
+        """
+        floor = _WIDTH_NOISE_PX * self.panorama_camera.radians_per_pixel / max(width, 1e-9) \
+            + _WIDTH_NOISE_FRACTION
+        noise = math.sqrt(floor * floor + width_var)
+        deficit = math.log(max(width, 1e-9) / max(c.width, 1e-9))
+        return max(0.0, min(1.0, (deficit / noise - 1.0) / 2.0))
+
+    @staticmethod
+    def _next_track(track: _Track, bearing: float, rate: float, bearing_var: float,
+                    width: float, seen_width: float, now: float, dt: float, hidden: float,
+                    occluder: float) -> _Track:
+        """The track after a detection; ``width`` is the predicted one.
+
+        The log width and its rate are updated (alpha-beta) with gains scaled by
+        ``1 - hidden``: a clean view counts fully, a surely partly hidden one not at all
+        (the width stays predicted, at least the visible one) unless the landmark has
+        looked narrower in every view for over ``_MAX_OCCLUDED_TIME`` (it is smaller now).
+        """
+        clean = 1.0 - hidden
+        innovation = math.log(max(seen_width, 1e-9) / max(width, 1e-9))
+        width *= math.exp(clean * _WIDTH_GAIN * innovation)
+        width_rate = max(-_MAX_WIDTH_RATE, min(_MAX_WIDTH_RATE, track.width_rate
+                                               + clean * _WIDTH_RATE_GAIN * innovation / dt))
+        width_var = track.width_var + clean * 0.2 * (innovation * innovation - track.width_var)
+        since = None
+        if hidden > 0.0:
+            since = now if track.occluded_since is None or track.missing \
+                else track.occluded_since
+            if now - since > _MAX_OCCLUDED_TIME:
+                width, width_rate, since = seen_width, 0.0, None
+            else:
+                width = max(width, seen_width)
+        return _Track(bearing, rate, width, now, track.seen + 1, width_rate=width_rate,
+                      width_var=width_var, bearing_var=bearing_var, step=dt,
+                      occluder=occluder, occluded_since=since)
+
+    def _occluded_centre(self, c: Candidate, predicted: float, width: float, spread: float,
+                         occluder: float) -> tuple[float, float]:
+        """Probability that a partly hidden blob's left edge is the landmark's, and its centre.
+
+        Each edge hypothesis puts the centre half the predicted ``width`` from that edge
+        (the other edge is an occluder's); its likelihood is how near the edge lies to
+        where the prediction (``predicted`` centre, standard deviation ``spread``) puts
+        it, with a floor so that a prediction far from both edges decides nothing.
+        ``occluder`` (-1 left .. +1 right, 0 no idea) is the side an occluder is expected
+        on: the prior.  The centre returned is the hypotheses' mean: the blob's own
+        centre when they are even.
         """
         cam = self.panorama_camera
         e1 = float(cam.bearing_of_column(c.left - 0.5))
         e2 = float(cam.bearing_of_column(c.right - 0.5))
         side = 1.0 if _wrap(e1 - e2) > 0 else -1.0
         half = 0.5 * width
-        d1 = abs(_wrap(e1 - (predicted + side * half)))
-        d2 = abs(_wrap(e2 - (predicted - side * half)))
-        if min(d1, d2) > 0.25 * width + 2.0 * cam.radians_per_pixel:
-            return c.bearing
-        return _wrap(e1 - side * half) if d1 < d2 else _wrap(e2 + side * half)
+        floor = math.exp(-4.5)  # three standard deviations
+        z1 = _wrap(e1 - (predicted + side * half)) / spread
+        z2 = _wrap(e2 - (predicted - side * half)) / spread
+        prior_left = 0.5 + (_SIDE_PRIOR - 0.5) * max(-1.0, min(1.0, occluder))
+        left = prior_left * (math.exp(-0.5 * min(z1 * z1, 50.0)) + floor)
+        right = (1.0 - prior_left) * (math.exp(-0.5 * min(z2 * z2, 50.0)) + floor)
+        p_left = left / (left + right)
+        from_left = _wrap(e1 - side * half)
+        from_right = _wrap(e2 + side * half)
+        return p_left, _wrap(from_right + p_left * _wrap(from_left - from_right))
 
     def _detection(self, c: Candidate, confidence: float, recaptured: bool,
                    bearing: float | None = None) -> Detection:
