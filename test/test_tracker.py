@@ -13,6 +13,7 @@ from tracker_scenes import (
     Bar,
     Effects,
     angle_error,
+    approach_frames,
     lab_config,
     landmark_bars,
     render_bars,
@@ -154,6 +155,54 @@ def test_occlusion_reports_missing_then_recaptures() -> None:
         after += 1
     assert results[after]["L2"].recaptured or results[after - 1].get("L2") is not None
     assert angle_error(results[-1]["L2"].bearing, truths[-1]["L2"].bearing) < 0.05 * DEG
+
+
+def _track_l2(frames: list[list[Bar]]) -> list[tuple[float, float | None]]:
+    """(visible fraction, bearing error in deg or None when missing) of L2 per frame."""
+    tracker = BlobTracker(lab_config())
+    out = []
+    for k, bars in enumerate(frames):
+        image, truth = render_bars(CAMERA, bars, seed=k)
+        found = tracker.process(image, stamp=0.1 * k)
+        t = truth["L2"]
+        error = angle_error(found["L2"].bearing, t.bearing) / DEG if "L2" in found else None
+        out.append((t.visible_fraction, error))
+    return out
+
+
+@pytest.mark.parametrize("start,end", [(5.0, 2.5), (2.5, 5.0)])
+@pytest.mark.parametrize("sweep", [0.015, -0.015])
+def test_partly_hidden_landmark_centred_while_its_width_changes(start: float, end: float,
+                                                                sweep: float) -> None:
+    """A person walks over L2 while the robot drives at it or away (width x2 or x0.5).
+
+    The visible part is centred from the landmark's own edge and a width predicted with
+    its rate of change (from either side of the occluder, going in and coming out), not
+    from the width it had when last fully seen.
+    """
+    results = _track_l2(approach_frames(40, start, end, sweep))
+    partly = [error for visible, error in results if 0.5 <= visible < 0.99]
+    assert len(partly) >= 4
+    for visible, error in results:
+        if visible == 0.0:
+            assert error is None  # never a bearing for a hidden landmark
+        elif visible >= 0.5:
+            assert error is not None
+    assert max(partly) < 0.3, partly  # deg; the blob's own centre is off by up to 1.5
+
+
+def test_width_that_stops_growing_is_not_taken_for_an_occlusion() -> None:
+    """Driving at L2, then stopping: the width's rate of change ends at once.
+
+    The blob, narrower than the width extrapolated at the old rate, shrinks about its
+    predicted centre: it is clean, the width filter follows it and every bearing stays
+    the blob's own.
+    """
+    moving = approach_frames(20, 4.0, 1.6, rate=0.0)
+    frames = moving + [moving[-1]] * 20
+    errors = [error for _, error in _track_l2(frames)]
+    assert None not in errors
+    assert max(errors) < 0.05, errors  # type: ignore[type-var]
 
 
 def test_distractor_of_similar_hue_is_rejected() -> None:

@@ -32,10 +32,30 @@ def landmark_bars(bearings: dict[str, float], distances: dict[str, float],
             for i in bearings]
 
 
+def approach_frames(frames: int, start: float, end: float, sweep: float | None = None,
+                    rate: float = 0.004) -> list[list[Bar]]:
+    """Bars of a robot driving at L2 (``start`` to ``end`` m), turning ``rate`` rad/frame.
+
+    L2's apparent width changes by ``start / end``.  With ``sweep`` (rad/frame, either
+    sign), a person nearer than L2 walks across it, over it at mid-sequence.
+    """
+    out = []
+    for k in range(frames):
+        distance = start + (end - start) * k / (frames - 1)
+        b2 = -0.4 + rate * k
+        bars = landmark_bars({"L1": 0.8 + rate * k, "L2": b2, "L3": 2.5},
+                             {"L1": 4.0, "L2": distance, "L3": 3.0})
+        if sweep is not None:
+            bars.append(Bar("person", b2 + (k - frames // 2) * sweep, 0.12, 0, CAMERA.height,
+                            (60, 80, 110), depth=1.5, shading=0.2))
+        out.append(bars)
+    return out
+
+
 def angle_error(a: float, b: float) -> float:
     """Absolute angular difference (rad)."""
     return abs(math.remainder(a - b, 2 * math.pi))
 
 
-__all__ = ["CAMERA", "Bar", "Effects", "angle_error", "landmark_bars", "lab_config",
-           "render_bars"]
+__all__ = ["CAMERA", "Bar", "Effects", "angle_error", "approach_frames", "landmark_bars",
+           "lab_config", "render_bars"]
