@@ -183,3 +183,16 @@ def test_noisy_study_keeps_choosing_the_right_law() -> None:
     assert summary["right_law_fraction_outside_band"] >= 0.97
     clean = region_summary(simulate(LAB_LANDMARKS, LAB_START, goals, "hybrid"), LAB_LANDMARKS)
     assert clean["right_law_fraction_outside_band"] >= 0.99
+
+
+def test_study_defaults_are_the_lab_scene_file() -> None:
+    # The study's built-in lab constants must be the scene the simulator renders.
+    from anglenav_ros.cli.reachability import lab_goals
+    from anglenav_ros.reachability import LAB_EXTENT, LAB_LANDMARKS
+    from anglenav_ros.world import load_lab_world
+
+    world = load_lab_world()
+    np.testing.assert_allclose(LAB_LANDMARKS, world.landmark_xy())
+    room = world.room
+    assert LAB_EXTENT == (room.x_min, room.x_max, room.y_min, room.y_max)
+    assert lab_goals() == world.goals and set(lab_goals()) == set("ABCDEF")

@@ -22,8 +22,12 @@ from anglenav_ros.reachability import (
     simulate_paths,
 )
 
-LAB_GOALS = {"A": (6.0, 4.3), "F": (6.0, 5.8), "C": (6.0, 1.2), "D": (2.5, 6.5),
-             "B": (10.0, 2.0), "E": (2.0, 2.0)}
+
+def lab_goals() -> dict[str, tuple[float, float]]:
+    """The marked goals A-F of the lab scene, from ``config/lab.yaml`` (one source)."""
+    from anglenav_ros.world import load_lab_world
+
+    return dict(load_lab_world().goals)
 
 
 def _floats(text: str, what: str, count: int | None = None, even: bool = False) -> list[float]:
@@ -129,7 +133,7 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         np.save(out / "precision.npy", values)
         nav_plots.plot_precision(out / "precision.png", values, extent, landmarks, start)
         lab = {k: float(position_error_per_noise(landmarks, np.array(v)) * np.deg2rad(1) * 100)
-               for k, v in LAB_GOALS.items()}
+               for k, v in lab_goals().items()}
         summary["precision_cm_per_deg_at_lab_goals"] = {k: round(v, 3) for k, v in lab.items()}
     if args.paths:
         names, pts = _path_goals(args.paths)
@@ -150,7 +154,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
 
 def _path_goals(text: str) -> tuple[list[str], np.ndarray]:
     if text.strip().lower() == "lab":
-        return list(LAB_GOALS), np.array(list(LAB_GOALS.values()))
+        goals = lab_goals()
+        return list(goals), np.array(list(goals.values()))
     pts = [_floats(item, "--paths", 2) for item in text.split(";") if item.strip()]
     return [f"T{k + 1}" for k in range(len(pts))], np.array(pts)
 
