@@ -92,9 +92,12 @@ def harness(ros_context):
 
 def _check_bearings(msg, truth) -> None:
     assert list(msg.name) == ["L1", "L2", "L3"]
-    for name, position, effort in zip(msg.name, msg.position, msg.effort):
+    assert len(msg.velocity) == len(msg.name)  # velocity = apparent width, one per landmark
+    for name, position, effort, width in zip(msg.name, msg.position, msg.effort,
+                                             msg.velocity):
         assert abs(math.remainder(position - truth[name].bearing, 2 * math.pi)) < 0.1 * DEG
         assert 0.0 <= effort <= 1.0
+        assert width == pytest.approx(2.0 * truth[name].angular_radius, rel=0.15)
 
 
 def test_raw_and_compressed_images_give_stamped_bearings(harness, lab_frame) -> None:

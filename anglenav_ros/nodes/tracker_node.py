@@ -3,10 +3,11 @@
 Subscribes ``image`` (sensor_msgs/Image: bgr8, rgb8, bgra8, rgba8, mono8) and
 ``image/compressed`` (sensor_msgs/CompressedImage: JPEG, PNG), sensor-data QoS.
 Publishes ``bearings`` (sensor_msgs/JointState: name = landmark id, position = bearing
-in rad, effort = confidence in [0, 1], header = the image's; unseen landmarks left
-out), ``markers`` (visualization_msgs/MarkerArray: one ray per seen landmark),
-``debug_image`` (sensor_msgs/Image with the detections drawn; computed only while
-someone subscribes) and ``/diagnostics``.  Parameters: config/tracker.yaml (the camera
+in rad, effort = confidence in [0, 1], velocity = apparent angular width in rad,
+header = the image's; unseen landmarks left out), ``markers``
+(visualization_msgs/MarkerArray: one ray per seen landmark), ``debug_image``
+(sensor_msgs/Image with the detections drawn; computed only while someone subscribes)
+and ``/diagnostics``.  Parameters: config/tracker.yaml (the camera
 model and one colour model per landmark id), declared with descriptors and validated
 as a whole before any change is accepted.  A bad frame is dropped with a throttled
 error naming the problem; the node keeps running.
@@ -278,6 +279,9 @@ class TrackerNode(Node):
         out.name = ids
         out.position = [float(found[i].bearing) for i in ids]
         out.effort = [float(found[i].confidence) for i in ids]
+        # velocity carries the apparent width: the homing node's keep-out and occlusion
+        # bridging need it, and JointState has no better-named field of the same length.
+        out.velocity = [float(found[i].width) for i in ids]
         self._bearings.publish(out)
         self._markers.publish(self._marker_array(found, header))
         if self._debug.get_subscription_count() > 0:
