@@ -21,6 +21,10 @@
     bearings_timeout: 0.5      # older bearings stop the base (state lost)
     use_header_stamp: true     # age bearings by header stamp as well as arrival
     min_confidence: 0.0        # JointState effort under this = landmark unseen
+    # Solid landmarks (read at start_homing): bend M around landmarks that look wide
+    # (JointState velocity = apparent width, rad) and carry one landmark hidden behind
+    # a nearer, wider one at its bearing; false: any missing landmark stops the base
+    solid_landmarks: true
     # Goal test (read at start_homing): every |Delta theta| under goal_tolerance
     # for reached_count bearings messages in a row
     goal_tolerance: 0.005235987755982988   # 0.3 deg

@@ -1,8 +1,9 @@
 """Helpers for the homing node tests: the node and a probe node spinning over real DDS.
 
 The probe plays the robot: it publishes ``bearings`` (sensor_msgs/JointState) computed
-from a pose in the lab scene, records ``cmd_vel``, ``homing_state`` and ``homing_error``,
-and calls the node's services and parameter services like any other ROS client.
+from a pose in the lab scene (optionally with apparent widths in ``velocity``), records
+``cmd_vel``, ``homing_state`` and ``homing_error``, and calls the node's services and
+parameter services like any other ROS client.
 """
 
 from __future__ import annotations
@@ -22,6 +23,14 @@ LANDMARKS = {"L1": (4.5, 5.0), "L2": (7.5, 5.0), "L3": (6.0, 3.0)}
 IDS = ("L1", "L2", "L3")
 GOALS = {"A": (6.0, 4.3), "F": (6.0, 5.8), "C": (6.0, 1.2), "D": (2.5, 6.5),
          "B": (10.0, 2.0), "E": (2.0, 2.0)}
+LANDMARK_RADIUS = 0.15  # m, the lab's cylinders
+
+
+def widths_from(x: float, y: float, ids: Sequence[str] = IDS) -> dict[str, float]:
+    """Apparent angular widths (rad) of the lab landmarks from a position."""
+    return {k: 2.0 * math.asin(LANDMARK_RADIUS / math.hypot(LANDMARKS[k][0] - x,
+                                                             LANDMARKS[k][1] - y))
+            for k in ids}
 
 
 def bearings_from(x: float, y: float, yaw: float,
@@ -164,7 +173,9 @@ class Harness:
 
     def publish(self, bearings: dict[str, float] | None = None, *,
                 names: Sequence[str] | None = None, positions: Sequence[float] | None = None,
-                efforts: Sequence[float] = (), stamp_ns: int | None = None) -> None:
+                efforts: Sequence[float] = (), stamp_ns: int | None = None,
+                widths: dict[str, float] | Sequence[float] | None = None) -> None:
+        """Publish bearings (``widths``, by id or in order, go in ``velocity``)."""
         msg = self.JointState()
         if bearings is not None:
             msg.name = list(bearings)
@@ -174,17 +185,22 @@ class Harness:
             msg.name = list(names or [])
             msg.position = [float(v) for v in (positions or [])]
             msg.effort = [float(v) for v in efforts]
+        if isinstance(widths, dict):
+            msg.velocity = [float(widths.get(k, math.nan)) for k in msg.name]
+        elif widths is not None:
+            msg.velocity = [float(v) for v in widths]
         if stamp_ns is None:
             stamp_ns = self.probe.get_clock().now().nanoseconds
         msg.header.stamp.sec = stamp_ns // 1_000_000_000
         msg.header.stamp.nanosec = stamp_ns % 1_000_000_000
         self.bearings_pub.publish(msg)
 
-    def stream(self, bearings: dict[str, float], seconds: float, rate: float = 20.0) -> None:
-        """Publish the same bearings at ``rate`` for ``seconds``."""
+    def stream(self, bearings: dict[str, float], seconds: float, rate: float = 20.0, *,
+               widths: dict[str, float] | None = None) -> None:
+        """Publish the same bearings (and widths) at ``rate`` for ``seconds``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.publish(bearings)
+            self.publish(bearings, widths=widths)
             time.sleep(1.0 / rate)
 
     def call(self, service: str, timeout: float = 5.0) -> Any:

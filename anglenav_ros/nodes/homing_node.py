@@ -1,10 +1,16 @@
 """``homing`` node: landmark bearings in, base commands out, plus the goal-snapshot services.
 
-Thin by design: each JointState on ``bearings`` becomes a Snapshot, the hybrid automaton
-of Sec. IV (:class:`anglenav_ros.automaton.HybridAutomaton`) turns it into a motion vector
-M, the command shaper (:class:`anglenav_ros.base.CommandShaper`) turns M into a limited
-(v, w) at a steady rate, and the result goes out on ``cmd_vel``.  A watchdog sends zero
-commands when the bearings are stale, non-finite or lack a goal landmark.
+Thin by design, and the same core loop as the in-process experiment
+(:func:`anglenav_ros.episode.run_episode`): each JointState on ``bearings`` (name =
+landmark id, position = bearing, effort = confidence, velocity = apparent angular width
+or empty) goes to the hybrid automaton of Sec. IV
+(:class:`anglenav_ros.automaton.HybridAutomaton`), which turns it into a motion vector M.
+With ``solid_landmarks`` (default) the automaton gets the widths and the landmarks seen
+(``step_partial``): M is bent around near landmarks, and a single landmark hidden behind
+a nearer, wider one is bridged instead of stopping the base.  The command shaper
+(:class:`anglenav_ros.base.CommandShaper`) turns M into a limited (v, w) at a steady
+rate, and the result goes out on ``cmd_vel``.  A watchdog sends zero commands when the
+bearings are stale, non-finite or lack a goal landmark that cannot be bridged.
 ``capture_snapshot`` stores the current bearings (circular mean over a short window) as a
 goal with :mod:`anglenav_ros.snapshot_store`; ``start_homing`` / ``cancel_homing`` run it.
 """
@@ -18,7 +24,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -70,28 +76,41 @@ SHUTDOWN_ZEROS = 3
 
 @dataclass(frozen=True)
 class Observation:
-    """One bearings message: ``bearings`` {id: rad} when valid, else ``problem`` says why."""
+    """One bearings message: ``bearings`` {id: rad} when valid, else ``problem`` says why.
+
+    ``widths`` {id: rad}: apparent angular width of each landmark in ``bearings`` (NaN =
+    unknown); empty when the publisher sent none.
+    """
 
     bearings: dict[str, float]
     problem: str = ""
+    widths: dict[str, float] = field(default_factory=dict)
 
 
 def parse_joint_state(names: Sequence[str], positions: Sequence[float],
-                      efforts: Sequence[float], min_confidence: float = 0.0) -> Observation:
-    """Turn JointState fields (name = landmark id, position = bearing, effort = confidence).
+                      efforts: Sequence[float], min_confidence: float = 0.0,
+                      widths: Sequence[float] = ()) -> Observation:
+    """Turn JointState fields into an Observation (name = landmark id, position = bearing).
 
-    The whole message is refused (``problem`` set) when its lengths disagree, a name is
-    empty or repeated, or any bearing or confidence is not finite: a message that is
-    wrong in one place is not trusted in another.  Landmarks whose confidence is under
-    ``min_confidence`` are left out, as an unseen landmark is.
+    ``efforts`` are the confidences (JointState effort), ``widths`` the apparent angular
+    widths (JointState velocity), each as long as ``names`` or empty.  The whole message
+    is refused (``problem`` set) when its lengths disagree, a name is empty or repeated,
+    or any bearing or confidence is not finite: a message that is wrong in one place is
+    not trusted in another.  Landmarks whose confidence is under ``min_confidence`` are
+    left out, as an unseen landmark is.  Empty ``widths`` means unknown widths; a
+    non-finite or negative width makes that landmark's width unknown (NaN) without
+    refusing the message: widths only steer the keep-out.
     """
     names = list(names)
     positions = list(positions)
     efforts = list(efforts)
+    widths = list(widths)
     if len(positions) != len(names):
         return Observation({}, f"{len(names)} names but {len(positions)} positions")
     if efforts and len(efforts) != len(names):
         return Observation({}, f"{len(names)} names but {len(efforts)} efforts")
+    if widths and len(widths) != len(names):
+        return Observation({}, f"{len(names)} names but {len(widths)} widths (velocity)")
     if any(not name for name in names):
         return Observation({}, "empty landmark name")
     if len(set(names)) != len(names):
@@ -102,9 +121,11 @@ def parse_joint_state(names: Sequence[str], positions: Sequence[float],
         return Observation({}, f"non-finite bearing for {bad}")
     if efforts and not all(math.isfinite(e) for e in efforts):
         return Observation({}, "non-finite confidence (effort)")
-    bearings = {n: float(p) for k, (n, p) in enumerate(zip(names, positions))
-                if not efforts or efforts[k] >= min_confidence}
-    return Observation(bearings)
+    keep = [k for k in range(len(names)) if not efforts or efforts[k] >= min_confidence]
+    bearings = {names[k]: float(positions[k]) for k in keep}
+    known = {names[k]: float(widths[k]) for k in keep} if widths else {}
+    return Observation(bearings, widths={n: w if math.isfinite(w) and w >= 0.0 else math.nan
+                                         for n, w in known.items()})
 
 
 def _double(description: str, low: float, high: float, read_only: bool = False
@@ -171,6 +192,12 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "reached_count": (_DEFAULTS.reached_count, _integer(
         "consecutive bearings messages under goal_tolerance to declare the goal reached; "
         "read at start_homing", 1, 1000)),
+    "solid_landmarks": (True, _plain(
+        ParameterType.PARAMETER_BOOL,
+        "landmarks are solid: bend M around those that look wide (near; widths from the "
+        "JointState velocity) and carry a single landmark hidden behind a nearer, wider "
+        "one at the occluder's bearing instead of stopping; off: any missing goal landmark "
+        "stops the base; read at start_homing")),
     "landmark_ids": (["L1", "L2", "L3"], _plain(
         ParameterType.PARAMETER_STRING_ARRAY,
         "landmark ids of a snapshot, in order (pairs are cyclic neighbours); ['*'] = the "
@@ -233,6 +260,7 @@ class HomingNode(Node):
         self._last_stamp_ns = 0  # header stamp of that message (0 = none)
         self._bad_messages = 0
         self._automaton: HybridAutomaton | None = None
+        self._solid = True  # solid_landmarks of the current homing run
         self._goal_path: Path | None = None
         self._decision: Decision | None = None
         self._lost_reason = ""
@@ -260,6 +288,12 @@ class HomingNode(Node):
         return ShaperGains(k_linear=float(p["k_linear"]), k_angular=float(p["k_angular"]),
                            align_angle=float(p["align_angle"]))
 
+    @staticmethod
+    def _automaton_config(p: dict[str, Any]) -> AutomatonConfig:
+        return AutomatonConfig(goal_tolerance=float(p["goal_tolerance"]),
+                               reached_count=int(p["reached_count"]),
+                               bridge_occlusion=bool(p["solid_landmarks"]))
+
     def _check(self, p: dict[str, Any]) -> str:
         """Return why the parameter set ``p`` is unusable, or '' when it is fine."""
         for name, value in p.items():
@@ -268,8 +302,7 @@ class HomingNode(Node):
         try:
             self._limits(p)
             self._gains(p)
-            AutomatonConfig(goal_tolerance=float(p["goal_tolerance"]),
-                            reached_count=int(p["reached_count"]))
+            self._automaton_config(p)
             validate_snapshot_name(str(p["snapshot_name"]))
         except AnglenavError as exc:
             return str(exc)
@@ -342,7 +375,7 @@ class HomingNode(Node):
     def _on_bearings(self, msg: JointState) -> None:
         now = self._now_ns()
         obs = parse_joint_state(msg.name, msg.position, msg.effort,
-                                float(self._p["min_confidence"]))
+                                float(self._p["min_confidence"]), msg.velocity)
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         timeout_ns = int(float(self._p["bearings_timeout"]) * 1e9)
         if not obs.problem and self._p["use_header_stamp"] and stamp:
@@ -370,15 +403,28 @@ class HomingNode(Node):
             return
         goal = self._automaton.goal
         missing = [k for k in goal.ids if k not in obs.bearings]
-        if missing:
+        if missing and not self._solid:
             self._go_lost(f"goal landmark(s) {missing} not in the bearings")
             return
         try:
-            current = Snapshot.from_mapping({k: obs.bearings[k] for k in goal.ids}, goal.ids)
-            decision = self._automaton.step(current)
+            if self._solid:
+                # Keep-out around near landmarks; a single hidden landmark is bridged.
+                decision = self._automaton.step_partial(obs.bearings, obs.widths)
+            else:
+                current = Snapshot.from_mapping({k: obs.bearings[k] for k in goal.ids},
+                                                goal.ids)
+                decision = self._automaton.step(current)
         except (AnglenavError, ValueError) as exc:  # never expected: validated above
             self._go_lost(f"bearings unusable: {exc}")
             return
+        if decision.state == State.LOST:
+            self._go_lost(f"goal landmark(s) {missing} not in the bearings" if missing
+                          else "the automaton is lost")
+            return
+        if decision.extras.get("occluded"):
+            self.get_logger().info(
+                f"goal landmark(s) {missing} hidden behind a nearer landmark: carried at "
+                "its bearing", throttle_duration_sec=2.0)
         if not (np.all(np.isfinite(decision.motion)) and decision.motion.shape == (2,)):
             self._go_lost(f"automaton gave a non-finite motion {decision.motion}")
             return
@@ -560,14 +606,14 @@ class HomingNode(Node):
         try:
             path = self._resolve_goal()
             stored = read_snapshot_file(path, None if ids == [ANY_LANDMARKS] else ids)
-            config = AutomatonConfig(goal_tolerance=float(self._p["goal_tolerance"]),
-                                     reached_count=int(self._p["reached_count"]))
+            config = self._automaton_config(self._p)
             automaton = HybridAutomaton(stored.snapshot, config)
         except AnglenavError as exc:
             response.message = f"start refused: {exc}"
             return self._answer("start_homing", response)
         restarted = self._automaton is not None
         self._automaton = automaton
+        self._solid = bool(self._p["solid_landmarks"])
         self._goal_path = path
         self._decision = None
         self._lost_reason = ""
@@ -621,7 +667,8 @@ def _parser() -> argparse.ArgumentParser:
         prog="homing",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Angle-based homing (Bekris, Argyros, Kavraki): bearings "
-                    "(sensor_msgs/JointState) in, cmd_vel (Twist/TwistStamped) out.\n"
+                    "(sensor_msgs/JointState; velocity = apparent landmark widths) in, "
+                    "cmd_vel (Twist/TwistStamped) out.\n"
                     "Services (std_srvs/Trigger): capture_snapshot, start_homing, "
                     "cancel_homing.\nTopics out: homing_state (String), homing_error "
                     "(Float64).",
