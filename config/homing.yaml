@@ -25,6 +25,12 @@
     # (JointState velocity = apparent width, rad) and carry one landmark hidden behind
     # a nearer, wider one at its bearing; false: any missing landmark stops the base
     solid_landmarks: true
+    # Range guard on topic scan (sensor_msgs/LaserScan, angles in the base frame)
+    scan_timeout: 0.5          # older scans are ignored
+    clearance_start_range: 0.76  # m: nearer returns start bending M (0.26 m radius + 0.5)
+    clearance_full_range: 0.38   # m: here M keeps nothing toward the return
+    clearance_sectors: 24      # scan reduced to the nearest return per sector
+    require_scan: false        # true: no fresh scan stops the base (state lost)
     # Goal test (read at start_homing): every |Delta theta| under goal_tolerance
     # for reached_count bearings messages in a row
     goal_tolerance: 0.005235987755982988   # 0.3 deg

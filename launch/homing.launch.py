@@ -4,7 +4,7 @@
     ros2 launch anglenav_ros homing.launch.py stamped:=true cmd_vel:=/diff_drive_controller/cmd_vel
 
 Arguments: params_file (default: the package's config/homing.yaml, B21R limits),
-cmd_vel and bearings (topic remaps), stamped (TwistStamped), use_sim_time, namespace.
+cmd_vel, bearings and scan (topic remaps), stamped (TwistStamped), use_sim_time, namespace.
 """
 
 from launch.actions import DeclareLaunchArgument
@@ -28,6 +28,9 @@ def generate_launch_description() -> LaunchDescription:
                               description="topic the base listens on, e.g. /b21/cmd_vel"),
         DeclareLaunchArgument("bearings", default_value="bearings",
                               description="sensor_msgs/JointState landmark bearings"),
+        DeclareLaunchArgument("scan", default_value="scan",
+                              description="sensor_msgs/LaserScan for the range guard "
+                                          "(angles in the base frame)"),
         DeclareLaunchArgument("stamped", default_value="false",
                               description="publish geometry_msgs/TwistStamped"),
         DeclareLaunchArgument("use_sim_time", default_value="false",
@@ -45,6 +48,7 @@ def generate_launch_description() -> LaunchDescription:
                                             value_type=bool)},
         ],
         remappings=[("cmd_vel", LaunchConfiguration("cmd_vel")),
-                    ("bearings", LaunchConfiguration("bearings"))],
+                    ("bearings", LaunchConfiguration("bearings")),
+                    ("scan", LaunchConfiguration("scan"))],
     )
     return LaunchDescription([*args, homing])

@@ -1,9 +1,10 @@
 """Helpers for the homing node tests: the node and a probe node spinning over real DDS.
 
 The probe plays the robot: it publishes ``bearings`` (sensor_msgs/JointState) computed
-from a pose in the lab scene (optionally with apparent widths in ``velocity``), records
-``cmd_vel``, ``homing_state`` and ``homing_error``, and calls the node's services and
-parameter services like any other ROS client.
+from a pose in the lab scene (optionally with apparent widths in ``velocity``) and
+``scan`` (sensor_msgs/LaserScan), records ``cmd_vel``, ``homing_state`` and
+``homing_error``, and calls the node's services and parameter services like any other
+ROS client.
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ class Harness:
         from rclpy.parameter import Parameter
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
+        from sensor_msgs.msg import JointState, LaserScan
         from std_msgs.msg import Float64, String
         from std_srvs.srv import Trigger
 
@@ -97,6 +98,8 @@ class Harness:
         self.rx = Received()
         self.JointState = JointState
         self.bearings_pub = self.probe.create_publisher(JointState, "bearings", 10)
+        self.LaserScan = LaserScan
+        self.scan_pub = self.probe.create_publisher(LaserScan, "scan", 10)
         self.clock_pub = self.probe.create_publisher(Clock, "/clock", 10) if clock else None
         cmd_type = TwistStamped if params["stamped"] else Twist
         self.probe.create_subscription(cmd_type, "cmd_vel", self._on_cmd, 100)
@@ -195,12 +198,34 @@ class Harness:
         msg.header.stamp.nanosec = stamp_ns % 1_000_000_000
         self.bearings_pub.publish(msg)
 
+    def publish_scan(self, ranges: Sequence[float], *, angle_min: float = -math.pi,
+                     angle_increment: float | None = None, range_min: float = 0.05,
+                     range_max: float = 3.0, stamp_ns: int | None = None) -> None:
+        """Publish a LaserScan; by default the beams are spread evenly round from -pi."""
+        msg = self.LaserScan()
+        msg.header.frame_id = "base_link"
+        if stamp_ns is None:
+            stamp_ns = self.probe.get_clock().now().nanoseconds
+        msg.header.stamp.sec = stamp_ns // 1_000_000_000
+        msg.header.stamp.nanosec = stamp_ns % 1_000_000_000
+        msg.angle_min = float(angle_min)
+        msg.angle_increment = float(2.0 * math.pi / max(len(ranges), 1)
+                                    if angle_increment is None else angle_increment)
+        msg.angle_max = msg.angle_min + msg.angle_increment * max(len(ranges) - 1, 0)
+        msg.range_min, msg.range_max = float(range_min), float(range_max)
+        msg.ranges = [float(r) for r in ranges]
+        self.scan_pub.publish(msg)
+
     def stream(self, bearings: dict[str, float], seconds: float, rate: float = 20.0, *,
-               widths: dict[str, float] | None = None) -> None:
-        """Publish the same bearings (and widths) at ``rate`` for ``seconds``."""
+               widths: dict[str, float] | None = None,
+               scan: Sequence[float] | None = None,
+               scan_stamp_ns: Callable[[], int] | None = None) -> None:
+        """Publish the same bearings (and widths, and scan) at ``rate`` for ``seconds``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.publish(bearings, widths=widths)
+            if scan is not None:
+                self.publish_scan(scan, stamp_ns=scan_stamp_ns() if scan_stamp_ns else None)
             time.sleep(1.0 / rate)
 
     def call(self, service: str, timeout: float = 5.0) -> Any:

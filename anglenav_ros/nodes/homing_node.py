@@ -7,10 +7,13 @@ or empty) goes to the hybrid automaton of Sec. IV
 (:class:`anglenav_ros.automaton.HybridAutomaton`), which turns it into a motion vector M.
 With ``solid_landmarks`` (default) the automaton gets the widths and the landmarks seen
 (``step_partial``): M is bent around near landmarks, and a single landmark hidden behind
-a nearer, wider one is bridged instead of stopping the base.  The command shaper
-(:class:`anglenav_ros.base.CommandShaper`) turns M into a limited (v, w) at a steady
-rate, and the result goes out on ``cmd_vel``.  A watchdog sends zero commands when the
-bearings are stale, non-finite or lack a goal landmark that cannot be bridged.
+a nearer, wider one is bridged instead of stopping the base.  Each command tick the range
+guard (:mod:`anglenav_ros.clearance`) bends M away from near returns of the latest fresh
+``scan`` (sensor_msgs/LaserScan, angles taken in the base frame), the command shaper
+(:class:`anglenav_ros.base.CommandShaper`) turns M into a limited (v, w), and the result
+goes out on ``cmd_vel``.  A watchdog sends zero commands when the bearings are stale,
+non-finite or lack a goal landmark that cannot be bridged (and, with ``require_scan``,
+when no fresh scan is at hand).
 ``capture_snapshot`` stores the current bearings (circular mean over a short window) as a
 goal with :mod:`anglenav_ros.snapshot_store`; ``start_homing`` / ``cancel_homing`` run it.
 """
@@ -49,12 +52,13 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, LaserScan
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from anglenav_ros.automaton import AutomatonConfig, Decision, HybridAutomaton, State
 from anglenav_ros.base import BaseLimits, CommandShaper, ShaperGains, Velocity
+from anglenav_ros.clearance import ClearanceConfig, keep_clear_motion, nearest_per_sector
 from anglenav_ros.errors import AnglenavError, ConfigError, SnapshotError
 from anglenav_ros.snapshot import Snapshot
 from anglenav_ros.snapshot_store import (
@@ -67,11 +71,12 @@ from anglenav_ros.snapshot_store import (
     validate_snapshot_name,
 )
 
-__all__ = ["HomingNode", "Observation", "main", "parse_joint_state"]
+__all__ = ["HomingNode", "Observation", "main", "parse_joint_state", "scan_problem"]
 
 ANY_LANDMARKS = "*"
 WATCHDOG_PERIOD = 0.02  # s: how often staleness is checked, independent of the command rate
 SHUTDOWN_ZEROS = 3
+MAX_SCAN_BEAMS = 100_000  # a longer LaserScan is taken as malformed
 
 
 @dataclass(frozen=True)
@@ -128,6 +133,32 @@ def parse_joint_state(names: Sequence[str], positions: Sequence[float],
                                          for n, w in known.items()})
 
 
+def scan_problem(msg: Any) -> str:
+    """Why a LaserScan cannot be used ('' when it can): geometry and limits checked.
+
+    Beam i points at ``angle_min + i * angle_increment`` in the scan's frame, taken to
+    be the base frame (x ahead, CCW).  Single readings that are NaN, inf or outside
+    [range_min, range_max] are "no return" and left to the guard to skip.
+    """
+    n = len(msg.ranges)
+    if n == 0:
+        return "no ranges"
+    if n > MAX_SCAN_BEAMS:
+        return f"{n} ranges (more than {MAX_SCAN_BEAMS})"
+    values = {"angle_min": msg.angle_min, "angle_increment": msg.angle_increment,
+              "range_min": msg.range_min}
+    bad = [k for k, v in values.items() if not math.isfinite(v)]
+    if bad:
+        return f"non-finite {', '.join(bad)}"
+    if n > 1 and msg.angle_increment == 0.0:
+        return f"angle_increment 0 with {n} ranges"
+    if abs(msg.angle_increment) * (n - 1) > 2.0 * math.pi + 1e-6:
+        return (f"{n} beams of {msg.angle_increment:g} rad span more than a full turn")
+    if not (msg.range_min >= 0.0 and msg.range_max > msg.range_min):  # NaN fails too
+        return f"range limits [{msg.range_min:g}, {msg.range_max:g}] m unusable"
+    return ""
+
+
 def _double(description: str, low: float, high: float, read_only: bool = False
             ) -> ParameterDescriptor:
     return ParameterDescriptor(
@@ -148,6 +179,7 @@ def _plain(kind: int, description: str, read_only: bool = False) -> ParameterDes
 _DEFAULTS = AutomatonConfig()
 _LIMITS = BaseLimits()
 _GAINS = ShaperGains()
+_CLEARANCE = ClearanceConfig()
 
 #: name -> (default, descriptor).  Ranges are enforced by rclpy; the set callback checks
 #: what a range cannot (names, combinations) and says why a value is refused.
@@ -219,6 +251,22 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "capture_max_spread": (0.2, _double(
         "capture refuses when a bearing's circular std over the window exceeds this (rad)",
         0.0, math.pi)),
+    "scan_timeout": (0.5, _double(
+        "scans (topic scan, angles in the base frame) older than this (s) are ignored by "
+        "the range guard", 0.01, 10.0)),
+    "clearance_start_range": (_CLEARANCE.start_range, _double(
+        "range guard: returns nearer than this (m from the base centre) start bending M "
+        "away", 0.01, 20.0)),
+    "clearance_full_range": (_CLEARANCE.full_range, _double(
+        "range guard: at this range (m) M keeps no component toward the return; must be "
+        "under clearance_start_range", 0.01, 20.0)),
+    "clearance_sectors": (_CLEARANCE.sectors, _integer(
+        "range guard: the scan is reduced to the nearest return in each of this many "
+        "sectors", 1, 3600)),
+    "require_scan": (False, _plain(
+        ParameterType.PARAMETER_BOOL,
+        "homing without a fresh scan stops the base (state lost, 'no fresh scan'); off: "
+        "no scan, no range guard")),
 }
 
 
@@ -237,6 +285,7 @@ class HomingNode(Node):
 
         self.shaper = CommandShaper(self._limits(self._p), self._gains(self._p),
                                     holonomic=bool(self._p["holonomic"]))
+        self._clearance = self._clearance_config(self._p)
         self._stamped = bool(self._p["stamped"])
         msg_type = TwistStamped if self._stamped else Twist
         self._cmd_pub = self.create_publisher(msg_type, "cmd_vel", 10)
@@ -251,6 +300,7 @@ class HomingNode(Node):
                             reliability=ReliabilityPolicy.BEST_EFFORT,
                             durability=DurabilityPolicy.VOLATILE)
         self.create_subscription(JointState, "bearings", self._on_bearings, sensor)
+        self.create_subscription(LaserScan, "scan", self._on_scan, sensor)
         self.create_service(Trigger, "capture_snapshot", self._on_capture)
         self.create_service(Trigger, "start_homing", self._on_start)
         self.create_service(Trigger, "cancel_homing", self._on_cancel)
@@ -261,6 +311,9 @@ class HomingNode(Node):
         self._bad_messages = 0
         self._automaton: HybridAutomaton | None = None
         self._solid = True  # solid_landmarks of the current homing run
+        # Last valid scan: arrival (node clock), header stamp, beam angles, ranges, limits.
+        self._scan: tuple[int, int, np.ndarray, np.ndarray, float, float] | None = None
+        self._bad_scans = 0
         self._goal_path: Path | None = None
         self._decision: Decision | None = None
         self._lost_reason = ""
@@ -289,6 +342,12 @@ class HomingNode(Node):
                            align_angle=float(p["align_angle"]))
 
     @staticmethod
+    def _clearance_config(p: dict[str, Any]) -> ClearanceConfig:
+        return ClearanceConfig(start_range=float(p["clearance_start_range"]),
+                               full_range=float(p["clearance_full_range"]),
+                               sectors=int(p["clearance_sectors"]))
+
+    @staticmethod
     def _automaton_config(p: dict[str, Any]) -> AutomatonConfig:
         return AutomatonConfig(goal_tolerance=float(p["goal_tolerance"]),
                                reached_count=int(p["reached_count"]),
@@ -303,6 +362,7 @@ class HomingNode(Node):
             self._limits(p)
             self._gains(p)
             self._automaton_config(p)
+            self._clearance_config(p)
             validate_snapshot_name(str(p["snapshot_name"]))
         except AnglenavError as exc:
             return str(exc)
@@ -332,6 +392,7 @@ class HomingNode(Node):
         self._p = proposed
         self.shaper.limits = self._limits(proposed)
         self.shaper.gains = self._gains(proposed)
+        self._clearance = self._clearance_config(proposed)
         if bool(proposed["holonomic"]) != self.shaper.holonomic:
             self.shaper.holonomic = bool(proposed["holonomic"])
             self.shaper.reset()
@@ -425,6 +486,10 @@ class HomingNode(Node):
             self.get_logger().info(
                 f"goal landmark(s) {missing} hidden behind a nearer landmark: carried at "
                 "its bearing", throttle_duration_sec=2.0)
+        no_scan = self._scan_problem(now)
+        if no_scan and decision.state != State.REACHED:
+            self._go_lost(no_scan)
+            return
         if not (np.all(np.isfinite(decision.motion)) and decision.motion.shape == (2,)):
             self._go_lost(f"automaton gave a non-finite motion {decision.motion}")
             return
@@ -439,6 +504,58 @@ class HomingNode(Node):
             self._finish_reached(decision)
         else:
             self._set_state(decision.state.value)
+
+    # ------------------------------------------------------------------ scan
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        """Keep the latest valid scan; a malformed one is dropped with a warning."""
+        now = self._now_ns()
+        problem = scan_problem(msg)
+        if problem:
+            self._bad_scans += 1
+            self.get_logger().warning(f"scan dropped: {problem}", throttle_duration_sec=1.0)
+            return
+        ranges = np.asarray(msg.ranges, dtype=float)
+        angles = float(msg.angle_min) + np.arange(ranges.size) * float(msg.angle_increment)
+        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        self._scan = (now, stamp, angles, ranges, float(msg.range_min), float(msg.range_max))
+
+    def _scan_age_problem(self, now_ns: int) -> str:
+        """Why the last scan cannot guard the base now ('' when it can)."""
+        if self._scan is None:
+            return "no scan received"
+        arrival, stamp = self._scan[0], self._scan[1]
+        timeout_ns = int(float(self._p["scan_timeout"]) * 1e9)
+        age = now_ns - arrival
+        if self._p["use_header_stamp"] and stamp:
+            if stamp > now_ns + timeout_ns:
+                return f"scan stamp {stamp / 1e9:.3f} s is in the future"
+            age = max(age, now_ns - stamp)
+        if abs(age) > timeout_ns:
+            return f"last scan {age / 1e9:.2f} s old"
+        return ""
+
+    def _scan_problem(self, now_ns: int) -> str:
+        """With ``require_scan``: why homing must stop for want of a scan ('' = fine)."""
+        if not self._p["require_scan"]:
+            return ""
+        why = self._scan_age_problem(now_ns)
+        return f"no fresh scan ({why})" if why else ""
+
+    def _guard(self, motion: np.ndarray, now_ns: int) -> np.ndarray:
+        """Range guard: bend M away from near returns of a fresh scan (else M as is)."""
+        if self._scan is None or self._scan_age_problem(now_ns):
+            return motion
+        _, _, angles, ranges, range_min, range_max = self._scan
+        cfg = self._clearance
+        bearings, nearest = nearest_per_sector(angles, ranges, cfg.sectors, range_min,
+                                               range_max)
+        guarded = keep_clear_motion(motion, bearings, nearest, cfg)
+        if not np.all(np.isfinite(guarded)):  # never expected: keep the base still
+            self.get_logger().error(f"range guard gave {guarded}; sending zero",
+                                    throttle_duration_sec=1.0)
+            return np.zeros(2)
+        return guarded
 
     def _go_lost(self, reason: str) -> None:
         """Stop at once and wait for good bearings (the automaton keeps its state)."""
@@ -475,15 +592,22 @@ class HomingNode(Node):
     def _on_watchdog(self) -> None:
         if self._automaton is None or self._lost_reason:
             return
-        fresh, why = self._fresh(self._now_ns())
+        now = self._now_ns()
+        fresh, why = self._fresh(now)
         if not fresh:
+            self._go_lost(why)
+            return
+        why = self._scan_problem(now)
+        if why:
             self._go_lost(why)
 
     def _on_tick(self) -> None:
         now = self._now_ns()
         if self._automaton is not None:
             fresh, why = self._fresh(now)
-            if not fresh and not self._lost_reason:
+            if fresh:
+                why = self._scan_problem(now)
+            if why and not self._lost_reason:
                 self._go_lost(why)
             if self._lost_reason or self._decision is None:
                 self.shaper.reset()
@@ -491,8 +615,8 @@ class HomingNode(Node):
             else:
                 period = 1.0 / float(self._p["rate"])
                 decision = self._decision
-                self._publish_velocity(self.shaper.step(decision.motion, period,
-                                                        decision.error))
+                motion = self._guard(decision.motion, now)
+                self._publish_velocity(self.shaper.step(motion, period, decision.error))
         elif now < self._stop_until_ns:
             self._publish_velocity(Velocity())
         self._publish_state()
@@ -667,8 +791,9 @@ def _parser() -> argparse.ArgumentParser:
         prog="homing",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Angle-based homing (Bekris, Argyros, Kavraki): bearings "
-                    "(sensor_msgs/JointState; velocity = apparent landmark widths) in, "
-                    "cmd_vel (Twist/TwistStamped) out.\n"
+                    "(sensor_msgs/JointState; velocity = apparent landmark widths) and "
+                    "optionally scan (sensor_msgs/LaserScan, base frame) in, cmd_vel "
+                    "(Twist/TwistStamped) out.\n"
                     "Services (std_srvs/Trigger): capture_snapshot, start_homing, "
                     "cancel_homing.\nTopics out: homing_state (String), homing_error "
                     "(Float64).",
