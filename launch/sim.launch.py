@@ -3,8 +3,8 @@
     ros2 launch anglenav_ros sim.launch.py initial_pose:=E real_time_factor:=2.0
     ros2 param set /sim teleport "A"          # put the robot at goal A, at rest
 
-Publishes image (and/or image/compressed), odom (ground truth), truth_bearings and
-/clock; subscribes cmd_vel.  Other nodes should run with use_sim_time:=true.
+Publishes image (and/or image/compressed), odom (ground truth), truth_bearings, scan
+(a 24-beam ring) and /clock; subscribes cmd_vel.  Other nodes should run with use_sim_time:=true.
 """
 
 from launch.actions import DeclareLaunchArgument

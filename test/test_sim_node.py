@@ -147,3 +147,82 @@ def test_sim_node_catadioptric_ring_image(ros_context: Any, ros_env: dict[str, s
             proc.wait(10)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+def test_sim_node_scan_shows_walls_and_landmarks(ros_context: Any,
+                                                 ros_env: dict[str, str]) -> None:
+    """The scan is World.ranges from the pose: L3 0.85 m ahead, the south wall 2 m behind."""
+    import numpy as np
+    from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import LaserScan
+
+    from anglenav_ros.world import load_lab_world
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "sim", "--ros-args",
+         "-p", "real_time_factor:=4.0", "-p", "initial_pose:=6.0,2.0,1.5708",
+         "-p", "physics_rate:=20.0", "-p", "width:=256", "-p", "height:=64"], env=ros_env)
+    node = Node("scan_probe", context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    scans: list[Any] = []
+    odoms: list[Any] = []
+    node.create_subscription(LaserScan, "scan", scans.append, qos_profile_sensor_data)
+    node.create_subscription(Odometry, "odom", odoms.append, 10)
+    set_params = node.create_client(SetParameters, "sim/set_parameters")
+
+    def spin_until(done: Callable[[], bool], timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not done():
+            assert proc.poll() is None, "sim node died"
+            assert time.monotonic() < deadline, f"timed out waiting for {what}"
+            executor.spin_once(timeout_sec=0.02)
+
+    def stamp(msg: Any) -> tuple[int, int]:
+        return msg.header.stamp.sec, msg.header.stamp.nanosec
+
+    try:
+        spin_until(lambda: len(scans) >= 3 and len(odoms) >= 3, 20.0, "scan and odom")
+        odom_at = {stamp(o): o for o in odoms}
+        scan = next(s for s in scans if stamp(s) in odom_at)  # same stamp as the frame
+        assert scan.header.frame_id == "base_link"
+        assert len(scan.ranges) == 24 and scan.range_max == pytest.approx(3.0)
+        assert scan.angle_min == pytest.approx(-math.pi)
+        assert scan.angle_increment == pytest.approx(2 * math.pi / 24)
+        pose = odom_at[stamp(scan)].pose.pose
+        yaw = 2.0 * math.atan2(pose.orientation.z, pose.orientation.w)
+        angles = scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+        expected = load_lab_world().ranges(pose.position.x, pose.position.y, yaw, angles,
+                                           3.0)
+        ranges = np.array(scan.ranges)
+        np.testing.assert_array_equal(np.isinf(ranges), np.isinf(expected))
+        finite = np.isfinite(expected)
+        np.testing.assert_allclose(ranges[finite], expected[finite], atol=1e-5)
+        assert ranges[12] == pytest.approx(0.85, abs=1e-5)  # ahead: L3 at 1 m, r 0.15 m
+        assert ranges[0] == pytest.approx(2.0, abs=1e-5)  # behind: the wall y = 0
+        # scan_beams 0: no more scans
+        request = SetParameters.Request(parameters=[Parameter(
+            name="scan_beams", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                    integer_value=0))])
+        spin_until(set_params.service_is_ready, 10.0, "sim/set_parameters")
+        future = set_params.call_async(request)
+        spin_until(future.done, 5.0, "set_parameters response")
+        assert future.result().results[0].successful
+        executor.spin_once(timeout_sec=0.3)
+        scans.clear()
+        n = len(odoms)
+        spin_until(lambda: len(odoms) >= n + 5, 10.0, "more frames")
+        assert scans == []
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()

@@ -4,10 +4,14 @@ Subscribes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stam
 Publishes ``image`` (sensor_msgs/Image bgr8) and/or ``image/compressed``
 (sensor_msgs/CompressedImage JPEG), sensor-data QoS; ``odom`` (nav_msgs/Odometry, the
 ground-truth pose, frame ``odom`` -> ``base_link``); ``truth_bearings``
-(sensor_msgs/JointState: true bearing per landmark, effort = visible fraction); and
-``/clock`` (rosgraph_msgs/Clock).  Other nodes run with ``use_sim_time:=true``; this
-node drives simulated time itself, ``real_time_factor`` times faster than the wall
-clock (it slows down, never skips, when rendering cannot keep up).
+(sensor_msgs/JointState: true bearing per landmark, effort = visible fraction);
+``scan`` (sensor_msgs/LaserScan, sensor-data QoS: ``scan_beams`` beams evenly round the
+base from -pi, frame ``base_link``, stamped as the image, ``inf`` where walls, landmarks
+and distractors are farther than ``scan_range_max``: a B21R's sonar ring for the homing
+node's range guard); and ``/clock`` (rosgraph_msgs/Clock).  Other nodes run with
+``use_sim_time:=true``; this node drives simulated time itself, ``real_time_factor``
+times faster than the wall clock (it slows down, never skips, when rendering cannot
+keep up).
 
 Teleport: set the parameter ``teleport`` to a goal name of the scene (``"A"``) or
 ``"x,y[,yaw]"`` (m, m, rad), e.g. ``ros2 param set /sim teleport "2.0,2.0,0.5"``; the
@@ -26,18 +30,24 @@ import time
 from typing import Any
 
 import cv2
+import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import CompressedImage, Image, JointState
+from sensor_msgs.msg import CompressedImage, Image, JointState, LaserScan
 
 from anglenav_ros.base import BaseLimits
 from anglenav_ros.camera import CatadioptricCamera, CylindricalCamera
@@ -104,6 +114,13 @@ _PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "slip": (0.0, ParameterDescriptor(description="relative wheel slip (std), read at start",
                                       floating_point_range=_range(0.0, 0.5), read_only=True)),
     "seed": (0, ParameterDescriptor(description="seeds noise and slip", read_only=True)),
+    "scan_beams": (24, ParameterDescriptor(
+        description="beams of the simulated range sensor on topic scan, evenly round the "
+                    "base (24: a B21R's sonar ring); 0 = no scan",
+        integer_range=[IntegerRange(from_value=0, to_value=3600, step=1)])),
+    "scan_range_max": (3.0, ParameterDescriptor(
+        description="reach of the simulated range sensor, m (farther: inf, no return)",
+        floating_point_range=_range(0.1, 100.0))),
 }
 
 
@@ -143,6 +160,7 @@ class SimNode(Node):
                                                      sensor)
         self._odom_pub = self.create_publisher(Odometry, "odom", 10)
         self._truth_pub = self.create_publisher(JointState, "truth_bearings", 10)
+        self._scan_pub = self.create_publisher(LaserScan, "scan", sensor)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", QoSProfile(depth=10))
         if p["cmd_vel_stamped"]:
             self.create_subscription(TwistStamped, "cmd_vel",
@@ -304,6 +322,27 @@ class SimNode(Node):
         truth.position = [t.bearing for t in frame.truth.values()]
         truth.effort = [t.visible_fraction for t in frame.truth.values()]
         self._truth_pub.publish(truth)
+        if int(self._p["scan_beams"]) > 0:
+            self._scan_pub.publish(self._scan(x, y, yaw, stamp))
+
+    def _scan(self, x: float, y: float, yaw: float, stamp: TimeMsg) -> LaserScan:
+        """Range sensor reading from the pose: ``World.ranges`` on evenly spaced beams."""
+        beams = int(self._p["scan_beams"])
+        reach = float(self._p["scan_range_max"])
+        increment = 2.0 * math.pi / beams
+        angles = -math.pi + increment * np.arange(beams)
+        ranges = self.world.ranges(x, y, yaw, angles, reach)
+        msg = LaserScan()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "base_link"
+        msg.angle_min = -math.pi
+        msg.angle_max = float(angles[-1])
+        msg.angle_increment = increment
+        msg.scan_time = 1.0 / float(self._p["rate"])
+        msg.range_min = 0.0
+        msg.range_max = reach
+        msg.ranges = [float(r) for r in ranges]  # inf: nothing within range_max
+        return msg
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -311,7 +350,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="sim",
         description="Simulated B21R-style base with a panoramic camera in the lab scene: "
                     "subscribes cmd_vel; publishes image and/or image/compressed, odom "
-                    "(ground truth), truth_bearings and /clock (run other nodes with "
+                    "(ground truth), truth_bearings, scan and /clock (run other nodes with "
                     "use_sim_time:=true).  Teleport: ros2 param set /sim teleport A",
         epilog="ROS arguments: --ros-args -p initial_pose:=E -p real_time_factor:=4.0 "
                "-p scene:=my_scene.yaml -p image_format:=both")
