@@ -33,7 +33,8 @@
     require_scan: false        # true: no fresh scan stops the base (state lost)
     # Goal test (read at start_homing): every |Delta theta| under goal_tolerance
     # for reached_count bearings messages in a row
-    goal_tolerance: 0.005235987755982988   # 0.3 deg
+    goal_tolerance: 0.0008726646259971648   # 0.05 deg (code default 0.3 deg: 3-6 cm
+                                            # off with the real tracker, this < 1 cm)
     reached_count: 3
     # Snapshots
     landmark_ids: [L1, L2, L3] # order fixes the pairs (L1-L2, L2-L3, L3-L1); ['*'] = any seen

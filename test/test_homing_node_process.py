@@ -26,12 +26,18 @@ pytestmark = pytest.mark.ros
 CONFIG = Path(__file__).resolve().parent.parent / "config" / "homing.yaml"
 
 
+#: Where the packaged config deliberately differs from the code default: the in-process
+#: experiment with the real tracker ends < 1 cm off at 0.05 deg, 3-6 cm at the 0.3 deg
+#: default (which the automaton keeps for the paper's point robot).
+CONFIG_DEVIATIONS = {"goal_tolerance": math.radians(0.05)}
+
+
 def test_packaged_config_holds_every_parameter_at_its_b21r_default() -> None:
     doc = yaml.safe_load(CONFIG.read_text())
     params = doc["/homing"]["ros__parameters"]
     assert set(params) == set(PARAMETERS)
     for name, value in params.items():
-        default = PARAMETERS[name][0]
+        default = CONFIG_DEVIATIONS.get(name, PARAMETERS[name][0])
         if isinstance(default, float):
             assert math.isclose(value, default), name
         else:
