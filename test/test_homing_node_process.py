@@ -62,8 +62,13 @@ def test_process_homes_and_stops_the_base_on_signal(ros_context, ros_env, tmp_pa
     h = None
     try:
         h = Harness(ros_context, {"stamped": True}, external=True)
-        h.stream(bearings_from(*GOALS["C"], 0.0), 0.4)
-        captured = h.call("capture_snapshot")
+        # Best-effort bearings can be lost while the two processes still discover each
+        # other on a loaded machine: keep streaming until the node has had its window.
+        for _ in range(10):
+            h.stream(bearings_from(*GOALS["C"], 0.0), 0.4)
+            captured = h.call("capture_snapshot")
+            if captured.success or "no bearings received" not in captured.message:
+                break
         assert captured.success, captured.message
         stored = tmp_path / "ros_home" / "anglenav_ros" / "snapshots" / "snapshot.yaml"
         assert stored.is_file() and str(stored) in captured.message
