@@ -800,9 +800,10 @@ class HybridAutomaton:
         ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and at
         the last complete observation j's bearing lay within the apparent width of a
         visible landmark i that looked wider than j (their silhouettes touched or
-        nearly so; plus how far i's bearing moved since; i is nearer, so j is hidden
-        behind it: the robot is on the line through both, Sec. II-A's collinear
-        case); with no complete observation yet, i is the widest landmark seen (an
+        nearly so; plus how far i moved since against the other visible landmark,
+        which a turn of the robot does not change), the nearest such i (i is nearer,
+        so j is hidden behind it: the robot is on the line through both, Sec. II-A's
+        collinear case); with no complete observation yet, i is the widest landmark seen (an
         occluder is nearer than what it hides).  Then j is taken at i's current
         bearing: its true bearing is within i's half-width of it, on a side the
         robot cannot see, so the centre is the estimate with the least worst-case
@@ -854,16 +855,22 @@ class HybridAutomaton:
         last_bearings, last_widths = self._last_full
         j = missing[0]
         width_j = float(last_widths.get(j, np.nan))
+
+        def wrapped(angle: float) -> float:
+            return abs(float(np.pi - np.mod(np.pi - angle, 2.0 * np.pi)))
+
+        best: tuple[float, str] | None = None
         for i, bearing in seen.items():
             width_i = float(widths.get(i, np.nan))
             if not (np.isfinite(width_i) and np.isfinite(width_j) and width_i > width_j):
                 continue
-            gap = abs(float(np.pi - np.mod(np.pi - (last_bearings[j] - last_bearings[i]),
-                                           2.0 * np.pi)))
-            moved = abs(float(np.pi - np.mod(np.pi - (bearing - last_bearings[i]),
-                                             2.0 * np.pi)))
+            gap = wrapped(last_bearings[j] - last_bearings[i])
+            # How far i moved against the other visible landmark since (a turn of the
+            # robot moves every bearing alike and must not count).
+            moved = max((wrapped((bearing - seen[k]) - (last_bearings[i] - last_bearings[k]))
+                         for k in seen if k != i), default=wrapped(bearing - last_bearings[i]))
             # Silhouettes touching means gap <= (w_i + w_j) / 2 < w_i; the tracker's
             # width of a half-hidden j is only its visible sliver, so test against w_i.
-            if gap <= width_i + moved:
-                return i
-        return None
+            if gap <= width_i + moved and (best is None or gap < best[0]):
+                best = (gap, i)
+        return None if best is None else best[1]

@@ -338,6 +338,27 @@ def test_bridged_motion_still_heads_on_after_the_robot_crossed_the_shadow(
         assert cos > np.cos(np.deg2rad(15.0))
 
 
+def test_a_turn_in_the_shadow_does_not_change_which_landmark_is_the_occluder() -> None:
+    # South-west of L3 on the L2-L3 line, L2 hidden behind L3.  A B21R turns in place
+    # there for half a minute; turning moves every bearing alike, so L1 (wider than L2
+    # was) must not become the "occluder" however far its bearing swings.
+    goal = _lab_snapshot(*GOALS["E"])
+    l2, l3 = np.array([7.5, 5.0]), np.array([6.0, 3.0])
+    along = (l3 - l2) / np.linalg.norm(l3 - l2)
+    here_xy = l3 + 2.9 * along
+    widths = {"L1": 0.07, "L2": 0.05, "L3": 2.0 * np.arcsin(0.15 / 2.9)}
+    auto = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True))
+    before = _lab_snapshot(*(here_xy + 0.1 * np.array([-along[1], along[0]])))
+    auto.step_partial(dict(zip(before.ids, before.bearings.tolist())), widths)
+    for turn in np.deg2rad([0.0, 10.0, 25.0, 40.0]):
+        here = _lab_snapshot(*here_xy, yaw=float(turn))
+        seen = {"L1": float(here.bearings[0]), "L3": float(here.bearings[2])}
+        decision = auto.step_partial(seen, widths)
+        assert decision.extras["occluded"] == 1.0
+        behind_l3 = Snapshot(here.ids, np.array([seen["L1"], seen["L3"], seen["L3"]]))
+        assert_allclose(decision.motion, basic_law(behind_l3, goal), atol=1e-12)
+
+
 def test_bridged_observations_never_reach_the_goal() -> None:
     goal = _lab_snapshot(9.0, 5.02)
     auto = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True))
