@@ -14,7 +14,8 @@
     max_angular: 0.1           # rad/s
     max_linear_accel: 0.3      # m/s^2
     max_angular_accel: 0.3     # rad/s^2
-    k_linear: 1.0              # m/s per rad of the largest |Delta theta|
+    k_linear: 3.0              # m/s per rad of the largest |Delta theta| (code default 1.0;
+                               # 3 takes a third off the time to B and E, still stable)
     k_angular: 1.0             # rad/s per rad of heading error toward M
     align_angle: 0.35          # rad: beyond this heading error, turn in place
     # Safety
@@ -33,8 +34,9 @@
     require_scan: false        # true: no fresh scan stops the base (state lost)
     # Goal test (read at start_homing): every |Delta theta| under goal_tolerance
     # for reached_count bearings messages in a row
-    goal_tolerance: 0.0008726646259971648   # 0.05 deg (code default 0.3 deg: 3-6 cm
-                                            # off with the real tracker, this < 1 cm)
+    goal_tolerance: 0.0005235987755982988   # 0.03 deg (code default 0.3 deg: 3-6 cm
+                                            # off with the real tracker; 0.05 deg left
+                                            # F at 0.94 cm, this 0.6 cm)
     reached_count: 3
     # Snapshots
     landmark_ids: [L1, L2, L3] # order fixes the pairs (L1-L2, L2-L3, L3-L1); ['*'] = any seen

@@ -27,9 +27,10 @@ CONFIG = Path(__file__).resolve().parent.parent / "config" / "homing.yaml"
 
 
 #: Where the packaged config deliberately differs from the code default: the in-process
-#: experiment with the real tracker ends < 1 cm off at 0.05 deg, 3-6 cm at the 0.3 deg
-#: default (which the automaton keeps for the paper's point robot).
-CONFIG_DEVIATIONS = {"goal_tolerance": math.radians(0.05)}
+#: experiment with the real tracker ends < 1 cm off at 0.03 deg, 3-6 cm at the 0.3 deg
+#: default (which the automaton keeps for the paper's point robot); k_linear 3 takes a
+#: third off the time to the far goals.
+CONFIG_DEVIATIONS = {"goal_tolerance": math.radians(0.03), "k_linear": 3.0}
 
 
 def test_packaged_config_holds_every_parameter_at_its_b21r_default() -> None:
