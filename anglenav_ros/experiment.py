@@ -235,6 +235,10 @@ def run_experiment(world: World, settings: ExperimentSettings,
                    jobs: int = 1) -> dict[str, Any]:
     """Run ``settings.runs`` episodes per goal; return per-goal summaries and the runs.
 
+    The result holds ``goals`` (Table II/I summaries), ``runs`` (one JSON-friendly
+    summary per run), ``paths`` (every run's (x, y, yaw, state code) path, every fifth
+    step) and ``speed``.
+
     ``jobs`` > 1 runs episodes in that many worker processes; every run's starts and
     seeds are drawn before, so the results are the same for any ``jobs``.
     """
@@ -285,7 +289,9 @@ def run_experiment(world: World, settings: ExperimentSettings,
                       for r, reg in zip(mine, regions[name])]
     sim = sum(r["sim_time_s"] for rs in runs.values() for r in rs)
     wall = sum(r["wall_time_s"] for rs in runs.values() for r in rs)
-    return {"goals": summary, "runs": runs,
+    paths = {name: [r.path[::5] for job, r in zip(planned, results)
+                    if job.name == name and r is not None] for name in names}
+    return {"goals": summary, "runs": runs, "paths": paths,
             "speed": {"sim_time_s": sim, "wall_time_s": wall,
                       "real_time_factor": sim / wall if wall > 0 else float("nan"),
                       "jobs": int(jobs), "elapsed_s": elapsed,

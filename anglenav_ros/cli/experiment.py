@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from anglenav_ros.automaton import AutomatonConfig
@@ -145,12 +146,16 @@ def _run(world: World, settings: ExperimentSettings, goals: list[str], label: st
 
 
 def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
-    """Draw every run's path per goal: green reached, red failed; the circle and goals."""
+    """Draw every run's path per goal, coloured by automaton state; failures in red."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from anglenav_ros.episode import STATE_CODES
+
+    colours = {"basic_uncertain": "tab:orange", "basic_certain": "tab:green",
+               "complementary": "tab:purple", "lost": "tab:red"}
     names = list(result["goals"])
     cols = min(3, len(names))
     rows = int(math.ceil(len(names) / cols))
@@ -161,28 +166,36 @@ def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
         ax.add_patch(plt.Circle((cx, cy), r, fill=False, ls="--", color="grey"))
         lm = world.landmark_xy()
         ax.fill(lm[:, 0], lm[:, 1], color="0.9")
-        for run in result["runs"][name]:
-            sx, sy = run["start"][:2]
-            fx, fy = run["final_pose"][:2]
+        for run, trace in zip(result["runs"][name], result.get("paths", {}).get(name, [])):
             good = run["reached"] and run["final_error_m"] <= 0.1
-            ax.plot([sx], [sy], ".", color="tab:green" if good else "tab:red", ms=4)
-            ax.plot([sx, fx], [sy, fy], "-", color="tab:green" if good else "tab:red",
-                    lw=0.4, alpha=0.5)
+            codes = trace[:, 3].astype(int) if len(trace) else np.zeros(0, dtype=int)
+            for state, colour in colours.items():
+                mask = codes == STATE_CODES[state]
+                if mask.any():
+                    ax.plot(trace[mask, 0], trace[mask, 1], ".", ms=0.6 if good else 1.5,
+                            color=colour if good else "k")
+            ax.plot(*run["start"][:2], "o", ms=3 if good else 6, mfc="none",
+                    color="0.3" if good else "k")
         for lmk in world.landmarks:
             b, g, rr = lmk.colour
-            ax.plot(lmk.x, lmk.y, "o", color=(rr / 255, g / 255, b / 255), ms=7)
+            ax.add_patch(plt.Circle((lmk.x, lmk.y), lmk.radius,
+                                    color=(rr / 255, g / 255, b / 255)))
         gx, gy = world.goals[name]
         ax.plot(gx, gy, "k*", ms=12)
         g = result["goals"][name]
-        ax.set_title(f"goal {name}: {100 * g['success_rate']:.0f} % reached, "
-                     f"{g['mean_error_cm']:.2f} cm")
+        err = g["mean_error_cm"]
+        ax.set_title(f"goal {name}: {100 * g['success_rate']:.0f} % reached"
+                     + (f", mean error {err:.2f} cm" if math.isfinite(err) else ""))
         ax.set_xlim(room.x_min, room.x_max)
         ax.set_ylim(room.y_min, room.y_max)
         ax.set_aspect("equal")
     for ax in list(axes.flat)[len(names):]:
         ax.axis("off")
-    fig.suptitle("starts (dots) joined to final poses; green = reached")
-    fig.tight_layout()
+    handles = [plt.Line2D([], [], color=c, lw=2, label=s) for s, c in colours.items()]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False)
+    fig.suptitle("every run's path, coloured by automaton state (circles: starts; black, "
+                 "large: failed runs)")
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
