@@ -159,7 +159,7 @@ def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
     names = list(result["goals"])
     cols = min(3, len(names))
     rows = int(math.ceil(len(names) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.3 * rows), squeeze=False)
     cx, cy, r = world.circumcircle()
     room = world.room
     for ax, name in zip(axes.flat, names):
