@@ -19,7 +19,7 @@ def test_short_demo_reaches_the_goal(ros_env: dict[str, str], tmp_path: Path) ->
     proc = subprocess.run(
         [sys.executable, "-m", "anglenav_ros", "demo", "--goal", "A", "--start", "5.4,3.9,0.5",
          "--json", str(out), "--png", str(png), "--bag", str(bag), "--quiet",
-         "--timeout", "75", "--homing-param", "k_linear:=20.0"],
+         "--timeout", "75"],
         env=ros_env, capture_output=True, text=True, timeout=88)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     result = json.loads(out.read_text())

@@ -143,6 +143,10 @@ class DemoProbe(Node):
             self.bag = None
 
 
+#: capture_snapshot calls refused for stale or missing bearings before the demo gives up.
+CAPTURE_ATTEMPTS = 5
+
+
 def _spin_until(probe: DemoProbe, children: Any, done: Any, deadline: float, what: str) -> None:
     import rclpy
 
@@ -176,8 +180,16 @@ def drive(probe: DemoProbe, children: Any, goal: tuple[float, float, float],
     _spin_until(probe, children, lambda: probe.full_bearings_time > 0.0, deadline,
                 "bearings of every landmark from the tracker")
     _wait_sim(probe, children, 1.0, deadline)  # a full capture window at the goal
-    reply = _call(probe, children, probe.capture, Trigger.Request(), deadline,
-                  "capture_snapshot")
+    for attempt in range(CAPTURE_ATTEMPTS):
+        reply = _call(probe, children, probe.capture, Trigger.Request(), deadline,
+                      "capture_snapshot")
+        # Right after start-up the homing node may not have (fresh) bearings yet while
+        # DDS discovery settles; the node is right to refuse, the demo waits and asks
+        # again.  Any other refusal is final.
+        transient = any(why in reply.message for why in ("stale", "no bearings"))
+        if reply.success or not transient or attempt == CAPTURE_ATTEMPTS - 1:
+            break
+        _wait_sim(probe, children, 1.0, deadline)
     if not reply.success:
         raise RuntimeError(f"capture_snapshot refused: {reply.message}")
     value = ParameterValue(type=ParameterType.PARAMETER_STRING,
