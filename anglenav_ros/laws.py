@@ -166,8 +166,7 @@ def keep_out_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
                          f"{full_width!r}")
     w = np.array(widths, dtype=float, ndmin=2)
     known = np.isfinite(w)
-    share = np.clip((np.where(known, w, 0.0) - start_width) / (full_width - start_width),
-                    0.0, 1.0)
+    share = np.where(known, (w - start_width) / (full_width - start_width), np.nan)
     return bend_away(motion, bearings, share, sides)
 
 
@@ -175,8 +174,9 @@ def bend_away(motion: ArrayLike, bearings: ArrayLike, shares: ArrayLike,
               sides: ArrayLike | None = None) -> FloatArray:
     """Rotate M (length kept) away from obstacles at ``bearings``, shape (..., 2).
 
-    ``shares`` (..., n) in [0, 1] say how much of M's component toward each obstacle is
-    removed: 0 leaves it, 1 leaves M tangent to that obstacle.  M is turned toward the
+    ``shares`` (..., n) say how much of M's component toward each obstacle is removed,
+    clipped to [0, 1]: 0 (or less) leaves it, 1 (or more) leaves M tangent to that
+    obstacle; unclipped values above 1 rank obstacles nearer than full.  M is turned toward the
     tangent on its own side (CCW when it points straight at the obstacle), or on the
     side ``sides`` (..., n; +1 CCW, -1 CW, 0 = M's side) forces.  Obstacles are applied
     in increasing share, so the nearest one's constraint holds in the output.  The
@@ -185,10 +185,13 @@ def bend_away(motion: ArrayLike, bearings: ArrayLike, shares: ArrayLike,
     """
     m = np.array(motion, dtype=float, ndmin=2)
     b = np.array(bearings, dtype=float, ndmin=2)
-    share = np.clip(np.nan_to_num(np.array(shares, dtype=float, ndmin=2), nan=0.0), 0.0, 1.0)
+    raw = np.nan_to_num(np.array(shares, dtype=float, ndmin=2), nan=-np.inf)
+    share = np.clip(raw, 0.0, 1.0)
     rows = np.arange(b.shape[0])
     forced = np.zeros_like(b) if sides is None else np.array(sides, dtype=float, ndmin=2)
-    for k in np.argsort(share, axis=-1, kind="stable").T:
+    # Order by the unclipped share (nearness): two obstacles past full share must still
+    # be applied farthest first, so the nearest one's constraint is the one that holds.
+    for k in np.argsort(raw, axis=-1, kind="stable").T:
         bk, sk = b[rows, k], share[rows, k]
         radial = np.stack((np.cos(bk), np.sin(bk)), axis=-1)
         tangent = np.stack((-np.sin(bk), np.cos(bk)), axis=-1)

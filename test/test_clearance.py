@@ -77,3 +77,16 @@ def test_the_guard_keeps_a_run_along_the_north_wall_off_it() -> None:
 
     assert run(0) == "collision with wall"
     assert run(24) == "timeout"  # still homing along the wall when the time is up
+
+
+def test_the_nearest_of_several_returns_past_full_range_is_the_one_kept_clear() -> None:
+    # A corner: the south wall 0.20 m away (listed first), the west wall 0.30 m away;
+    # both are nearer than full_range.  The nearer wall's constraint must hold whatever
+    # the beam order: M keeps no component toward it.
+    cfg = ClearanceConfig(start_range=0.76, full_range=0.38)
+    m = np.array([math.cos(-2.2), math.sin(-2.2)])  # into the corner
+    south, west = -math.pi / 2, math.pi
+    for bearings, ranges in (([south, west], [0.20, 0.30]), ([west, south], [0.30, 0.20])):
+        bent = keep_clear_motion(m, bearings, ranges, cfg)
+        toward_south = bent @ np.array([math.cos(south), math.sin(south)])
+        assert toward_south <= 1e-12
