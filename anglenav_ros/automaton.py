@@ -170,6 +170,9 @@ class AutomatonConfig:
         the occluder's bearing, for at most ``bridge_max_frames`` observations
         (900: 90 s at 10 Hz; a B21R alone needs pi / 0.1 rad/s = 31 s to turn round
         before it can drive out of a shadow, and 300 observations ran out on it).
+    bridge_first_frames: the same limit before the first complete observation, when
+        nothing says the missing landmark is behind another rather than unseen for
+        another reason (300: the B21R's half turn; then LOST).
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -195,6 +198,7 @@ class AutomatonConfig:
     keepout_full_width: float = float(2.0 * np.arcsin(0.15 / 0.65))
     bridge_occlusion: bool = False
     bridge_max_frames: int = 900
+    bridge_first_frames: int = 300
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
@@ -217,7 +221,8 @@ class AutomatonConfig:
                 "automaton keepout widths need 0 < keepout_start_width < "
                 f"keepout_full_width < pi, got {self.keepout_start_width!r}, "
                 f"{self.keepout_full_width!r}")
-        for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames"):
+        for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames",
+                     "bridge_first_frames"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")
@@ -797,27 +802,29 @@ class HybridAutomaton:
 
         Every goal landmark seen: :meth:`step` on that snapshot (with ``widths``).
         Otherwise LOST (zero motion, as :meth:`step` with ``None``), unless
-        ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and at
-        the last complete observation j's bearing lay within the apparent width of a
-        visible landmark i that looked wider than j (their silhouettes touched or
-        nearly so; plus how far i moved since against the other visible landmark,
-        which a turn of the robot does not change), the nearest such i (i is nearer,
-        so j is hidden behind it: the robot is on the line through both, Sec. II-A's
-        collinear case); with no complete observation yet, i is the widest landmark seen (an
-        occluder is nearer than what it hides).  Then j is taken at i's current
-        bearing: its true bearing is within i's half-width of it, on a side the
-        robot cannot see, so the centre is the estimate with the least worst-case
-        error.  (Eq. 1-2 are continuous across the landmark line, where theta_ij
-        jumps between 0 and 2 pi, so no side has to be chosen.  Keeping the side
-        j was last seen on was tried first: once the robot had crossed the line
-        inside the shadow, that estimate was off by a whole width and turned the
-        motion back, and the robot shuttled in and out of the shadow.)
-        ``extras["occluded"]`` is 1, the goal test cannot pass on such an
-        observation, and after ``bridge_max_frames`` bridged observations in a row
-        the robot is LOST after all.  Without bridging a
-        robot stopped in a landmark's shadow sees the same thing for ever; with it,
-        the law keeps moving it, and the shadow (a strip about one landmark wide) is
-        left within a few observations.  Only for three landmarks.
+        ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and a
+        visible landmark i hides it: at the last complete observation j's bearing lay
+        within the apparent width of i, which looked wider than j (their silhouettes
+        touched or nearly so), plus how far i has moved since against the other
+        visible landmark (a turn of the robot does not count); of several such i, the
+        one whose bearing lay closest to j's.  i is nearer, so j is hidden behind it:
+        the robot is on the line through both, Sec. II-A's collinear case.  With no
+        complete observation yet, i is the widest landmark seen (an occluder is nearer
+        than what it hides), for at most ``bridge_first_frames`` observations.
+
+        Then j is taken at i's current bearing: its true bearing is within i's
+        half-width of it, on a side the robot cannot see, so the centre is the
+        estimate with the least worst-case error.  (Eq. 1-2 are continuous across the
+        landmark line, where theta_ij jumps between 0 and 2 pi, so no side has to be
+        chosen.  Keeping the side j was last seen on was tried first: once the robot
+        had crossed the line inside the shadow, that estimate was off by a whole width
+        and turned the motion back, and the robot shuttled in and out of the shadow.)
+        ``extras["occluded"]`` is 1, the goal test cannot pass on such an observation,
+        and after ``bridge_max_frames`` bridged observations in a row the robot is
+        LOST after all.  Without bridging a robot stopped in a landmark's shadow sees
+        the same thing for ever; with it, the law keeps moving it, and the shadow (a
+        strip about one landmark wide) is left within a few observations.  Only for
+        three landmarks.
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
@@ -829,7 +836,9 @@ class HybridAutomaton:
             return self.step(snap, widths)
         occluder = self._occluder(missing, seen, widths) if self.config.bridge_occlusion \
             else None
-        if occluder is None or self._bridged >= self.config.bridge_max_frames:
+        limit = (self.config.bridge_max_frames if self._last_full is not None
+                 else self.config.bridge_first_frames)
+        if occluder is None or self._bridged >= limit:
             return self.step(None)
         self._bridged += 1
         filled = dict(seen)

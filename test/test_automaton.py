@@ -382,3 +382,18 @@ def test_keepout_config_is_checked() -> None:
     assert full == pytest.approx(AutomatonConfig().keepout_full_width)
     with pytest.raises(ConfigError):
         keep_out_widths(0.15, 0.26, 0.1, 0.2)
+
+
+def test_bridging_before_any_complete_view_is_short_lived() -> None:
+    # Homing starts with L2 missing and no complete view yet: nothing says it is behind
+    # L3 rather than unseen, so bridging lasts bridge_first_frames only, then LOST.
+    goal = _lab_snapshot(*GOALS["C"])
+    here = _lab_snapshot(2.0, 2.0)
+    seen = {"L1": float(here.bearings[0]), "L3": float(here.bearings[2])}
+    widths = {"L1": 0.05, "L3": 0.06}
+    auto = HybridAutomaton(goal, AutomatonConfig(bridge_occlusion=True, bridge_first_frames=4,
+                                                 bridge_max_frames=50))
+    states = [auto.step_partial(seen, widths).state for _ in range(6)]
+    assert states[:4] == [State.BASIC_UNCERTAIN] * 4 and states[4:] == [State.LOST] * 2
+    with pytest.raises(ConfigError, match="bridge_first_frames"):
+        AutomatonConfig(bridge_first_frames=0)
