@@ -161,13 +161,15 @@ def test_solid_landmarks_mode_steers_round_a_landmark_in_the_way() -> None:
 def test_experiment_results_do_not_depend_on_the_number_of_processes(lab: World) -> None:
     from anglenav_ros.experiment import ExperimentSettings, run_experiment
 
-    settings = ExperimentSettings(runs=2, seed=5, sensing="truth",
-                                  episode=EpisodeConfig(max_time=20.0))
+    # The real tracker and renderer: the per-process state --jobs could change.
+    settings = ExperimentSettings(runs=2, seed=5, sensing="tracker",
+                                  episode=EpisodeConfig(max_time=8.0, solid_landmarks=True))
     one = run_experiment(lab, settings, ["A", "C"], jobs=1)
     two = run_experiment(lab, settings, ["A", "C"], jobs=2)
     for name in ("A", "C"):
         for a, b in zip(one["runs"][name], two["runs"][name], strict=True):
-            assert a["start"] == b["start"] and a["final_pose"] == b["final_pose"]
+            assert a["frames"] > 20 and a["final_pose"] != a["start"]  # it did drive
+            assert a["final_pose"] == b["final_pose"] and a["states"] == b["states"]
     assert two["speed"]["jobs"] == 2 and two["speed"]["overall_real_time_factor"] > 0
     with pytest.raises(ConfigError, match="jobs"):
         run_experiment(lab, settings, ["A"], jobs=0)

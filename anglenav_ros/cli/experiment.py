@@ -21,6 +21,7 @@ import yaml
 
 from anglenav_ros.automaton import AutomatonConfig
 from anglenav_ros.base import BaseLimits, ShaperGains
+from anglenav_ros.clearance import ClearanceConfig
 from anglenav_ros.episode import EpisodeConfig, EpisodeResult
 from anglenav_ros.errors import AnglenavError, ConfigError
 from anglenav_ros.experiment import (
@@ -122,8 +123,12 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
                                    if k in params})
     if args.goal_tolerance is not None:
         automaton = replace(automaton, goal_tolerance=math.radians(args.goal_tolerance))
-    solid = bool(params.get("solid_landmarks", False)) if args.solid_landmarks is None \
-        else bool(args.solid_landmarks)
+    solid = bool(params.get("solid_landmarks", True)) if args.solid_landmarks is None \
+        else bool(args.solid_landmarks)  # the node's default when the config has none
+    clearance = ClearanceConfig(**{field: float(params[key]) for field, key in (
+        ("start_range", "clearance_start_range"), ("full_range", "clearance_full_range"))
+        if key in params}, **({"sectors": int(params["clearance_sectors"])}
+                              if "clearance_sectors" in params else {}))
     if solid:
         automaton = replace(automaton, bridge_occlusion=True)
     return ExperimentSettings(
@@ -132,7 +137,8 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
         effects=Effects.none() if args.ideal_camera else Effects(),
         episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time,
                               check_collisions=not args.point_robot,
-                              solid_landmarks=solid, range_beams=args.range_beams),
+                              solid_landmarks=solid, range_beams=args.range_beams,
+                              clearance=clearance),
         automaton=automaton, gains=gains, limits=limits, tracker_config=args.tracker_config)
 
 
