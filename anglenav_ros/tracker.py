@@ -15,6 +15,9 @@ sub-pixel bearing, and a per-landmark track chooses among them:
   rejected;
 * *width*: an alpha-beta filter on the log apparent width follows it and its rate of
   change (the width grows as the robot drives at a landmark), from clean views only;
+  while the landmark is missing the rate decays (a missing landmark stops the robot),
+  and on recapture any width between the last one and the extrapolated one fits: a
+  clean view there sets the width and the rate over the gap;
 * *partial occlusion*: a blob narrower than the predicted width (by more than the
   width noise) is partly hidden.  Its centre is put half the predicted width from the
   landmark's own edge; which edge that is, is weighed from how near each lies to where
@@ -315,6 +318,10 @@ _WIDTH_NOISE_FRACTION = 0.02
 #: A landmark seen narrower than predicted in every view for this long (s) is taken at
 #: its new width.
 _MAX_OCCLUDED_TIME = 2.0
+#: While a landmark is missing its width rate decays with this time constant (s): a
+#: missing landmark stops the robot, or the rate is not known any more.  The width is
+#: extrapolated at the decaying rate, so by at most the rate times this across any gap.
+_WIDTH_RATE_MEMORY = 1.0
 #: Bearing prediction noise of a track one frame on: at least this many pixels (more
 #: when its innovations have been larger); plus a rate error (rad/s) and half a bearing
 #: acceleration (rad/s^2) over any frames it went unseen.
@@ -464,13 +471,22 @@ class BlobTracker:
             return self._detection(best, confidence, recaptured=False)
         dt = max(now - track.time, 1e-6)
         predicted = _wrap(track.bearing + track.rate * dt)
-        width = track.width * math.exp(track.width_rate * dt)
+        step = track.step if track.step > 0 else settings.frame_period
+        unseen = max(0.0, dt - step)  # time unseen beyond one frame
+        decay = math.exp(-unseen / _WIDTH_RATE_MEMORY)
+        width = track.width * math.exp(track.width_rate * (
+            dt - unseen + _WIDTH_RATE_MEMORY * (1.0 - decay)))
+        gap = track.missing and unseen > step  # more than one frame missed
+        # On a recapture the width is anywhere between the last one and the extrapolated
+        # one (the robot may have stopped): blobs in that range fit it fully.
+        low, high = (min(track.width, width), max(track.width, width)) if track.missing \
+            else (width, width)
         gate = settings.gate_margin + 0.5 * width + settings.max_rate_change * dt
         in_gate = []
         for c in candidates:
             miss = abs(_wrap(c.bearing - predicted))
             if miss <= gate:
-                ratio = math.log(max(c.width, 1e-9) / max(width, 1e-9))
+                ratio = math.log(max(c.width, 1e-9) / max(min(max(c.width, low), high), 1e-9))
                 size = math.exp(-0.5 * (ratio / settings.width_tolerance) ** 2)
                 near = math.exp(-0.5 * (miss / (0.5 * gate)) ** 2)
                 in_gate.append((self._blob_quality(c) * size, near, c))
@@ -490,14 +506,13 @@ class BlobTracker:
             second = in_gate[1][0] * in_gate[1][1]
             confidence *= 1.0 - 0.5 * second / max(quality * near, 1e-12)
         recaptured = track.missing
-        hidden = self._hidden_weight(best, width, track.width_var) if track.seen >= 2 else 0.0
+        hidden = self._hidden_weight(best, low, track.width_var) if track.seen >= 2 else 0.0
         bearing, occluder, sure = best.bearing, 0.0, 1.0
         if hidden > 0.0:
             # Partly hidden: centre on the landmark's own edge and the predicted width.
-            gap = max(0.0, dt - track.step)  # time unseen beyond one frame
             spread = math.hypot(_PREDICTION_NOISE_PX * self.panorama_camera.radians_per_pixel,
                                 math.sqrt(track.bearing_var)) \
-                + _RATE_NOISE * gap + 0.5 * _BEARING_ACCELERATION * gap * gap
+                + _RATE_NOISE * unseen + 0.5 * _BEARING_ACCELERATION * unseen * unseen
             expected = -track.occluder if recaptured else track.occluder
             p_left, centre = self._occluded_centre(best, predicted, width, spread, expected)
             bearing = _wrap(best.bearing + hidden * _wrap(centre - best.bearing))
@@ -515,7 +530,8 @@ class BlobTracker:
         if track.seen >= 2:  # not the second view, whose innovation is the unknown rate
             bearing_var += 0.3 * (innovation * innovation - bearing_var)
         self._tracks[label] = self._next_track(track, bearing, rate, bearing_var, width,
-                                               best.width, now, dt, hidden, occluder)
+                                               best.width, now, dt, hidden, occluder,
+                                               decay if gap else None)
         return self._detection(best, max(0.0, min(1.0, confidence)), recaptured, bearing)
 
     def _hidden_weight(self, c: Candidate, width: float, width_var: float) -> float:
@@ -534,20 +550,34 @@ class BlobTracker:
     @staticmethod
     def _next_track(track: _Track, bearing: float, rate: float, bearing_var: float,
                     width: float, seen_width: float, now: float, dt: float, hidden: float,
-                    occluder: float) -> _Track:
+                    occluder: float, gap: float | None = None) -> _Track:
         """The track after a detection; ``width`` is the predicted one.
 
         The log width and its rate are updated (alpha-beta) with gains scaled by
         ``1 - hidden``: a clean view counts fully, a surely partly hidden one not at all
         (the width stays predicted, at least the visible one) unless the landmark has
         looked narrower in every view for over ``_MAX_OCCLUDED_TIME`` (it is smaller now).
+        On a recapture after more than one missed frame, ``gap`` is the factor the width
+        rate decayed by while missing: a clean view sets the width and the mean rate over
+        the gap (a stopped robot: none), a surely partly hidden one keeps the predicted
+        width and the decayed rate.
         """
         clean = 1.0 - hidden
-        innovation = math.log(max(seen_width, 1e-9) / max(width, 1e-9))
-        width *= math.exp(clean * _WIDTH_GAIN * innovation)
-        width_rate = max(-_MAX_WIDTH_RATE, min(_MAX_WIDTH_RATE, track.width_rate
-                                               + clean * _WIDTH_RATE_GAIN * innovation / dt))
-        width_var = track.width_var + clean * 0.2 * (innovation * innovation - track.width_var)
+        if gap is not None:
+            innovation = math.log(max(seen_width, 1e-9) / max(width, 1e-9))
+            change = math.log(max(seen_width, 1e-9) / max(track.width, 1e-9))
+            width *= math.exp(clean * innovation)
+            width_rate = max(-_MAX_WIDTH_RATE, min(_MAX_WIDTH_RATE, clean * change / dt
+                                                   + hidden * gap * track.width_rate))
+            width_var = track.width_var
+        else:
+            innovation = math.log(max(seen_width, 1e-9) / max(width, 1e-9))
+            width *= math.exp(clean * _WIDTH_GAIN * innovation)
+            width_rate = max(-_MAX_WIDTH_RATE,
+                             min(_MAX_WIDTH_RATE,
+                                 track.width_rate + clean * _WIDTH_RATE_GAIN * innovation / dt))
+            width_var = track.width_var \
+                + clean * 0.2 * (innovation * innovation - track.width_var)
         since = None
         if hidden > 0.0:
             since = now if track.occluded_since is None or track.missing \

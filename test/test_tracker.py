@@ -205,6 +205,30 @@ def test_width_that_stops_growing_is_not_taken_for_an_occlusion() -> None:
     assert max(errors) < 0.05, errors  # type: ignore[type-var]
 
 
+@pytest.mark.parametrize("hidden", [5, 20])
+def test_landmark_reappearing_after_a_stop_is_tracked_at_once(hidden: int) -> None:
+    """A landmark that reappears at its last width after a stop is tracked at once.
+
+    Driving at L2 (3 m to 1.2 m, width x2.5), then it is hidden for some frames and seen
+    again unchanged: a missing landmark stops the robot, so its width stopped growing.
+    The blob at its last clean width is clean, not partly hidden against a width
+    extrapolated across the gap; the width filter takes it (and no rate) and L2 is
+    tracked in every frame after, at its own centre.
+    """
+    moving = approach_frames(20, 3.0, 1.2)
+    last = moving[-1]
+    l2 = next(bar for bar in last if bar.ident == "L2")
+    wall = Bar("person", l2.bearing, 0.6, 0, CAMERA.height, (60, 80, 110), depth=0.5,
+               shading=0.2)
+    frames = moving + [[*last, wall]] * hidden + [last] * 50
+    results = _track_l2(frames)
+    back = 20 + hidden
+    assert all(visible == 0.0 and error is None for visible, error in results[20:back])
+    after = [error for _, error in results[back:]]
+    assert None not in after, [k + back for k, e in enumerate(after) if e is None]
+    assert max(after) < 0.05, after  # type: ignore[type-var]
+
+
 def test_distractor_of_similar_hue_is_rejected() -> None:
     """While L1 is hidden, an orange-red pillar elsewhere must not be reported as L1."""
     config = lab_config()
