@@ -54,6 +54,7 @@ class PlayOptions:
     min_clock_subscribers: int = 0
     qos_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     depth: int = 10
+    linger: float = 0.5
 
 
 def _positive(text: str) -> float:
@@ -112,6 +113,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--min-clock-subscribers", type=int, default=0, metavar="N",
                         help="with --wait-for-subscribers: also wait for N /clock "
                              "subscribers (nodes on use_sim_time)")
+    parser.add_argument("--linger", type=_non_negative, default=0.5, metavar="SECONDS",
+                        help="keep the publishers this long after the last message, so "
+                             "DDS delivers it before they go (best-effort samples still "
+                             "in flight are lost when a participant is deleted)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
@@ -335,7 +340,10 @@ class Player:
             if not options.loop:
                 break
         self._publish_clock(last)
-        return self.summary()
+        summary = self.summary()  # the playback's wall time, without the linger
+        if options.linger > 0:
+            time.sleep(options.linger)
+        return summary
 
     def summary(self, interrupted: bool = False) -> dict[str, Any]:
         """What was played so far: messages per (output) topic, wall time, lateness."""
@@ -380,7 +388,8 @@ def options_from_args(args: argparse.Namespace) -> PlayOptions:
         playback_duration=args.playback_duration,
         wait_for_subscribers=args.wait_for_subscribers, min_subscribers=args.min_subscribers,
         min_clock_subscribers=args.min_clock_subscribers,
-        qos_overrides=load_qos_overrides(args.qos_profile_overrides_path))
+        qos_overrides=load_qos_overrides(args.qos_profile_overrides_path),
+        linger=args.linger)
 
 
 def main(argv: list[str] | None = None) -> int:
