@@ -172,7 +172,10 @@ class AutomatonConfig:
         before it can drive out of a shadow, and 300 observations ran out on it).
     bridge_first_frames: the same limit before the first complete observation, when
         nothing says the missing landmark is behind another rather than unseen for
-        another reason (300: the B21R's half turn; then LOST).
+        another reason.  Default 900 as well: a start exactly in a shadow (the robot
+        on the line through two landmarks, about 9 % of the lab room) can need a
+        B21R's half turn plus a slow drive along the strip, and 300 ran out on one
+        such start in the noise sweep; lower it for a stricter start rule.
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -198,7 +201,7 @@ class AutomatonConfig:
     keepout_full_width: float = float(2.0 * np.arcsin(0.15 / 0.65))
     bridge_occlusion: bool = False
     bridge_max_frames: int = 900
-    bridge_first_frames: int = 300
+    bridge_first_frames: int = 900
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
