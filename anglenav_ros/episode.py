@@ -209,6 +209,7 @@ class _Loop:
         self.config, self.rng = config, rng
         self.t = 0.0
         self.ids = world.landmark_ids
+        self.beam_angles = np.linspace(-math.pi, math.pi, config.range_beams, endpoint=False)
 
     def observe(self) -> Snapshot | None:
         """Render the current view, run the sensor; None unless every landmark is seen."""
@@ -231,13 +232,11 @@ class _Loop:
 
     def guard(self, motion: np.ndarray) -> np.ndarray:
         """Range guard on M: bend it away from what the range sensor sees near."""
-        beams = self.config.range_beams
-        if beams == 0:
+        if self.beam_angles.size == 0:
             return motion
         x, y, yaw = self.base.pose
-        angles = np.linspace(-math.pi, math.pi, beams, endpoint=False)
-        ranges = self.world.ranges(x, y, yaw, angles, self.config.range_max)
-        return keep_clear_motion(motion, angles, ranges, self.config.clearance)
+        ranges = self.world.ranges(x, y, yaw, self.beam_angles, self.config.range_max)
+        return keep_clear_motion(motion, self.beam_angles, ranges, self.config.clearance)
 
 
 def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,

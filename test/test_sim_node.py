@@ -14,6 +14,16 @@ import pytest
 pytestmark = pytest.mark.ros
 
 
+def _stop(proc: subprocess.Popen[Any]) -> None:
+    """Terminate a node process, killing it if it does not exit within 10 s."""
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)
+
+
 @pytest.fixture
 def sim(ros_env: dict[str, str]) -> Iterator[subprocess.Popen[bytes]]:
     proc = subprocess.Popen(
@@ -23,12 +33,7 @@ def sim(ros_env: dict[str, str]) -> Iterator[subprocess.Popen[bytes]]:
     try:
         yield proc
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
+        _stop(proc)
 
 
 def test_sim_node_topics_teleport_and_watchdog(ros_context: Any, sim: Any) -> None:
@@ -142,11 +147,7 @@ def test_sim_node_catadioptric_ring_image(ros_context: Any, ros_env: dict[str, s
     finally:
         executor.shutdown()
         node.destroy_node()
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
 
 
 def test_sim_node_scan_shows_walls_and_landmarks(ros_context: Any,
@@ -221,8 +222,4 @@ def test_sim_node_scan_shows_walls_and_landmarks(ros_context: Any,
     finally:
         executor.shutdown()
         node.destroy_node()
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
