@@ -1,6 +1,6 @@
 # The default lab scene (the paper's Sec. V / Fig. 8 made concrete; see DESIGN.md).
 # Units: metres, colours BGR [b, g, r] or a name.  Landmark order = pair order
-# (theta_12, theta_23, theta_31).  Read by anglenav_ros.world.World.from_yaml.
+# (theta_12, theta_23, theta_31).  Read by anglenav_ros.sim.world.World.from_yaml.
 world:
   room: {x_min: 0.0, x_max: 12.0, y_min: 0.0, y_max: 8.0, height: 3.0,
          wall_colour: [185, 195, 200], floor_colour: [95, 110, 125],

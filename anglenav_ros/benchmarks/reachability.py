@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anglenav_ros.reachability import (
+from anglenav_ros.nav.reachability import (
     LAB_EXTENT,
     LAB_LANDMARKS,
     LAB_START,

@@ -20,10 +20,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from anglenav_ros.base import ShaperGains
-from anglenav_ros.episode import EpisodeConfig, TrackerSensor, make_tracker, run_episode
-from anglenav_ros.render import Effects, Renderer
-from anglenav_ros.world import load_lab_world
+from anglenav_ros.nav.command_shaping import ShaperGains
+from anglenav_ros.sim.episode import EpisodeConfig, TrackerSensor, make_tracker, run_episode
+from anglenav_ros.sim.render import Effects, Renderer
+from anglenav_ros.sim.world import load_lab_world
 
 
 def _poses(n: int) -> list[tuple[float, float, float]]:

@@ -6,7 +6,7 @@ blur), rendered along a loop round the landmarks at 1024x256 and 2048x512, all b
 any timing.  Both methods run on one core (``cv2.setNumThreads(1)``), interleaved frame
 by frame, on the same frames in the same run:
 
-* ``tracker``: :class:`anglenav_ros.tracker.BlobTracker` following the landmarks through
+* ``tracker``: :class:`anglenav_ros.vision.tracker.BlobTracker` following the landmarks through
   the sequence (as the node runs it); ``cold`` also times it with its tracks reset
   before every frame (every blob found and shape-checked afresh);
 * ``baseline``: per landmark colour, ``cvtColor(BGR2HSV)`` once, then ``inRange`` (hue
@@ -32,9 +32,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from anglenav_ros.camera import CylindricalCamera
-from anglenav_ros.progress import Progress
-from anglenav_ros.tracker import BlobTracker, TrackerConfig, default_config_path
+from anglenav_ros.common.progress import Progress
+from anglenav_ros.vision.camera import CylindricalCamera
+from anglenav_ros.vision.tracker import BlobTracker, TrackerConfig, default_config_path
 
 RESOLUTIONS = ((1024, 256), (2048, 512))
 
@@ -108,8 +108,8 @@ def run_resolution(width: int, height: int, frames: int, config: TrackerConfig,
 
     ``raw``, when given, receives the per-frame times and per-detection errors (rad).
     """
-    from anglenav_ros.render import Renderer
-    from anglenav_ros.world import load_lab_world
+    from anglenav_ros.sim.render import Renderer
+    from anglenav_ros.sim.world import load_lab_world
 
     camera = CylindricalCamera(width, height)
     config = replace(config, camera=camera)

@@ -5,7 +5,7 @@ r"""``calibrate``: learn landmark colours from labelled image regions; write tra
 
 IMAGE is a PNG/JPEG file or a rosbag2 bag (``--topic``, ``--frame``).  Each region is a
 pixel rectangle (x0, y0 inclusive, x1, y1 exclusive) on one landmark; its pixels train
-that landmark's colour model (:func:`anglenav_ros.colour.learn_colour_model`).  The
+that landmark's colour model (:func:`anglenav_ros.vision.colour.learn_colour_model`).  The
 landmark order is the order of the ``--region`` options.  The camera model and the
 detection/tracking settings come from ``--base`` (default: the packaged
 config/tracker.yaml; a cylindrical camera takes the image's size).  The new config is
@@ -21,11 +21,11 @@ import math
 import sys
 from dataclasses import replace
 
-from anglenav_ros.camera import CylindricalCamera
 from anglenav_ros.cli.frames import is_bag, iter_frames
-from anglenav_ros.colour import learn_colour_model
-from anglenav_ros.errors import AnglenavError, ConfigError, ImageError
-from anglenav_ros.tracker import BlobTracker, TrackerConfig, default_config_path
+from anglenav_ros.common.errors import AnglenavError, ConfigError, ImageError
+from anglenav_ros.vision.camera import CylindricalCamera
+from anglenav_ros.vision.colour import learn_colour_model
+from anglenav_ros.vision.tracker import BlobTracker, TrackerConfig, default_config_path
 
 
 def parse_region(text: str) -> tuple[str, tuple[int, int, int, int]]:

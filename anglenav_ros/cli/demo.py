@@ -27,8 +27,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from anglenav_ros.errors import AnglenavError, ConfigError
-from anglenav_ros.world import World, load_lab_world, parse_pose, scene_path
+from anglenav_ros.common.errors import AnglenavError, ConfigError
+from anglenav_ros.sim.world import World, load_lab_world, parse_pose, scene_path
 
 #: Topics written to the bag (the image is thinned and JPEG-compressed by the demo).
 BAG_TOPICS = ("odom", "bearings", "truth_bearings", "cmd_vel", "homing_state",

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from anglenav_ros.reachability import classify_regions
-from anglenav_ros.world import World
+from anglenav_ros.nav.reachability import classify_regions
+from anglenav_ros.sim.world import World
 
 STATE_COLOURS = {"basic_uncertain": "tab:orange", "basic_certain": "tab:blue",
                  "complementary": "tab:red", "reached": "tab:green", "lost": "tab:grey",

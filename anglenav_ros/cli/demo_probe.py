@@ -2,7 +2,7 @@
 
 Used by :mod:`anglenav_ros.cli.demo`; it runs with ``use_sim_time`` so its clock is the
 simulator's.  Every message it sees on the recorded topics goes into the MCAP bag
-(:class:`anglenav_ros.bag.BagWriter`), with the panorama thinned to one frame per
+(:class:`anglenav_ros.bagio.bag.BagWriter`), with the panorama thinned to one frame per
 ``image_period`` simulated seconds and stored JPEG-compressed.
 """
 
@@ -33,7 +33,7 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from anglenav_ros.world import World
+from anglenav_ros.sim.world import World
 
 _LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -60,7 +60,7 @@ class DemoProbe(Node):
         self._next_image = 0.0
         self.bag: Any = None
         if bag_path:
-            from anglenav_ros.bag import BagWriter
+            from anglenav_ros.bagio.bag import BagWriter
 
             self.bag = BagWriter(bag_path)
             self.bag.open()

@@ -19,20 +19,20 @@ from typing import Any
 import numpy as np
 import yaml
 
-from anglenav_ros.automaton import AutomatonConfig
-from anglenav_ros.base import BaseLimits, ShaperGains
-from anglenav_ros.clearance import ClearanceConfig
-from anglenav_ros.episode import EpisodeConfig, EpisodeResult
-from anglenav_ros.errors import AnglenavError, ConfigError
-from anglenav_ros.experiment import (
+from anglenav_ros.common.errors import AnglenavError, ConfigError
+from anglenav_ros.common.progress import Progress
+from anglenav_ros.nav.automaton import AutomatonConfig
+from anglenav_ros.nav.clearance import ClearanceConfig
+from anglenav_ros.nav.command_shaping import BaseLimits, ShaperGains
+from anglenav_ros.sim.episode import EpisodeConfig, EpisodeResult
+from anglenav_ros.sim.experiment import (
     TABLE2_ORDER,
     ExperimentSettings,
     markdown_report,
     run_experiment,
 )
-from anglenav_ros.progress import Progress
-from anglenav_ros.render import Effects
-from anglenav_ros.world import World, load_lab_world, scene_path
+from anglenav_ros.sim.render import Effects
+from anglenav_ros.sim.world import World, load_lab_world, scene_path
 
 _SUMMARY_KEYS = ("mean_error_cm", "std_error_cm", "success_rate", "mean_time_s", "path_ratio")
 
@@ -158,7 +158,7 @@ def plot_runs(path: str, world: World, result: dict[str, Any]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from anglenav_ros.episode import STATE_CODES
+    from anglenav_ros.sim.episode import STATE_CODES
 
     colours = {"basic_uncertain": "tab:orange", "basic_certain": "tab:green",
                "complementary": "tab:purple", "lost": "tab:red"}

@@ -10,8 +10,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from anglenav_ros.errors import BagError, ImageError
-from anglenav_ros.image_codec import decode_compressed, image_from_msg_fields
+from anglenav_ros.common.errors import BagError, ImageError
+from anglenav_ros.vision.image_codec import decode_compressed, image_from_msg_fields
 
 __all__ = ["Frame", "count_frames", "is_bag", "iter_frames", "message_image"]
 
@@ -42,7 +42,7 @@ def message_image(msg: Any) -> np.ndarray:
 
 
 def _image_topics(path: str | Path) -> dict[str, str]:
-    from anglenav_ros.bag import bag_info
+    from anglenav_ros.bagio.bag import bag_info
 
     info = bag_info(path)
     return {t.name: t.msgtype for t in info.topics.values() if t.msgtype in IMAGE_TYPES}
@@ -66,7 +66,7 @@ def count_frames(inputs: Sequence[str], topic: str | None = None) -> int:
     total = 0
     for item in inputs:
         if is_bag(item):
-            from anglenav_ros.bag import bag_info
+            from anglenav_ros.bagio.bag import bag_info
 
             name = _bag_topic(item, topic)
             total += bag_info(item).topics[name].message_count
@@ -83,7 +83,7 @@ def iter_frames(inputs: Sequence[str], topic: str | None = None) -> Iterator[Fra
     """
     for item in inputs:
         if is_bag(item):
-            from anglenav_ros.bag import read_bag
+            from anglenav_ros.bagio.bag import read_bag
 
             name = _bag_topic(item, topic)
             for index, (_, msg, t_ns) in enumerate(read_bag(item, topics=[name])):

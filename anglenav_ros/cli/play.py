@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from anglenav_ros.errors import AnglenavError, BagError
+from anglenav_ros.common.errors import AnglenavError, BagError
 
 __all__ = ["PlayOptions", "Player", "apply_qos_override", "build_parser", "load_qos_overrides",
            "main", "split_ros_args"]
@@ -144,7 +144,7 @@ def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
 
 
 def _parse_remaps(items: Sequence[str]) -> dict[str, str]:
-    from anglenav_ros.bag import absolute_topic
+    from anglenav_ros.bagio.bag import absolute_topic
 
     remap: dict[str, str] = {}
     for item in items:
@@ -191,7 +191,7 @@ def apply_qos_override(profile: Any, override: dict[str, Any], where: str) -> An
 
 def select_topics(available: Sequence[str], options: PlayOptions) -> list[str]:
     """Return the bag topics to play after --topics, --exclude-*, --regex filters."""
-    from anglenav_ros.bag import absolute_topic
+    from anglenav_ros.bagio.bag import absolute_topic
 
     chosen = list(available)
     if options.topics:
@@ -214,7 +214,7 @@ class Player:
     """Publish a checked bag's messages on DDS at the recorded pace (Sec. "Bags" of DESIGN)."""
 
     def __init__(self, options: PlayOptions, context: Any = None, progress: bool = True) -> None:
-        from anglenav_ros import bag
+        from anglenav_ros.bagio import bag
 
         self.options = options
         self.info = bag.check_bag(options.bag, decode=False)
@@ -232,7 +232,7 @@ class Player:
     def _make_node(self) -> None:
         from rclpy.node import Node
 
-        from anglenav_ros import bag
+        from anglenav_ros.bagio import bag
 
         self.node = Node("anglenav_player", context=self.context)
         for topic in self.topics:
@@ -296,8 +296,8 @@ class Player:
 
     def play(self) -> dict[str, Any]:
         """Play the bag (once, or until interrupted with --loop); return a summary."""
-        from anglenav_ros import bag
-        from anglenav_ros.progress import Progress
+        from anglenav_ros.bagio import bag
+        from anglenav_ros.common.progress import Progress
 
         self._make_node()
         options = self.options

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from anglenav_ros.errors import ConfigError
-from anglenav_ros.progress import Progress
-from anglenav_ros.reachability import (
+from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.common.progress import Progress
+from anglenav_ros.nav.reachability import (
     LAB_EXTENT,
     LAB_LANDMARKS,
     LAB_START,
@@ -25,7 +25,7 @@ from anglenav_ros.reachability import (
 
 def lab_goals() -> dict[str, tuple[float, float]]:
     """The marked goals A-F of the lab scene, from ``config/lab.yaml`` (one source)."""
-    from anglenav_ros.world import load_lab_world
+    from anglenav_ros.sim.world import load_lab_world
 
     return dict(load_lab_world().goals)
 
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         result = simulate(landmarks, start, goals, args.law, cfg, progress=bar.set)
     reached = result.reached.reshape(args.grid, args.grid)
     np.save(out / "map.npy", reached)
-    from anglenav_ros import nav_plots
+    from anglenav_ros.cli import nav_plots
 
     summary: dict[str, object] = {
         "law": args.law, "grid": args.grid, "extent": list(extent),
@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> dict[str, object]:
                        title=f"{args.law} law: reached {frac:.1%} of goals off the circle band"
                        if frac is not None else f"{args.law} law")
     if args.precision:
-        from anglenav_ros.precision import position_error_per_noise
+        from anglenav_ros.nav.precision import position_error_per_noise
 
         values = position_error_per_noise(landmarks, goals).reshape(args.grid, args.grid)
         np.save(out / "precision.npy", values)
@@ -140,7 +140,7 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         records = simulate_paths(landmarks, start, pts, args.law, cfg)
         nav_plots.plot_paths(out / "paths.png", records, extent, landmarks, start, names,
                              background=reached, title=f"{args.law} law: paths from the start")
-        from anglenav_ros.automaton import RULE_NAMES, State
+        from anglenav_ros.nav.automaton import RULE_NAMES, State
 
         states = list(State)
         summary["paths"] = {

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from anglenav_ros.cli.play import apply_qos_override, load_qos_overrides, split_ros_args
-from anglenav_ros.errors import AnglenavError
+from anglenav_ros.common.errors import AnglenavError
 
 __all__ = ["Recorder", "build_parser", "main"]
 
@@ -79,7 +79,7 @@ class Recorder:
                  regex: str = "", exclude_regex: str = "", exclude_topics: Sequence[str] = (),
                  include_hidden: bool = False,
                  qos_overrides: dict[str, dict[str, Any]] | None = None) -> None:
-        from anglenav_ros.bag import absolute_topic
+        from anglenav_ros.bagio.bag import absolute_topic
 
         self.node = node
         self.writer = writer
@@ -105,7 +105,7 @@ class Recorder:
 
     def discover(self) -> None:
         """Subscribe to every newly advertised selected topic."""
-        from anglenav_ros import bag
+        from anglenav_ros.bagio import bag
 
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self._subscriptions or not self._selected(topic):
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
 
-    from anglenav_ros.bag import BagWriter
+    from anglenav_ros.bagio.bag import BagWriter
 
     own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     raw = ["record", *ros_args]

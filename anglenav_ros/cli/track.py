@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from anglenav_ros.cli.frames import count_frames, iter_frames
-from anglenav_ros.errors import AnglenavError, ImageError
-from anglenav_ros.progress import Progress
-from anglenav_ros.tracker import BlobTracker, TrackerConfig, default_config_path
+from anglenav_ros.common.errors import AnglenavError, ImageError
+from anglenav_ros.common.progress import Progress
+from anglenav_ros.vision.tracker import BlobTracker, TrackerConfig, default_config_path
 
 
 def _parser() -> argparse.ArgumentParser:

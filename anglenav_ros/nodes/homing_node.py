@@ -1,21 +1,21 @@
 """``homing`` node: landmark bearings in, base commands out, plus the goal-snapshot services.
 
 Thin by design, and the same core loop as the in-process experiment
-(:func:`anglenav_ros.episode.run_episode`): each JointState on ``bearings`` (name =
+(:func:`anglenav_ros.sim.episode.run_episode`): each JointState on ``bearings`` (name =
 landmark id, position = bearing, effort = confidence, velocity = apparent angular width
 or empty) goes to the hybrid automaton of Sec. IV
-(:class:`anglenav_ros.automaton.HybridAutomaton`), which turns it into a motion vector M.
+(:class:`anglenav_ros.nav.automaton.HybridAutomaton`), which turns it into a motion vector M.
 With ``solid_landmarks`` (default) the automaton gets the widths and the landmarks seen
 (``step_partial``): M is bent around near landmarks, and a single landmark hidden behind
 a nearer, wider one is bridged instead of stopping the base.  Each command tick the range
-guard (:mod:`anglenav_ros.clearance`) bends M away from near returns of the latest fresh
-``scan`` (sensor_msgs/LaserScan, angles taken in the base frame), the command shaper
-(:class:`anglenav_ros.base.CommandShaper`) turns M into a limited (v, w), and the result
-goes out on ``cmd_vel``.  A watchdog sends zero commands when the bearings are stale,
-non-finite or lack a goal landmark that cannot be bridged (and, with ``require_scan``,
-when no fresh scan is at hand).
+guard (:mod:`anglenav_ros.nav.clearance`) bends M away from near returns of the latest
+fresh ``scan`` (sensor_msgs/LaserScan, angles taken in the base frame), the command shaper
+(:class:`anglenav_ros.nav.command_shaping.CommandShaper`) turns M into a limited (v, w),
+and the result goes out on ``cmd_vel``.  A watchdog sends zero commands when the
+bearings are stale, non-finite or lack a goal landmark that cannot be bridged (and, with
+``require_scan``, when no fresh scan is at hand).
 ``capture_snapshot`` stores the current bearings (circular mean over a short window) as a
-goal with :mod:`anglenav_ros.snapshot_store`; ``start_homing`` / ``cancel_homing`` run it.
+goal with :mod:`anglenav_ros.nav.snapshot_store`; ``start_homing`` / ``cancel_homing`` run it.
 """
 
 from __future__ import annotations
@@ -56,12 +56,12 @@ from sensor_msgs.msg import JointState, LaserScan
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from anglenav_ros.automaton import AutomatonConfig, Decision, HybridAutomaton, State
-from anglenav_ros.base import BaseLimits, CommandShaper, ShaperGains, Velocity
-from anglenav_ros.clearance import ClearanceConfig, keep_clear_motion, nearest_per_sector
-from anglenav_ros.errors import AnglenavError, ConfigError, SnapshotError
-from anglenav_ros.snapshot import Snapshot
-from anglenav_ros.snapshot_store import (
+from anglenav_ros.common.errors import AnglenavError, ConfigError, SnapshotError
+from anglenav_ros.nav.automaton import AutomatonConfig, Decision, HybridAutomaton, State
+from anglenav_ros.nav.clearance import ClearanceConfig, keep_clear_motion, nearest_per_sector
+from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains, Velocity
+from anglenav_ros.nav.snapshot import Snapshot
+from anglenav_ros.nav.snapshot_store import (
     circular_mean,
     default_snapshot_dir,
     latest_snapshot,

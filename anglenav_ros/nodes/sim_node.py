@@ -49,12 +49,12 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CompressedImage, Image, JointState, LaserScan
 
-from anglenav_ros.base import BaseLimits
-from anglenav_ros.camera import CatadioptricCamera, CylindricalCamera
-from anglenav_ros.errors import AnglenavError, ConfigError
-from anglenav_ros.kinematics import UnicycleBase
-from anglenav_ros.render import Effects, Renderer
-from anglenav_ros.world import World, load_lab_world, parse_pose
+from anglenav_ros.common.errors import AnglenavError, ConfigError
+from anglenav_ros.nav.command_shaping import BaseLimits
+from anglenav_ros.sim.kinematics import UnicycleBase
+from anglenav_ros.sim.render import Effects, Renderer
+from anglenav_ros.sim.world import World, load_lab_world, parse_pose
+from anglenav_ros.vision.camera import CatadioptricCamera, CylindricalCamera
 
 _FORMATS = ("raw", "compressed", "both")
 

@@ -38,13 +38,13 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from anglenav_ros.errors import AnglenavError, ConfigError
-from anglenav_ros.image_codec import (
+from anglenav_ros.common.errors import AnglenavError, ConfigError
+from anglenav_ros.vision.image_codec import (
     decode_compressed,
     image_from_msg_fields,
     image_to_msg_fields,
 )
-from anglenav_ros.tracker import (
+from anglenav_ros.vision.tracker import (
     BlobTracker,
     TrackerConfig,
     default_config_path,

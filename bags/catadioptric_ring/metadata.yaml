@@ -10,7 +10,7 @@ rosbag2_bagfile_information:
       480, "image_width": 480, "model": "catadioptric", "offset": 0.0, "r_inner":
       60.0, "r_outer": 230.0}}'
     frames: '30'
-    generator: python -m anglenav_ros.bag_fixtures
+    generator: python -m anglenav_ros.bagio.fixtures
     landmarks: '["L1", "L2", "L3"]'
     scenario: catadioptric_ring
     scene: lab

@@ -9,7 +9,7 @@ rosbag2_bagfile_information:
     details: '{"corrupt": {"12": "bad_format", "15": "wrong_size", "16": "truncated",
       "3": "truncated", "6": "random_bytes", "9": "empty"}}'
     frames: '20'
-    generator: python -m anglenav_ros.bag_fixtures
+    generator: python -m anglenav_ros.bagio.fixtures
     landmarks: '["L1", "L2", "L3"]'
     scenario: corrupt_frames
     scene: lab

@@ -12,7 +12,7 @@ rosbag2_bagfile_information:
       4.3, 0.0], "goal_view": [0.0, 2.0], "reached": true, "start_pose": [4.6, 3.3,
       0.55]}'
     frames: '83'
-    generator: python -m anglenav_ros.bag_fixtures
+    generator: python -m anglenav_ros.bagio.fixtures
     landmarks: '["L1", "L2", "L3"]'
     scenario: homing_run
     scene: lab

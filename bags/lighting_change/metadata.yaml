@@ -9,7 +9,7 @@ rosbag2_bagfile_information:
     details: '{"gain": [[0.0, 1.0], [2.0, 1.0], [3.0, 0.7], [5.0, 0.7], [5.2, 1.3],
       [7.0, 1.3], [7.2, 1.0], [8.0, 1.0]], "pose_start": [6.0, 5.8, -1.0]}'
     frames: '40'
-    generator: python -m anglenav_ros.bag_fixtures
+    generator: python -m anglenav_ros.bagio.fixtures
     landmarks: '["L1", "L2", "L3"]'
     scenario: lighting_change
     scene: lab

@@ -9,7 +9,7 @@ rosbag2_bagfile_information:
     details: '{"goal": "A", "hidden": [3.4, 8.6], "landmark": "L2", "robot_pose":
       [4.6, 3.3, 0.55]}'
     frames: '60'
-    generator: python -m anglenav_ros.bag_fixtures
+    generator: python -m anglenav_ros.bagio.fixtures
     landmarks: '["L1", "L2", "L3"]'
     scenario: occluded_landmark
     scene: lab

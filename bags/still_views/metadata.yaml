@@ -10,7 +10,7 @@ rosbag2_bagfile_information:
       4.8], "E": [4.8, 6.0], "F": [6.0, 7.2]}, "yaws": [0.0, 1.05, 2.1, -2.95, -1.6,
       3.1]}'
     frames: '36'
-    generator: python -m anglenav_ros.bag_fixtures
+    generator: python -m anglenav_ros.bagio.fixtures
     landmarks: '["L1", "L2", "L3"]'
     scenario: still_views
     scene: lab

@@ -1,0 +1,510 @@
+"""Reachability study (paper, Sec. II-C-2, Fig. 1 and 5): the goals a law reaches.
+
+For a landmark configuration, a start and a grid of goals, a point robot follows
+the law (through the same :class:`~anglenav_ros.nav.automaton.BatchAutomaton` the
+robot uses) for every goal at once: bearings are computed from the simulated
+positions, the automaton sees bearings only.
+
+Integration.  Only the direction of M matters for the path: ``dp/dt = M`` and
+``dp/ds = M / |M|`` have the same integral curves.  Each iteration moves a goal's
+robot by ``h * r`` along M, ``r`` being the distance to the nearest landmark
+(bearings change at a rate ~ 1/r) and ``h`` a per-goal step that grows while M
+keeps its direction and shrinks when M turns (overshoot or a bend), capped at
+``max_step``: long steps along the slow directions of the flow (the
+complementary law's sink is very weakly attracting along one direction), short
+steps near landmarks, and a bisection-like approach of the goal.
+Goals whose robot has finished (goal test passed, hit a landmark, escaped) are
+dropped from the arrays.  "Reached" is judged by the final position (within
+``position_tolerance * circumradius`` of the goal), never by the angles alone:
+on the circle every point has the goal's separations.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.angles import cyclic_separations
+from anglenav_ros.nav.automaton import (
+    REACHED,
+    RULE_NAMES,
+    AutomatonConfig,
+    BatchAutomaton,
+    BatchTripleAutomaton,
+)
+from anglenav_ros.nav.snapshot import bearings_at
+
+__all__ = [
+    "LAB_EXTENT",
+    "LAB_LANDMARKS",
+    "LAB_START",
+    "REGIONS",
+    "PathRecord",
+    "ReachabilityResult",
+    "SimConfig",
+    "circumcircle",
+    "classify_regions",
+    "goal_grid",
+    "region_summary",
+    "simulate",
+    "simulate_fixed_step",
+    "simulate_paths",
+]
+
+FloatArray = NDArray[np.float64]
+
+LAB_LANDMARKS = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0]])
+LAB_START = np.array([2.0, 2.0])
+LAB_EXTENT = (0.0, 12.0, 0.0, 8.0)
+REGIONS = ("triangle", "circle_minus_triangle", "h", "rest")
+
+EXIT_NAMES = ("running", "goal_test", "hit_landmark", "escaped", "budget")
+
+
+@dataclass
+class SimConfig:
+    """Integration settings of the study (lengths relative to the circumradius R).
+
+    goal_tolerance: angular goal test (rad), tight on purpose (see module doc).
+    position_tolerance: reached when the final position is within this * R.
+    max_iterations: iteration budget per goal.
+    max_step: longest step, as a fraction of the distance r to the nearest landmark.
+    error_gain: the step is also at most error_gain * max|Delta theta| * r.
+    pass_landmarks, max_transits: landmarks are points; a path that runs into one
+        is carried through it (the law then decides where it goes), at most
+        max_transits times per automaton state, after which the robot counts
+        as stuck on it.  With
+        pass_landmarks False any contact ends the run (a solid landmark).
+    hit_radius: a robot this close (* R) to a landmark has met it.
+    escape_radius: a robot this far (* R) from the circle centre has escaped.
+    automaton: rule thresholds (goal_tolerance and reached_count are overridden).
+    bearing_noise, seed: Gaussian noise (rad) on every bearing the automaton sees.
+    """
+
+    goal_tolerance: float = 1e-6
+    position_tolerance: float = 0.01
+    max_iterations: int = 10000
+    max_step: float = 0.2
+    error_gain: float = 1.0
+    pass_landmarks: bool = True
+    max_transits: int = 5
+    hit_radius: float = 1e-3
+    escape_radius: float = 200.0
+    automaton: AutomatonConfig = field(default_factory=AutomatonConfig)
+    bearing_noise: float = 0.0
+    seed: int = 0
+    _rng: np.random.Generator | None = field(default=None, init=False, repr=False,
+                                             compare=False)
+
+    def automaton_config(self) -> AutomatonConfig:
+        """Automaton settings with the study's goal test.
+
+        Noise-free: the tight ``goal_tolerance`` on one observation.  With bearing
+        noise: the larger of ``goal_tolerance`` and ``4 * bearing_noise``, held for the
+        automaton's own ``reached_count`` observations (as on the robot).
+        """
+        cfg = self.automaton
+        if self.bearing_noise > 0:
+            tol = max(self.goal_tolerance, 4.0 * self.bearing_noise)
+            return AutomatonConfig(**{**cfg.__dict__, "goal_tolerance": tol})
+        return AutomatonConfig(**{**cfg.__dict__, "goal_tolerance": self.goal_tolerance,
+                                  "reached_count": 1})
+
+    def observe(self, landmarks: FloatArray, positions: FloatArray) -> FloatArray:
+        """Bearings seen from ``positions`` (heading 0), with the configured noise."""
+        b = bearings_at(landmarks, positions)
+        if self.bearing_noise > 0:
+            if self._rng is None:
+                self._rng = np.random.default_rng(self.seed)
+            b = b + self._rng.normal(0.0, self.bearing_noise, b.shape)
+        return b
+
+
+@dataclass
+class ReachabilityResult:
+    """Outcome per goal (flattened grid order) of one study run."""
+
+    goals: FloatArray
+    reached: NDArray[np.bool_]
+    final: FloatArray
+    exit_code: NDArray[np.int8]
+    decided_by: NDArray[np.int8]
+    final_state: NDArray[np.int8]
+    iterations: NDArray[np.int32]
+    excluded: NDArray[np.bool_]
+    seconds: float
+    total_iterations: int
+    final_law: NDArray[np.int8] | None = None
+
+    def exit_counts(self) -> dict[str, int]:
+        """How many goals ended for each reason."""
+        return {name: int(np.sum(self.exit_code == k)) for k, name in enumerate(EXIT_NAMES)
+                if name != "running"}
+
+    def rule_counts(self) -> dict[str, int]:
+        """How many goals each rule decided (hybrid), '' = undecided."""
+        names = [name or "undecided" for name in RULE_NAMES]
+        return {names[k]: int(np.sum(self.decided_by == k)) for k in range(len(RULE_NAMES))}
+
+
+def circumcircle(landmarks: ArrayLike) -> tuple[FloatArray, float]:
+    """Centre (2,) and radius of the circle through the first three landmarks."""
+    p = np.asarray(landmarks, dtype=float)[:3]
+    (ax, ay), (bx, by), (cx, cy) = p
+    d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    if abs(d) < 1e-12 * max(1.0, float(np.abs(p).max()) ** 2):
+        raise ConfigError(f"landmarks {p.tolist()} are collinear: no circumscribed circle")
+    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
+    uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
+    centre = np.array([ux, uy])
+    return centre, float(np.hypot(ax - ux, ay - uy))
+
+
+def _cross(o: FloatArray, a: FloatArray, p: FloatArray) -> FloatArray:
+    """Z of (a - o) x (p - o) for points p (..., 2)."""
+    return (a[0] - o[0]) * (p[..., 1] - o[1]) - (a[1] - o[1]) * (p[..., 0] - o[0])
+
+
+def classify_regions(points: ArrayLike, landmarks: ArrayLike) -> NDArray[np.int8]:
+    """Region index (into REGIONS) of points (..., 2) for the first three landmarks.
+
+    triangle: interior of L1L2L3; circle_minus_triangle: rest of the circumcircle's
+    interior; h: union of H_j (Sec. II-C-2: beyond vertex L_j, across both lines
+    through L_j) outside the circle; rest: everything else.
+    """
+    p = np.asarray(points, dtype=float)
+    lm = np.asarray(landmarks, dtype=float)[:3]
+    centre, radius = circumcircle(lm)
+    side = []
+    for i in range(3):
+        a, b, c = lm[i], lm[(i + 1) % 3], lm[(i + 2) % 3]
+        s_c = np.sign(_cross(a, b, c))
+        side.append(np.sign(_cross(a, b, p)) == s_c)  # same side of line (a,b) as c
+    in_triangle = side[0] & side[1] & side[2]
+    in_circle = np.hypot(p[..., 0] - centre[0], p[..., 1] - centre[1]) < radius
+    # H_j: vertex j = lm[(i+1)%3] between lines (i, j) and (j, k): opposite both others.
+    in_h = np.zeros(p.shape[:-1], dtype=bool)
+    for j in range(3):
+        i, k = (j - 1) % 3, (j + 1) % 3
+        # line (i, j) is side[i]; line (j, k) is side[j]
+        in_h |= ~side[i] & ~side[j]
+        del i, k
+    region = np.full(p.shape[:-1], 3, dtype=np.int8)
+    region[in_h & ~in_circle] = 2
+    region[in_circle] = 1
+    region[in_triangle] = 0
+    return region
+
+
+def goal_grid(extent: tuple[float, float, float, float], n: int) -> FloatArray:
+    """Goals (n*n, 2) at cell centres; row r at y index r (row 0 at ymin), column at x."""
+    if n < 1:
+        raise ConfigError(f"grid must be >= 1, got {n}")
+    xmin, xmax, ymin, ymax = extent
+    if not (xmax > xmin and ymax > ymin):
+        raise ConfigError(f"extent {extent} must have xmin < xmax and ymin < ymax")
+    xs = xmin + (np.arange(n) + 0.5) * (xmax - xmin) / n
+    ys = ymin + (np.arange(n) + 0.5) * (ymax - ymin) / n
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack((gx.ravel(), gy.ravel()), axis=-1)
+
+
+def _validate(landmarks: FloatArray, start: FloatArray, law: str) -> float:
+    if landmarks.ndim != 2 or landmarks.shape[1] != 2 or landmarks.shape[0] < 3:
+        raise ConfigError(f"need at least three (x, y) landmarks, got {landmarks.tolist()}")
+    if not np.all(np.isfinite(landmarks)) or not np.all(np.isfinite(start)):
+        raise ConfigError("landmarks and start must be finite")
+    if law not in ("basic", "complementary", "hybrid"):
+        raise ConfigError(f"law must be basic, complementary or hybrid, got {law!r}")
+    _, radius = circumcircle(landmarks)
+    d = np.linalg.norm(landmarks - start, axis=1)
+    if np.any(d < 1e-9):
+        raise ConfigError(f"start {start.tolist()} is on a landmark")
+    return radius
+
+
+class _Stepper:
+    """Per-goal adaptive step along M (curvature control on the direction of M).
+
+    The step length is ``h * r`` (r: distance to the nearest landmark).  ``h``
+    grows by ``grow`` while the direction of M turns by less than ``turn_small``
+    between steps and shrinks by ``shrink`` when it turns by more than
+    ``turn_large`` (overshoot, sharp bend); ``h`` stays in [h_min, max_step].
+    """
+
+    grow, shrink = 1.6, 0.35
+    cos_small, cos_large = float(np.cos(np.deg2rad(4.0))), float(np.cos(np.deg2rad(25.0)))
+    h_min, h_start = 1e-9, 0.02
+
+    def __init__(self, count: int, cfg: SimConfig, hit: float) -> None:
+        self.cfg = cfg
+        self.hit = hit
+        self.h = np.full(count, self.h_start)
+        self.prev = np.zeros((count, 2))
+        self.transits = np.zeros(count, dtype=np.int32)
+
+    def select(self, keep: NDArray[np.bool_]) -> None:
+        self.h = self.h[keep]
+        self.prev = self.prev[keep]
+        self.transits = self.transits[keep]
+
+    def step(self, positions: FloatArray, motion: FloatArray, landmarks: FloatArray,
+             error: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Return new positions and which robots are stuck on a landmark.
+
+        ``error`` (max |Delta theta|, rad) caps the step at ``error_gain * error * r``:
+        a displacement d changes the bearings by about d / r, so the robot does not
+        jump far past the goal (as a real base slows near it).  A robot closer than
+        ``hit`` to a landmark is carried through it (mirrored to the far side) when
+        ``pass_landmarks`` allows, at most ``max_transits`` times; otherwise stuck.
+        """
+        d = landmarks[None, :, :] - positions[:, None, :]
+        dist = np.sqrt((d * d).sum(axis=-1))
+        nearest = dist.argmin(axis=-1)
+        r = dist[np.arange(dist.shape[0]), nearest]
+        norm = np.sqrt((motion * motion).sum(axis=-1))
+        direction = motion / np.where(norm > 0, norm, 1.0)[:, None]
+        cos = (direction * self.prev).sum(axis=-1)
+        h = np.where(cos > self.cos_small, self.h * self.grow,
+                     np.where(cos < self.cos_large, self.h * self.shrink, self.h))
+        h = np.clip(h, self.h_min, self.cfg.max_step)
+        h = np.where(norm > 0, h, self.h)
+        if self.cfg.bearing_noise > 0:
+            # noisy bearings turn M at random near the goal: no curvature control,
+            # the error cap alone sets the step (as a base slowing near the goal)
+            h = np.full_like(h, 0.5 * self.cfg.max_step)
+        self.h = h
+        self.prev = direction
+        length = np.minimum(h, self.cfg.error_gain * error) * r
+        new = positions + length[:, None] * direction
+        close = r < self.hit
+        if not close.any():
+            return new, close
+        if not self.cfg.pass_landmarks:
+            return new, close
+        self.transits[close] += 1
+        lm_close = landmarks[nearest[close]]
+        away = lm_close - positions[close]
+        away /= np.maximum(np.linalg.norm(away, axis=1), 1e-300)[:, None]
+        new[close] = lm_close + 2.0 * self.hit * away  # just past the landmark
+        self.h[close] = self.h_start
+        self.prev[close] = 0.0
+        return new, close & (self.transits > self.cfg.max_transits)
+
+
+def make_automaton(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig, law: str
+                   ) -> BatchAutomaton | BatchTripleAutomaton:
+    """The robot's automaton for these goals: Fig. 6 for 3 landmarks, per triple for more."""
+    goal_bearings = bearings_at(landmarks, goals)
+    if landmarks.shape[0] == 3:
+        return BatchAutomaton(cyclic_separations(goal_bearings), cfg.automaton_config(), law)
+    return BatchTripleAutomaton(goal_bearings, cfg.automaton_config(), law)
+
+
+def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str = "hybrid",
+             config: SimConfig | None = None,
+             progress: Callable[[int], None] | None = None) -> ReachabilityResult:
+    """Run the study for every goal at once (adaptive steps, finished goals dropped).
+
+    ``progress`` is called with the number of goals finished so far.
+    """
+    cfg = config or SimConfig()
+    lm = np.asarray(landmarks, dtype=float)
+    p0 = np.asarray(start, dtype=float).reshape(2)
+    radius = _validate(lm, p0, law)
+    centre, _ = circumcircle(lm)
+    all_goals = np.asarray(goals, dtype=float).reshape(-1, 2)
+    g = all_goals.shape[0]
+    gd = np.sqrt(((lm[None] - all_goals[:, None]) ** 2).sum(-1)).min(-1)
+    excluded = gd < cfg.hit_radius * radius
+    t0 = time.perf_counter()
+
+    final = np.repeat(p0[None], g, axis=0)
+    exit_code = np.zeros(g, dtype=np.int8)
+    decided = np.zeros(g, dtype=np.int8)
+    final_state = np.zeros(g, dtype=np.int8)
+    final_law = np.zeros(g, dtype=np.int8)
+    iterations = np.zeros(g, dtype=np.int32)
+    exit_code[excluded] = 2
+
+    idx = np.flatnonzero(~excluded)
+    auto = make_automaton(lm, all_goals[idx], cfg, law)
+    pos = np.repeat(p0[None], idx.size, axis=0)
+    hit = cfg.hit_radius * radius
+    stepper = _Stepper(idx.size, cfg, hit)
+    escape2 = (cfg.escape_radius * radius) ** 2
+    total_iter = 0
+    finished = int(excluded.sum())
+    for it in range(cfg.max_iterations):
+        if idx.size == 0:
+            break
+        total_iter += 1
+        before = auto.state.copy()
+        motion = auto.step(cfg.observe(lm, pos))
+        stepper.transits[auto.state != before] = 0  # a new law gets its own transits
+        new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
+        code = np.zeros(idx.size, dtype=np.int8)
+        code[auto.state == REACHED] = 1
+        code[(code == 0) & stuck] = 2
+        off = new_pos - centre
+        code[(code == 0) & ((off * off).sum(-1) > escape2)] = 3
+        pos = np.where((code == 0)[:, None], new_pos, pos)
+        done = code > 0
+        if it == cfg.max_iterations - 1:
+            code[~done] = 4
+            done[:] = True
+        if done.any():
+            rows = idx[done]
+            final[rows] = pos[done]
+            exit_code[rows] = code[done]
+            decided[rows] = auto.decided_by[done]
+            final_state[rows] = auto.state[done]
+            final_law[rows] = auto.last_law[done]
+            iterations[rows] = it + 1
+            keep = ~done
+            idx = idx[keep]
+            pos = pos[keep]
+            auto.select(keep)
+            stepper.select(keep)
+            finished += int(done.sum())
+            if progress is not None:
+                progress(finished)
+    err = np.linalg.norm(final - all_goals, axis=1)
+    reached = (err < cfg.position_tolerance * radius) & ~excluded
+    return ReachabilityResult(all_goals, reached, final, exit_code, decided, final_state,
+                              iterations, excluded, time.perf_counter() - t0, total_iter,
+                              final_law)
+
+
+def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
+                        law: str = "hybrid", config: SimConfig | None = None,
+                        dt: float = 0.02, iterations: int = 3000) -> ReachabilityResult:
+    """Baseline: plain Euler ``p += dt * M`` for every goal, every iteration, no dropping.
+
+    A goal counts as reached by its final position, as in :func:`simulate`.
+    """
+    cfg = config or SimConfig()
+    lm = np.asarray(landmarks, dtype=float)
+    p0 = np.asarray(start, dtype=float).reshape(2)
+    radius = _validate(lm, p0, law)
+    all_goals = np.asarray(goals, dtype=float).reshape(-1, 2)
+    g = all_goals.shape[0]
+    gd = np.sqrt(((lm[None] - all_goals[:, None]) ** 2).sum(-1)).min(-1)
+    excluded = gd < cfg.hit_radius * radius
+    t0 = time.perf_counter()
+    auto = make_automaton(lm, all_goals, cfg, law)
+    pos = np.repeat(p0[None], g, axis=0)
+    for _ in range(iterations):
+        pos = pos + dt * auto.step(bearings_at(lm, pos))
+    err = np.linalg.norm(pos - all_goals, axis=1)
+    reached = (err < cfg.position_tolerance * radius) & ~excluded
+    zeros8 = np.zeros(g, dtype=np.int8)
+    return ReachabilityResult(all_goals, reached, pos, np.full(g, 4, dtype=np.int8),
+                              auto.decided_by.copy(), auto.state.copy(),
+                              np.full(g, iterations, dtype=np.int32), excluded,
+                              time.perf_counter() - t0, iterations) if g else \
+        ReachabilityResult(all_goals, reached, pos, zeros8, zeros8, zeros8,
+                           np.zeros(0, dtype=np.int32), excluded, 0.0, 0)
+
+
+@dataclass
+class PathRecord:
+    """One simulated path: positions (k, 2), automaton state code per position."""
+
+    goal: FloatArray
+    positions: FloatArray
+    states: NDArray[np.int8]
+    decided_by: int
+    reached: bool
+
+
+def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
+                   law: str = "hybrid", config: SimConfig | None = None) -> list[PathRecord]:
+    """Paths (for Fig. 4/7-style plots) of a few goals, recorded at every iteration."""
+    cfg = config or SimConfig()
+    lm = np.asarray(landmarks, dtype=float)
+    p0 = np.asarray(start, dtype=float).reshape(2)
+    radius = _validate(lm, p0, law)
+    centre, _ = circumcircle(lm)
+    gs = np.asarray(goals, dtype=float).reshape(-1, 2)
+    auto = make_automaton(lm, gs, cfg, law)
+    pos = np.repeat(p0[None], gs.shape[0], axis=0)
+    active = np.ones(gs.shape[0], dtype=bool)
+    stepper = _Stepper(gs.shape[0], cfg, cfg.hit_radius * radius)
+    track = [pos.copy()]
+    states: list[NDArray[np.int8]] = []  # states[k]: the state that moved track[k] on
+    for _ in range(cfg.max_iterations):
+        before = auto.state.copy()
+        motion = auto.step(cfg.observe(lm, pos))
+        stepper.transits[auto.state != before] = 0
+        states.append(np.where(active, auto.state, states[-1] if states else auto.state))
+        new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
+        off = new_pos - centre
+        stop = (auto.state == REACHED) | stuck | (
+            (off * off).sum(-1) > (cfg.escape_radius * radius) ** 2)
+        active &= ~stop
+        pos = np.where(active[:, None], new_pos, pos)
+        track.append(pos.copy())
+        if not active.any():
+            break
+    states.append(states[-1])
+    tr = np.stack(track, axis=1)
+    st = np.stack(states, axis=1)
+    out = []
+    for k in range(gs.shape[0]):
+        err = float(np.linalg.norm(tr[k, -1] - gs[k]))
+        out.append(PathRecord(gs[k], tr[k], st[k], int(auto.decided_by[k]),
+                              err < cfg.position_tolerance * radius))
+    return out
+
+
+def region_summary(result: ReachabilityResult, landmarks: ArrayLike,
+                   band: float = 0.03) -> dict[str, object]:
+    """Per-region goal counts and reached fractions, plus the outside-band fraction."""
+    lm = np.asarray(landmarks, dtype=float)
+    centre, radius = circumcircle(lm)
+    region = classify_regions(result.goals, lm)
+    valid = ~result.excluded
+    dist = np.abs(np.linalg.norm(result.goals - centre, axis=1) - radius)
+    outside_band = valid & (dist > band * radius)
+
+    def frac(mask: NDArray[np.bool_]) -> float | None:
+        count = int(mask.sum())
+        return float(result.reached[mask].mean()) if count else None
+
+    per_region: dict[str, dict[str, object]] = {}
+    for k, name in enumerate(REGIONS):
+        mask = valid & (region == k)
+        per_region[name] = {
+            "goals": int(mask.sum()),
+            "reached_fraction": frac(mask),
+            "goals_outside_band": int((mask & outside_band).sum()),
+            "reached_fraction_outside_band": frac(mask & outside_band),
+        }
+    circle = valid & (region <= 1)
+    law_choice: dict[str, object] = {}
+    if result.final_law is not None:
+        # the law each goal ended on vs the law whose reachable set holds it
+        # (basic: triangle, circle, H; complementary: the rest), Sec. II-III
+        ended_comp = result.final_law == 3
+        wants_comp = region == 3
+        count = int(outside_band.sum())
+        right = outside_band & (ended_comp == wants_comp)
+        law_choice = {"right_law_fraction_outside_band":
+                      float(right.sum() / count) if count else None}
+    return {
+        **law_choice,
+        "reached_fraction": frac(valid),
+        "regions": per_region,
+        "circle_reached_fraction": frac(circle),
+        "circle_reached_fraction_outside_band": frac(circle & outside_band),
+        "outside_circle_band_fraction": frac(outside_band),
+        "circle_band": band,
+        "excluded_goals_on_landmarks": int(result.excluded.sum()),
+    }

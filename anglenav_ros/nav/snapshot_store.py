@@ -1,0 +1,342 @@
+"""Goal snapshots on disk: durable, human-readable YAML files (one snapshot per file).
+
+A stored snapshot holds what the paper's homing needs from the goal T (Sec. II-A): the
+landmark ids in their configured order, their bearings and the angular separations
+theta'_ij, plus a format version, the capture time and where it came from.  Writes are
+atomic (temporary file in the same directory, fsync, rename, directory fsync), so a
+crash leaves the old file or the new one, never half of one; an existing snapshot is
+not replaced unless asked.  Loading checks everything and raises SnapshotFileError
+naming the file and the fault.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import re
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from anglenav_ros.common.errors import ConfigError, SnapshotError, SnapshotFileError
+from anglenav_ros.common.share_paths import ros_home
+from anglenav_ros.nav.snapshot import Snapshot
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "SUFFIX",
+    "CircularMean",
+    "StoredSnapshot",
+    "circular_mean",
+    "default_snapshot_dir",
+    "latest_snapshot",
+    "load_snapshot",
+    "read_snapshot_file",
+    "save_snapshot",
+    "snapshot_path",
+    "validate_snapshot_name",
+]
+
+FORMAT_NAME = "anglenav_ros/snapshot"
+FORMAT_VERSION = 1
+SUFFIX = ".yaml"
+END_KEY = "complete"
+SEPARATION_TOLERANCE = 1e-6  # rad: stored separations must match the stored bearings
+
+_NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]{0,127}")
+
+
+def default_snapshot_dir() -> Path:
+    """Return ``$ROS_HOME/anglenav_ros/snapshots`` (``~/.ros/...`` when ROS_HOME is unset)."""
+    return ros_home() / "anglenav_ros" / "snapshots"
+
+
+def validate_snapshot_name(name: str) -> str:
+    """Return ``name`` if it is a safe snapshot name, else raise ConfigError saying why.
+
+    A name is 1-128 characters of letters, digits, ``_``, ``-`` and ``.``, not starting
+    with ``.`` or ``-``, with no path separator and no ``..``: it can never leave the
+    snapshot directory.  A trailing ``.yaml`` is accepted and ignored.
+    """
+    if not isinstance(name, str):
+        raise ConfigError(f"snapshot name must be a string, got {name!r}")
+    stem = name[: -len(SUFFIX)] if name.endswith(SUFFIX) else name
+    if not stem:
+        raise ConfigError(f"snapshot name {name!r} is empty")
+    if "/" in stem or "\\" in stem or os.sep in stem or (os.altsep and os.altsep in stem):
+        raise ConfigError(f"snapshot name {name!r} contains a path separator")
+    if ".." in stem:
+        raise ConfigError(f"snapshot name {name!r} contains '..'")
+    if not _NAME_PATTERN.fullmatch(stem):
+        raise ConfigError(
+            f"snapshot name {name!r} must be 1-128 of [A-Za-z0-9_.-], not starting with "
+            "'.' or '-'")
+    return stem
+
+
+def snapshot_path(directory: str | os.PathLike[str], name: str) -> Path:
+    """Return ``directory/<name>.yaml`` after validating ``name`` (ConfigError if unsafe)."""
+    return Path(directory) / f"{validate_snapshot_name(name)}{SUFFIX}"
+
+
+@dataclass(frozen=True)
+class CircularMean:
+    """Per-landmark circular mean of bearings over a capture window.
+
+    ``bearings`` maps id -> mean bearing (rad, (-pi, pi]); ``spread`` maps id -> circular
+    standard deviation (rad); ``samples`` is the number of observations averaged.
+    """
+
+    bearings: dict[str, float]
+    spread: dict[str, float]
+    samples: int
+
+
+def circular_mean(samples: Sequence[Mapping[str, float]], ids: Sequence[str]) -> CircularMean:
+    """Average bearings of ``ids`` over ``samples`` on the circle: atan2(mean sin, mean cos).
+
+    Raises SnapshotError when there is no sample, a landmark is missing from a sample,
+    a bearing is not finite, or the mean direction is undefined (opposite bearings).
+    """
+    if not samples:
+        raise SnapshotError("no bearings to average")
+    means: dict[str, float] = {}
+    spread: dict[str, float] = {}
+    for landmark in ids:
+        values = []
+        for k, sample in enumerate(samples):
+            if landmark not in sample:
+                raise SnapshotError(f"landmark {landmark!r} missing from sample {k}")
+            values.append(float(sample[landmark]))
+        v = np.asarray(values, dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise SnapshotError(f"non-finite bearing of landmark {landmark!r}")
+        s, c = float(np.mean(np.sin(v))), float(np.mean(np.cos(v)))
+        resultant = math.hypot(s, c)
+        if resultant < 1e-9:
+            raise SnapshotError(f"bearings of landmark {landmark!r} have no mean direction")
+        mean = math.atan2(s, c)
+        means[landmark] = math.pi if mean == -math.pi else mean
+        spread[landmark] = math.sqrt(max(-2.0 * math.log(min(resultant, 1.0)), 0.0))
+    return CircularMean(means, spread, len(samples))
+
+
+@dataclass(frozen=True)
+class StoredSnapshot:
+    """A snapshot read from disk with its metadata."""
+
+    path: Path
+    snapshot: Snapshot
+    stamp: float
+    source: str
+    name: str
+
+
+def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
+              extra: Mapping[str, Any] | None) -> dict[str, Any]:
+    ids = list(snapshot.ids)
+    separations = snapshot.separations()
+    doc: dict[str, Any] = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "name": name,
+        "landmarks": ids,
+        "bearings": {k: float(b) for k, b in zip(ids, snapshot.bearings)},
+        "bearings_deg": {k: round(math.degrees(float(b)), 4)
+                         for k, b in zip(ids, snapshot.bearings)},
+        "separations": {f"{ids[i]}-{ids[(i + 1) % len(ids)]}": float(separations[i])
+                        for i in range(len(ids))},
+        "stamp": float(stamp),
+        "time": datetime.fromtimestamp(stamp, UTC).isoformat(timespec="milliseconds"),
+        "source": str(source),
+    }
+    if extra:
+        doc["capture"] = {str(k): v for k, v in extra.items()}
+    doc[END_KEY] = True  # written last: a truncated file lacks it
+    return doc
+
+
+def _fsync_dir(directory: Path) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:  # e.g. a platform without directory handles
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: str = "",
+                  stamp: float | None = None, overwrite: bool = False,
+                  extra: Mapping[str, Any] | None = None) -> Path:
+    """Write ``snapshot`` to ``path`` as YAML, atomically and durably; return the path.
+
+    The directory is created if needed.  The document is written to a temporary file
+    in the same directory, flushed and fsynced, then linked (``overwrite=False``: fails
+    if ``path`` exists, with no window for a race) or renamed over ``path``
+    (``overwrite=True``), and the directory is fsynced.  ``stamp`` is seconds since the
+    epoch (default: now); ``extra`` adds a ``capture`` mapping (e.g. sample count).
+
+    Raises
+    ------
+    SnapshotFileError
+        If ``path`` exists and ``overwrite`` is False, or the file cannot be written.
+        Nothing existing is modified in either case.
+    """
+    target = Path(path)
+    when = time.time() if stamp is None else float(stamp)
+    if not math.isfinite(when):
+        raise SnapshotFileError(f"{target}: capture time {stamp!r} is not finite")
+    text = yaml.safe_dump(_document(snapshot, target.stem, source, when, extra),
+                          sort_keys=False, default_flow_style=False)
+    if not overwrite and target.exists():
+        raise SnapshotFileError(f"{target}: a snapshot already exists (overwrite not allowed)")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
+                                         dir=target.parent)
+    except OSError as exc:
+        raise SnapshotFileError(f"{target}: cannot write snapshot: {exc}") from exc
+    temp = Path(temp_name)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
+        if overwrite:
+            os.replace(temp, target)
+        else:
+            try:
+                os.link(temp, target)
+            except FileExistsError as exc:
+                raise SnapshotFileError(
+                    f"{target}: a snapshot already exists (overwrite not allowed)") from exc
+            except OSError:  # no hard links here (some network/FAT mounts): best effort
+                if target.exists():
+                    raise SnapshotFileError(
+                        f"{target}: a snapshot already exists (overwrite not allowed)"
+                    ) from None
+                os.replace(temp, target)
+        _fsync_dir(target.parent)
+    except SnapshotFileError:
+        raise
+    except OSError as exc:
+        raise SnapshotFileError(f"{target}: cannot write snapshot: {exc}") from exc
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            temp.unlink()
+    return target
+
+
+def _require(condition: bool, path: Path, what: str) -> None:
+    if not condition:
+        raise SnapshotFileError(f"{path}: {what}")
+
+
+def read_snapshot_file(path: str | os.PathLike[str],
+                       expected_ids: Sequence[str] | None = None) -> StoredSnapshot:
+    """Read and check a snapshot file; return it with its metadata.
+
+    Checks: readable UTF-8 YAML mapping, ``format`` and ``version`` as written by
+    :func:`save_snapshot`, the closing ``complete: true`` (truncation), unique string
+    landmark ids (at least three), one finite bearing per id, stored separations
+    agreeing with the bearings (a hand-edited or damaged file is caught), finite time.
+    With ``expected_ids`` the file must hold exactly those landmarks (in any order;
+    the snapshot keeps the file's order).
+
+    Raises
+    ------
+    SnapshotFileError
+        Naming the file and what is wrong with it.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise SnapshotFileError(f"{p}: no such snapshot file") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SnapshotFileError(f"{p}: cannot read snapshot file: {exc}") from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SnapshotFileError(f"{p}: corrupt snapshot file (not YAML): {exc}") from exc
+    _require(isinstance(doc, dict), p, "corrupt or truncated snapshot file (not a mapping)")
+    _require(doc.get("format") == FORMAT_NAME, p,
+             f"not an anglenav_ros snapshot (format {doc.get('format')!r})")
+    version = doc.get("version")
+    _require(version == FORMAT_VERSION, p,
+             f"unsupported snapshot format version {version!r} (this build reads "
+             f"{FORMAT_VERSION})")
+    for key in ("landmarks", "bearings", "separations", "stamp"):
+        _require(key in doc, p, f"truncated snapshot file: no {key!r}")
+    _require(doc.get(END_KEY) is True, p,
+             f"truncated snapshot file: no closing '{END_KEY}: true'")
+    ids = doc["landmarks"]
+    _require(isinstance(ids, list) and all(isinstance(k, str) and k for k in ids), p,
+             f"'landmarks' must be a list of non-empty strings, got {ids!r}")
+    bearings = doc["bearings"]
+    _require(isinstance(bearings, dict), p, "'bearings' must map landmark id -> radians")
+    _require(set(bearings) == set(ids) and len(bearings) == len(ids), p,
+             f"'bearings' ids {sorted(map(str, bearings))} do not match 'landmarks' {ids}")
+    values = []
+    for k in ids:
+        value = bearings[k]
+        _require(isinstance(value, int | float) and not isinstance(value, bool)
+                 and math.isfinite(value), p, f"bearing of {k!r} is not a finite number: "
+                 f"{value!r}")
+        values.append(float(value))
+    try:
+        snapshot = Snapshot(tuple(ids), np.array(values))
+    except SnapshotError as exc:
+        raise SnapshotFileError(f"{p}: invalid snapshot: {exc}") from exc
+    separations = doc["separations"]
+    _require(isinstance(separations, dict) and len(separations) == len(ids), p,
+             "'separations' must hold one value per landmark pair")
+    computed = snapshot.separations()
+    for i, k in enumerate(ids):
+        key = f"{k}-{ids[(i + 1) % len(ids)]}"
+        stored = separations.get(key)
+        _require(isinstance(stored, int | float) and not isinstance(stored, bool), p,
+                 f"separation {key!r} missing or not a number")
+        diff = abs((float(stored) - float(computed[i]) + math.pi) % (2 * math.pi) - math.pi)
+        _require(diff <= SEPARATION_TOLERANCE, p,
+                 f"separation {key!r} = {stored!r} does not match the bearings "
+                 f"({float(computed[i])!r}): the file is damaged or was edited")
+    stamp = doc["stamp"]
+    _require(isinstance(stamp, int | float) and not isinstance(stamp, bool)
+             and math.isfinite(stamp), p, f"'stamp' must be a finite number, got {stamp!r}")
+    if expected_ids is not None:
+        expected = list(expected_ids)
+        _require(set(expected) == set(ids) and len(expected) == len(ids), p,
+                 f"landmarks {ids} do not match the configured landmarks {expected}")
+    return StoredSnapshot(p, snapshot, float(stamp), str(doc.get("source", "")),
+                          str(doc.get("name", p.stem)))
+
+
+def load_snapshot(path: str | os.PathLike[str],
+                  expected_ids: Sequence[str] | None = None) -> Snapshot:
+    """Return the Snapshot stored at ``path`` (see :func:`read_snapshot_file` for checks)."""
+    return read_snapshot_file(path, expected_ids).snapshot
+
+
+def latest_snapshot(directory: str | os.PathLike[str]) -> Path | None:
+    """Return the most recently modified ``*.yaml`` snapshot in ``directory``, or None."""
+    d = Path(directory)
+    if not d.is_dir():
+        return None
+    candidates = [p for p in d.glob(f"*{SUFFIX}") if p.is_file() and not p.name.startswith(".")]
+    if not candidates:
+        return None
+    return max(candidates, key=lambda p: (p.stat().st_mtime_ns, p.name))

@@ -1,0 +1,375 @@
+"""Colour-blob detection in a panorama: candidate runs, sub-pixel bearing, blob shape.
+
+All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
+
+1. *Band scan* (:meth:`BandDetector.detect`).  ``band_rows`` rows around the horizon are
+   classified (:class:`anglenav_ros.vision.colour.ColourClassifier`).  A column belongs to a
+   landmark's colour when at least ``band_vote`` of the band rows agree (a majority vote
+   that removes speckle); runs of such columns, gaps of ``max_gap_px`` closed and runs
+   narrower than ``min_width_px`` dropped, are the candidates (1-D connected
+   components of the cleaned band mask).  Every landmark taller than the camera
+   crosses the horizon (the lab's cylinders stand 1.5 m high, the camera 1.0 m), so the
+   band sees it; the panorama is circular, so a run may cross the seam.
+2. *Sub-pixel edges.*  On every band row, each candidate's left and right edge is
+   located to a fraction of a pixel.  With ``p_u`` the pixel colours across the edge,
+   from ``u0`` (background) to ``u1`` (landmark), a pixel's coverage is its projection
+   ``alpha_u = <p_u - p_u0, p_u1 - p_u0> / |p_u1 - p_u0|^2`` clipped to [0, 1], and the
+   edge lies at ``u0 + sum_u (1 - alpha_u)``: exact for an anti-aliased or symmetrically
+   blurred step whatever the two colours are.  The candidate's bearing is the circular
+   mean (:func:`anglenav_ros.vision.camera.circular_mean`) of the bearings of the row
+   midpoints, the outer quarters of the sorted midpoints trimmed (rows an occluder cuts).
+3. *Shape* (:func:`measure_shape`, when the tracker must choose between blobs).  A strip
+   of rows spanning the image around the candidate is classified, opened with a
+   vertical 3x1 kernel and split into 8-connected components; the component on the
+   horizon gives the blob's vertical extent, fill ratio and aspect.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.vision.camera import CylindricalCamera, circular_mean
+from anglenav_ros.vision.colour import ColourClassifier
+
+__all__ = [
+    "Candidate",
+    "DetectionSettings",
+    "Shape",
+    "band_row_indices",
+    "BandDetector",
+    "find_runs",
+    "measure_shape",
+    "strip_row_indices",
+    "subpixel_edges",
+]
+
+_VERTICAL_OPEN = np.ones((3, 1), np.uint8)
+
+
+@dataclass(frozen=True)
+class DetectionSettings:
+    """Detection parameters (config/tracker.yaml ``detection.*``).
+
+    ``band_half_height``: half height of the horizon band, a fraction of the image
+    height; ``band_offset``: the band's centre relative to the horizon, a fraction of
+    the image height (negative = higher: landmarks mounted above the camera);
+    ``band_rows``: rows classified in it (also the rows of the sub-pixel edges);
+    ``band_vote``: fraction of band rows that must agree for a column to count;
+    ``max_gap_px`` / ``min_width_px``: run clean-up; ``edge_window``: pixels taken on
+    each side of an edge into the coverage sum (at least half the motion blur);
+    ``strip_rows``: rows sampled over the image height to measure a blob's shape;
+    ``min_aspect`` / ``min_fill``: least height/width and fill ratio of a landmark blob.
+    """
+
+    band_half_height: float = 0.03
+    band_offset: float = 0.0
+    band_rows: int = 10
+    band_vote: float = 0.5
+    max_gap_px: int = 1
+    min_width_px: float = 2.0
+    edge_window: int = 2
+    strip_rows: int = 48
+    min_aspect: float = 1.0
+    min_fill: float = 0.45
+
+    def __post_init__(self) -> None:
+        for name, low, high, integer in (
+                ("band_half_height", 0.001, 0.5, False), ("band_offset", -1.0, 1.0, False),
+                ("band_rows", 1, 64, True),
+                ("band_vote", 0.05, 1.0, False), ("max_gap_px", 0, 16, True),
+                ("min_width_px", 1.0, 1000.0, False), ("edge_window", 1, 16, True),
+                ("strip_rows", 4, 1024, True), ("min_aspect", 0.0, 100.0, False),
+                ("min_fill", 0.0, 1.0, False)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(float(value)) or \
+                    (integer and float(value) != int(value)) or \
+                    not low <= float(value) <= high:
+                kind = "an integer" if integer else "a number"
+                raise ConfigError(f"detection.{name}: expected {kind} in [{low}, {high}], "
+                                  f"got {value!r}")
+            object.__setattr__(self, name, int(value) if integer else float(value))
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A run of landmark colour ``label`` (1-based model index) on the horizon band.
+
+    ``start``/``end``: run columns (inclusive; ``end`` may pass the width across the
+    seam); ``left``/``right``: sub-pixel edges in continuous columns (pixel ``u`` spans
+    ``[u, u + 1)``); ``bearing`` (rad, (-pi, pi]) and angular ``width`` (rad); ``vote``:
+    mean fraction of band rows of that colour over the run; ``edge_support``: fraction
+    of band rows giving both edges; ``edge_spread``: median absolute deviation (px) of
+    the row midpoints.
+    """
+
+    label: int
+    start: int
+    end: int
+    left: float
+    right: float
+    bearing: float
+    width: float
+    vote: float
+    edge_support: float
+    edge_spread: float
+
+
+@dataclass(frozen=True)
+class Shape:
+    """Vertical extent (rows), fill ratio and aspect (height / width) of a blob."""
+
+    top: int
+    bottom: int
+    fill: float
+    aspect: float
+
+
+def band_row_indices(camera: CylindricalCamera, settings: DetectionSettings) -> NDArray[np.intp]:
+    """Image rows of the horizon band (unique, inside the image)."""
+    half = settings.band_half_height * camera.height
+    centre = camera.horizon + settings.band_offset * camera.height
+    rows = np.rint(np.linspace(centre - half, centre + half,
+                               settings.band_rows)).astype(np.intp)
+    return np.unique(np.clip(rows, 0, camera.height - 1))
+
+
+def find_runs(on: NDArray[np.bool_], max_gap: int = 0,
+              min_length: float = 1.0) -> list[tuple[int, int]]:
+    """Return the runs of True in a circular boolean array, as ``(start, end)`` inclusive.
+
+    ``start`` lies in ``[0, n)``; ``end`` may pass ``n - 1`` for a run across the seam.
+    Gaps of at most ``max_gap`` False entries are closed; runs shorter than
+    ``min_length`` are dropped.  An all-True array gives no run (nothing stands out).
+    """
+    return find_runs_2d(np.asarray(on, dtype=bool).reshape(1, -1), max_gap, min_length)[0]
+
+
+def find_runs_2d(on: NDArray[np.bool_], max_gap: int = 0,
+                 min_length: float = 1.0) -> list[list[tuple[int, int]]]:
+    """Apply :func:`find_runs` to each row of a (k, n) boolean array, in one vectorised pass."""
+    k, n = on.shape
+    stride = n + 2
+    padded = np.zeros((k, stride), np.int8)  # a False column either side of every row
+    padded[:, 1:-1] = on
+    # Transitions of the flattened rows alternate start, end (the padding separates rows):
+    # a start at flat i is column i % stride, an end at flat i is column i % stride - 1.
+    flips = np.flatnonzero(np.diff(padded.ravel())).tolist()
+    per_row: list[list[list[int]]] = [[] for _ in range(k)]
+    for i_start, i_end in zip(flips[::2], flips[1::2]):
+        r, s, e = i_start // stride, i_start % stride, i_end % stride - 1
+        runs = per_row[r]
+        if runs and s - runs[-1][1] - 1 <= max_gap:
+            runs[-1][1] = e
+        else:
+            runs.append([s, e])
+    out: list[list[tuple[int, int]]] = []
+    for runs in per_row:
+        if len(runs) == 1 and runs[0] == [0, n - 1]:
+            runs = []  # the whole circle: nothing stands out
+        if len(runs) >= 2 and (n - 1 - runs[-1][1]) + runs[0][0] <= max_gap:
+            # The last run continues across the seam into the first.
+            last = runs.pop()
+            runs[0] = [last[0], runs[0][1] + n]
+        out.append([(s, e) for s, e in runs if e - s + 1 >= min_length])
+    return out
+
+
+def subpixel_edges(pixels: NDArray[np.uint8], fg: NDArray[np.bool_],
+                   window: int) -> NDArray[np.float64]:
+    """Sub-pixel position of the first background-to-landmark edge in each row.
+
+    ``pixels`` (n, m, 3) and ``fg`` (n, m) run left to right; the result (n,) is in
+    window coordinates (pixel ``i`` spans ``[i, i + 1)``), NaN where no clean edge
+    lies inside.  Flip both arrays left-right for a trailing edge (``m - result``).
+    """
+    n, m = fg.shape
+    pair = fg[:, :-1] & fg[:, 1:]  # two landmark pixels in a row: one noisy pixel is not enough
+    j = pair.argmax(axis=1)
+    u0 = j - (1 + window)
+    span = 2 * window + 2
+    valid = pair[np.arange(n), j] & (u0 >= 0) & (j + window < m)
+    out = np.full(n, np.nan)
+    rows = valid.nonzero()[0]
+    if rows.size == 0:
+        return out
+    cols = u0[rows, None] + np.arange(span)[None, :]
+    seg = pixels[rows[:, None], cols].astype(np.float32)  # (r, span, 3)
+    rel = seg - seg[:, :1, :]
+    d = rel[:, -1, :]  # landmark side minus background side, (r, 3)
+    norm2 = (d * d).sum(axis=1)
+    alpha = (rel * d[:, None, :]).sum(axis=2) / np.maximum(norm2, 1e-6)[:, None]
+    np.clip(alpha, 0.0, 1.0, out=alpha)
+    edge = u0[rows] + (span - alpha.sum(axis=1))
+    ok = norm2 > 100.0  # the two sides differ by at least 10 grey levels
+    out[rows[ok]] = edge[ok]
+    return out
+
+
+def _midpoint_stats(lefts: list[float], rights: list[float]) -> tuple[list[float], float]:
+    """Trimmed row midpoints (outer quarters dropped) and their median absolute deviation."""
+    mids = sorted(0.5 * (a + b) for a, b in zip(lefts, rights))
+    n = len(mids)
+    centre = 0.5 * (mids[(n - 1) // 2] + mids[n // 2])
+    deviations = sorted(abs(m - centre) for m in mids)
+    spread = 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2])
+    quarter = n // 4
+    return mids[quarter:n - quarter], spread
+
+
+def _wrap(angle: float) -> float:
+    """Scalar angle to (-pi, pi] (pure Python: no numpy call per value)."""
+    r = math.remainder(angle, 2.0 * math.pi)
+    return math.pi if r <= -math.pi else r
+
+
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    n = len(ordered)
+    return 0.5 * (ordered[(n - 1) // 2] + ordered[n // 2])
+
+
+class BandDetector:
+    """Candidate blobs of every landmark colour in panoramas of one camera (stages 1-2).
+
+    Everything that depends only on the camera and settings (band rows, vote keys,
+    edge windows) is computed once here.
+    """
+
+    def __init__(self, camera: CylindricalCamera, classifier: ColourClassifier,
+                 settings: DetectionSettings) -> None:
+        self.camera = camera
+        self.classifier = classifier
+        self.settings = settings
+        self.rows = band_row_indices(camera, settings)
+        self._labels = len(classifier.models)
+        stride = self._labels + 1
+        self._keys = np.broadcast_to(np.arange(camera.width, dtype=np.intp) * stride,
+                                     (self.rows.size, camera.width)).copy()
+        self._need = max(1, int(math.ceil(settings.band_vote * self.rows.size - 1e-9)))
+        reach = settings.edge_window + settings.max_gap_px + 3
+        self._offsets = np.arange(-reach, reach + 1)
+        self._rad_per_px = camera.radians_per_pixel
+        self._strip_rows = strip_row_indices(camera, settings)
+        self._strip_horizon = _strip_horizon(camera, settings, self._strip_rows)
+
+    def _bearing(self, continuous_column: float) -> float:
+        cam = self.camera
+        raw = math.pi - continuous_column * self._rad_per_px
+        return _wrap(cam.direction * raw + cam.offset)
+
+    def detect(self, panorama: np.ndarray) -> list[Candidate]:
+        """Band scan and sub-pixel bearings: every candidate blob of every colour."""
+        settings, w = self.settings, self.camera.width
+        nr, nl = self.rows.size, self._labels
+        band = panorama[self.rows]
+        labels = self.classifier.classify(band)
+        # Votes per (column, label) in one bincount: key = column * (nl + 1) + label.
+        votes = np.bincount((labels + self._keys).ravel(),
+                            minlength=w * (nl + 1)).reshape(w, nl + 1)
+        runs = find_runs_2d((votes[:, 1:] >= self._need).T, settings.max_gap_px,
+                            settings.min_width_px)
+        found = [(k + 1, s, e) for k, label_runs in enumerate(runs) for s, e in label_runs]
+        if not found:
+            return []
+        offsets, reach = self._offsets, int(self._offsets[-1])
+        nc, nw = len(found), offsets.size
+        # Windows: left edges around the run start, right ones (read leftwards) its end;
+        # both start at a window's first column: start - reach, end + reach.
+        firsts = np.array([s - reach for _, s, _ in found] + [e + reach for _, _, e in found])
+        steps = np.repeat(np.array([1, -1]), nc)
+        px = band[:, (firsts[:, None] + steps[:, None] * (offsets + reach)) % w]
+        wanted = np.array([k for k, _, _ in found] * 2, dtype=np.uint8)
+        fg = self.classifier.classify(px) == wanted[None, :, None]  # (nr, 2 nc, nw)
+        edges = subpixel_edges(px.reshape(-1, nw, 3), fg.reshape(-1, nw),
+                               settings.edge_window).reshape(nr, 2 * nc).T.tolist()
+        out = []
+        for i, (k, start, end) in enumerate(found):
+            first_left, first_right = start - reach, end + reach + 1.0
+            pairs = [(first_left + a, first_right - b) for a, b in zip(edges[i], edges[nc + i])
+                     if first_left + a < first_right - b]  # NaN fails the comparison
+            if not pairs:
+                continue
+            lefts, rights = [a for a, _ in pairs], [b for _, b in pairs]
+            kept, spread = _midpoint_stats(lefts, rights)
+            left, right = _median(lefts), _median(rights)
+            if end < w:
+                total = int(votes[start:end + 1, k].sum())
+            else:
+                total = int(votes[start:, k].sum()) + int(votes[:end - w + 1, k].sum())
+            out.append(Candidate(
+                label=k, start=start, end=end, left=left, right=right,
+                bearing=circular_mean([self._bearing(c) for c in kept]),
+                width=max(right - left, 0.0) * self._rad_per_px,
+                vote=total / float(nr * (end - start + 1)),
+                edge_support=len(pairs) / nr, edge_spread=spread))
+        return out
+
+    def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
+        """Shape of the blob through ``candidate`` (:func:`measure_shape`)."""
+        return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
+                             self._strip_rows, self._strip_horizon)
+
+
+def strip_row_indices(camera: CylindricalCamera,
+                      settings: DetectionSettings) -> NDArray[np.intp]:
+    """Image rows of the shape strip: ``strip_rows`` spread over the height (unique)."""
+    return np.unique(np.rint(np.linspace(0, camera.height - 1,
+                                         settings.strip_rows)).astype(np.intp))
+
+
+def _strip_horizon(camera: CylindricalCamera, settings: DetectionSettings,
+                   rows: NDArray[np.intp]) -> int:
+    """Index of the strip row nearest the band's centre."""
+    band_centre = camera.horizon + settings.band_offset * camera.height
+    return int(np.argmin(np.abs(rows - band_centre)))
+
+
+def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
+                  classifier: ColourClassifier, candidate: Candidate,
+                  settings: DetectionSettings, rows: NDArray[np.intp] | None = None,
+                  horizon: int | None = None) -> Shape | None:
+    """Vertical extent, fill and aspect of the connected blob through ``candidate``.
+
+    None when no component of its colour lies on the band at its columns.  ``rows``
+    (:func:`strip_row_indices`) and ``horizon`` (the index among them nearest the band)
+    may be passed in precomputed.
+    """
+    h, w = camera.height, camera.width
+    if rows is None:
+        rows = strip_row_indices(camera, settings)
+    if horizon is None:
+        horizon = _strip_horizon(camera, settings, rows)
+    length = candidate.end - candidate.start + 1
+    margin = max(3, length // 3)
+    step = max(1, (length + 2 * margin) // 48)
+    first, last = candidate.start - margin, candidate.end + margin
+    if first >= 0 and last < w:  # no seam: a strided view, then the rows
+        strip = panorama[:, first:last + 1:step][rows]
+    else:
+        strip = panorama[np.ix_(rows, np.arange(first, last + 1, step) % w)]
+    mask = (classifier.classify(strip) == candidate.label).view(np.uint8)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _VERTICAL_OPEN)
+    count, comp, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if count < 2:
+        return None
+    # Strip columns first + k * step inside the run: k from ceil(margin / step) on.
+    k0, k1 = -(-margin // step), (candidate.end - first) // step
+    votes = np.bincount(comp[max(horizon - 1, 0):horizon + 2, k0:k1 + 1].ravel(),
+                        minlength=count)
+    votes[0] = 0
+    if not votes.any():
+        return None
+    ident = int(votes.argmax())
+    x0, y0, wc, hc, area = (int(v) for v in stats[ident])
+    top, bottom = int(rows[y0]), int(rows[y0 + hc - 1])
+    height_px = bottom - top + h / rows.size
+    width_px = max(candidate.right - candidate.left, float(wc * step), 1.0)
+    return Shape(top=top, bottom=bottom, fill=area / float(wc * hc),
+                 aspect=height_px / width_px)

@@ -1,0 +1,230 @@
+"""Landmark colour models: a learned Gaussian in rg-chromaticity, applied through a lookup table.
+
+Model (one per landmark id, config/tracker.yaml ``landmarks.<id>``).  A pixel
+``(B, G, R)`` maps to its chromaticity ``c = (R, G) / (R + G + B)``, which does not
+change when the light gets brighter or dimmer (a common factor cancels), so +-30%
+brightness and the shading across a cylinder leave it alone.  Each landmark's colour
+is a 2-D Gaussian ``N(mu, Sigma)`` over ``c``, learned from labelled pixels
+(:func:`learn_colour_model`, used by ``calibrate``); ``Sigma`` is the sample covariance
+plus ``tolerance**2 * I`` so that the white-balance shifts, sensor noise and JPEG
+artefacts the training image did not show still fall inside.  A pixel belongs to the
+landmark whose Mahalanobis distance ``sqrt((c - mu)^T Sigma^-1 (c - mu))`` is smallest,
+when it is at most ``max_distance`` and the pixel's brightest channel reaches
+``min_brightness`` (below that chromaticity is noise).  This follows the Bayesian
+colour classification of the tracker the paper used (Argyros and Lourakis, its ref. [2])
+with a parametric model in place of a histogram.
+
+Speed: :class:`ColourClassifier` evaluates every model once, at construction, on a
+64 x 64 x 64 grid of quantised BGR values; classifying a pixel is then one table
+lookup, however many landmarks there are.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from anglenav_ros.common.errors import ConfigError
+
+__all__ = [
+    "BITS",
+    "ColourClassifier",
+    "ColourModel",
+    "chromaticity",
+    "learn_colour_model",
+]
+
+#: Bits kept per channel in the lookup table (64 levels: table of 2**18 labels).
+BITS = 6
+_SHIFT = 8 - BITS
+_LEVELS = 1 << BITS
+
+
+def chromaticity(bgr: ArrayLike) -> NDArray[np.float64]:
+    """Return rg-chromaticity ``(R, G) / (R + G + B)`` of BGR values shaped (..., 3).
+
+    Black (sum 0) maps to the neutral point (1/3, 1/3).
+    """
+    x = np.asarray(bgr, dtype=float)
+    total = x.sum(axis=-1, keepdims=True)
+    safe = np.where(total > 0, total, 1.0)
+    rg = np.stack([x[..., 2], x[..., 1]], axis=-1) / safe
+    return np.where(total > 0, rg, 1.0 / 3.0)
+
+
+def _number(value: object, where: str, low: float | None = None,
+            high: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(float(value)):
+        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+    number = float(value)
+    if (low is not None and number < low) or (high is not None and number > high):
+        raise ConfigError(f"{where}: must lie in [{low}, {high}], got {value!r}")
+    return number
+
+
+def _numbers(value: object, count: int, where: str) -> tuple[float, ...]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != count:
+        raise ConfigError(f"{where}: expected a list of {count} numbers, got {value!r}")
+    return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))
+
+
+@dataclass(frozen=True)
+class ColourModel:
+    """One landmark's colour: Gaussian over rg-chromaticity plus a brightness floor.
+
+    ``covariance`` is ``(s_rr, s_rg, s_gg)``; ``display_bgr`` is the mean colour, used
+    to draw the landmark in debug images and RViz markers.
+    """
+
+    ident: str
+    chromaticity: tuple[float, float]
+    covariance: tuple[float, float, float]
+    max_distance: float = 3.0
+    min_brightness: float = 25.0
+    display_bgr: tuple[int, int, int] = (255, 255, 255)
+
+    def __post_init__(self) -> None:
+        where = f"landmarks.{self.ident}"
+        if not isinstance(self.ident, str) or not self.ident:
+            raise ConfigError(f"landmark id {self.ident!r} must be a non-empty string")
+        mu = _numbers(self.chromaticity, 2, f"{where}.chromaticity")
+        if not (0.0 <= mu[0] <= 1.0 and 0.0 <= mu[1] <= 1.0 and mu[0] + mu[1] <= 1.0 + 1e-9):
+            raise ConfigError(f"{where}.chromaticity: (r, g) must be non-negative with "
+                              f"r + g <= 1, got {list(mu)}")
+        cov = _numbers(self.covariance, 3, f"{where}.covariance")
+        if cov[0] <= 0 or cov[2] <= 0 or cov[0] * cov[2] - cov[1] ** 2 <= 1e-16:
+            raise ConfigError(f"{where}.covariance: [s_rr, s_rg, s_gg] must be positive "
+                              f"definite, got {list(cov)}")
+        object.__setattr__(self, "chromaticity", (mu[0], mu[1]))
+        object.__setattr__(self, "covariance", cov)
+        object.__setattr__(self, "max_distance",
+                           _number(self.max_distance, f"{where}.max_distance", 0.1, 100.0))
+        object.__setattr__(self, "min_brightness",
+                           _number(self.min_brightness, f"{where}.min_brightness", 0.0, 254.0))
+        bgr = _numbers(self.display_bgr, 3, f"{where}.display_bgr")
+        if not all(0 <= c <= 255 for c in bgr):
+            raise ConfigError(f"{where}.display_bgr: values must lie in 0..255, got {list(bgr)}")
+        object.__setattr__(self, "display_bgr", tuple(int(round(c)) for c in bgr))
+
+    @property
+    def inverse_covariance(self) -> NDArray[np.float64]:
+        """``Sigma^-1`` as a 2x2 array."""
+        s_rr, s_rg, s_gg = self.covariance
+        return np.linalg.inv(np.array([[s_rr, s_rg], [s_rg, s_gg]]))
+
+    def distance(self, bgr: ArrayLike) -> NDArray[np.float64]:
+        """Mahalanobis distance in chromaticity of BGR values shaped (..., 3)."""
+        d = chromaticity(bgr) - np.asarray(self.chromaticity)
+        q = np.einsum("...i,ij,...j->...", d, self.inverse_covariance, d)
+        return np.sqrt(np.maximum(q, 0.0))
+
+    def matches(self, bgr: ArrayLike) -> NDArray[np.bool_]:
+        """Return True where a BGR value is bright enough and within ``max_distance``."""
+        x = np.asarray(bgr, dtype=float)
+        return (x.max(axis=-1) >= self.min_brightness) & (self.distance(x) <= self.max_distance)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Config mapping (the ``landmarks.<id>`` entry of tracker.yaml)."""
+        return {"chromaticity": [round(v, 6) for v in self.chromaticity],
+                "covariance": [float(f"{v:.6g}") for v in self.covariance],
+                "max_distance": float(self.max_distance),
+                "min_brightness": float(self.min_brightness),
+                "display_bgr": list(self.display_bgr)}
+
+    @classmethod
+    def from_dict(cls, ident: str, data: Mapping[str, Any]) -> ColourModel:
+        """Build from a ``landmarks.<id>`` config mapping."""
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"landmarks.{ident}: expected a mapping, got {data!r}")
+        allowed = {"chromaticity", "covariance", "max_distance", "min_brightness",
+                   "display_bgr"}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise ConfigError(f"landmarks.{ident}: unknown key(s) {unknown} "
+                              f"(allowed: {sorted(allowed)})")
+        for key in ("chromaticity", "covariance"):
+            if key not in data:
+                raise ConfigError(f"landmarks.{ident}: missing {key!r} (run calibrate)")
+        kwargs = {key: data[key] for key in allowed if key in data}
+        return cls(ident=ident, **kwargs)
+
+
+def learn_colour_model(ident: str, pixels_bgr: ArrayLike, tolerance: float = 0.03,
+                       max_distance: float = 3.0, min_brightness: float = 25.0) -> ColourModel:
+    """Fit a :class:`ColourModel` to labelled BGR pixels shaped (N, 3) (``calibrate``).
+
+    Pixels darker than ``min_brightness`` are ignored; the sample covariance gets
+    ``tolerance**2`` added on its diagonal (chromaticity units) for the conditions the
+    sample did not show.  Raises ConfigError when fewer than 20 usable pixels remain.
+    """
+    x = np.asarray(pixels_bgr, dtype=float).reshape(-1, 3)
+    usable = x[x.max(axis=1) >= min_brightness]
+    if usable.shape[0] < 20:
+        raise ConfigError(f"landmark {ident}: only {usable.shape[0]} pixels brighter than "
+                          f"{min_brightness} in its region; need at least 20")
+    if not math.isfinite(tolerance) or tolerance <= 0:
+        raise ConfigError(f"tolerance must be > 0, got {tolerance!r}")
+    rg = chromaticity(usable)
+    mu = rg.mean(axis=0)
+    cov = np.cov(rg.T) + tolerance ** 2 * np.eye(2)
+    mean_bgr = np.clip(np.median(usable, axis=0), 0, 255)
+    return ColourModel(ident=ident, chromaticity=(float(mu[0]), float(mu[1])),
+                       covariance=(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),
+                       max_distance=max_distance, min_brightness=min_brightness,
+                       display_bgr=(int(mean_bgr[0]), int(mean_bgr[1]), int(mean_bgr[2])))
+
+
+class ColourClassifier:
+    """Pixel classifier for a list of colour models: label 0 = background, k = models[k - 1].
+
+    The labels of all 2**18 quantised BGR values are computed once (:attr:`table`).
+    """
+
+    def __init__(self, models: Sequence[ColourModel]) -> None:
+        if not models:
+            raise ConfigError("no landmark colour models configured")
+        if len(models) > 254:
+            raise ConfigError(f"at most 254 landmark colour models, got {len(models)}")
+        self.models = tuple(models)
+        self.table = self._build_table()
+
+    def _build_table(self) -> NDArray[np.uint8]:
+        centres = np.arange(_LEVELS, dtype=float) * (1 << _SHIFT) + ((1 << _SHIFT) - 1) / 2.0
+        # Table index = b << 2*BITS | g << BITS | r (the packing of :meth:`indices`).
+        b, g, r = np.meshgrid(centres, centres, centres, indexing="ij")
+        bgr = np.stack([b.ravel(), g.ravel(), r.ravel()], axis=-1)
+        best = np.full(bgr.shape[0], np.inf)
+        labels = np.zeros(bgr.shape[0], dtype=np.uint8)
+        brightness = bgr.max(axis=1)
+        for k, model in enumerate(self.models, start=1):
+            d = model.distance(bgr)
+            ok = (d <= model.max_distance) & (brightness >= model.min_brightness) & (d < best)
+            labels[ok] = k
+            best[ok] = d[ok]
+        return labels
+
+    @staticmethod
+    def indices(bgr: np.ndarray) -> NDArray[np.uint32]:
+        """Table indices of a uint8 BGR array shaped (..., 3)."""
+        if bgr.dtype != np.uint8 or bgr.shape[-1] != 3:
+            raise ValueError(f"expected uint8 BGR values shaped (..., 3), got {bgr.shape} "
+                             f"{bgr.dtype}")
+        flat = bgr.reshape(-1, 1, 3) if bgr.ndim != 3 else bgr
+        packed = cv2.cvtColor(np.ascontiguousarray(flat), cv2.COLOR_BGR2BGRA)
+        word = packed.view(np.uint32)[..., 0]
+        # Little-endian word: byte0 = B, byte1 = G, byte2 = R.
+        idx = ((word >> (16 + _SHIFT)) & (_LEVELS - 1)) \
+            | ((word >> (8 + _SHIFT - BITS)) & ((_LEVELS - 1) << BITS)) \
+            | ((word << (2 * BITS - _SHIFT)) & ((_LEVELS - 1) << (2 * BITS)))
+        return np.asarray(idx, dtype=np.uint32).reshape(bgr.shape[:-1])
+
+    def classify(self, bgr: np.ndarray) -> NDArray[np.uint8]:
+        """Labels (uint8, 0 = background) of a uint8 BGR array shaped (..., 3)."""
+        return self.table.take(self.indices(bgr))

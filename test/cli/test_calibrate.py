@@ -1,0 +1,130 @@
+"""calibrate then track: learn colours from one rendered frame, track others (CLI tools)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from anglenav_ros.cli import calibrate, track
+from anglenav_ros.vision.camera import CylindricalCamera
+from anglenav_ros.vision.tracker import TrackerConfig
+
+REPO = Path(__file__).resolve().parents[2]
+DEG = math.pi / 180
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    from anglenav_ros.sim.render import Renderer
+    from anglenav_ros.sim.world import load_lab_world
+
+    return Renderer(load_lab_world(), CylindricalCamera(1024, 256), seed=9)
+
+
+def _regions(frame, camera: CylindricalCamera) -> list[str]:
+    """A thin rectangle on the middle of each landmark, as a user would draw it."""
+    out = []
+    for ident, truth in frame.truth.items():
+        u = float(camera.column_of_bearing(truth.bearing))
+        half = max(1, int(0.4 * truth.angular_radius / camera.radians_per_pixel))
+        out.append(f"{ident}:{int(u) - half + 1},120,{int(u) + half},140")
+    return out
+
+
+def test_calibrate_then_track_other_frames(renderer, tmp_path, capsys) -> None:
+    camera = CylindricalCamera(1024, 256)
+    view = renderer.render(6.0, 1.2, 1.5)
+    cv2.imwrite(str(tmp_path / "view.png"), view.image)
+    out = tmp_path / "tracker.yaml"
+    args = [str(tmp_path / "view.png"), "--out", str(out)]
+    for region in _regions(view, camera):
+        args += ["--region", region]
+    assert calibrate.main(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert all(report["landmarks"][i] is not None for i in ("L1", "L2", "L3"))
+    config = TrackerConfig.from_yaml(out)
+    assert config.landmark_ids == ("L1", "L2", "L3")
+    # Other views, a brighter and a dimmer one (JPEG) among them.
+    names, truths = [], []
+    for k, (x, y, yaw, gain) in enumerate([(3.0, 2.0, 0.5, 1.0), (9.0, 6.5, -2.0, 1.3),
+                                           (2.5, 6.5, 2.8, 0.7), (10.0, 2.0, 2.5, 1.0)]):
+        frame = renderer.render(x, y, yaw)
+        image = np.clip(frame.image.astype(float) * gain, 0, 255).astype(np.uint8)
+        name = tmp_path / f"f{k}.jpg"
+        cv2.imwrite(str(name), image, [cv2.IMWRITE_JPEG_QUALITY, 85])
+        names.append(str(name))
+        truths.append(frame.truth)
+    result_path = tmp_path / "bearings.json"
+    assert track.main([*names, "--config", str(out), "--out", str(result_path),
+                       "--independent", "--quiet"]) == 0
+    results = json.loads(result_path.read_text())
+    assert [r["input"] for r in results] == names
+    for entry, truth in zip(results, truths):
+        for ident, t in truth.items():
+            if t.visible_fraction >= 0.99:
+                got = entry["landmarks"][ident]
+                assert abs(math.remainder(got["bearing"] - t.bearing, 2 * math.pi)) < 0.1 * DEG
+                assert 0 < got["confidence"] <= 1
+
+
+def test_calibrate_errors(tmp_path, capsys) -> None:
+    image = np.full((256, 1024, 3), 128, np.uint8)
+    cv2.imwrite(str(tmp_path / "grey.png"), image)
+    out = str(tmp_path / "t.yaml")
+    assert calibrate.main([str(tmp_path / "grey.png"), "--region", "L1:0,0,2000,10",
+                           "--out", out]) == 1
+    assert "leaves the 1024x256 image" in capsys.readouterr().err
+    assert calibrate.main([str(tmp_path / "missing.png"), "--region", "L1:0,0,10,10",
+                           "--out", out]) == 1
+    assert "no such image file" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        calibrate.main([str(tmp_path / "grey.png"), "--region", "L1:5,5,1,1", "--out", out])
+    assert not Path(out).exists()
+
+
+def test_track_reports_bad_frames_and_reads_bags(tmp_path) -> None:
+    bag = REPO / "bags" / "corrupt_frames"
+    if not bag.exists():
+        pytest.skip("bags/corrupt_frames not generated")
+    (tmp_path / "junk.png").write_bytes(b"not a png")
+    out = tmp_path / "b.json"
+    assert track.main([str(bag), str(tmp_path / "junk.png"), "--out", str(out),
+                       "--quiet"]) == 0
+    results = json.loads(out.read_text())
+    assert len(results) == 21
+    errors = [k for k, r in enumerate(results) if "error" in r]
+    assert errors == [3, 6, 9, 12, 15, 16, 20]  # the bag's bad frames and the junk file
+    assert "expects 1024x256" in results[15]["error"]
+    assert "not a readable PNG/JPEG" in results[20]["error"]
+    good = [r for r in results if "error" not in r]
+    assert all(set(r["landmarks"]) == {"L1", "L2", "L3"} for r in good)
+    assert all(r["stamp"] is not None for r in results[:20])
+
+
+def test_calibrate_from_a_bag_frame(tmp_path, capsys) -> None:
+    """Learn the colours from frame 3 of a recorded bag, regions from its ground truth."""
+    bag = REPO / "bags" / "still_views"
+    if not bag.exists():
+        pytest.skip("bags/still_views not generated")
+    from anglenav_ros.bagio.bag import read_bag
+
+    truth = [msg for _, msg, _ in read_bag(bag, topics=["/bearings_truth"])][3]
+    camera = CylindricalCamera(1024, 256)
+    args = [str(bag), "--frame", "3", "--topic", "/image/compressed",
+            "--out", str(tmp_path / "t.yaml")]
+    for ident, bearing in zip(truth.name, truth.position):
+        u = int(round(float(camera.column_of_bearing(bearing))))
+        args += ["--region", f"{ident}:{u - 1},122,{u + 2},134"]
+    assert calibrate.main(args) == 0
+    report = json.loads(capsys.readouterr().out)["landmarks"]
+    for ident, bearing in zip(truth.name, truth.position):
+        assert abs(math.remainder(math.radians(report[ident]["bearing_deg"]) - bearing,
+                                  2 * math.pi)) < 0.1 * DEG
+    assert calibrate.main([str(bag), "--frame", "99", "--region", "L1:0,0,5,5",
+                           "--out", str(tmp_path / "u.yaml")]) == 1
+    assert "has no frame 99" in capsys.readouterr().err
