@@ -3,15 +3,19 @@
 Storage goes through ``rosbags`` (MCAP chunks, message indexes, Statistics record,
 summary and ``metadata.yaml`` in the rosbag2 version-9 format that Jazzy writes);
 messages are (de)serialized with :mod:`rclpy.serialization`, so the classes that serve
-live topics also serve bags.  Every failure is a :class:`~anglenav_ros.common.errors.BagError`
-that names the bag and what is wrong with it.
+live topics also serve bags.  Stored CDR is exact (:func:`exact_cdr`: real length,
+zeroed padding), which ``serialize_message`` on this rmw is not.  Topic names are
+matched as stored, with or without the leading slash.  Every failure is a
+:class:`~anglenav_ros.common.errors.BagError` that names the bag and what is wrong.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import re
 import sys
+import time
 import zlib
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -29,12 +33,17 @@ __all__ = [
     "SerializedMessage",
     "TopicInfo",
     "bag_info",
+    "cdr_length",
     "check_bag",
+    "exact_cdr",
+    "iter_decoded",
+    "match_topics",
     "message_class",
     "msgtype_of",
     "playback_qos",
     "read_bag",
     "read_serialized",
+    "ros_distro",
 ]
 
 #: rmw's RMW_DURATION_INFINITE as (sec, nsec); Jazzy writes it for "no deadline" etc.
@@ -45,6 +54,8 @@ _TOPIC_TYPE_HASH = "topic_type_hash"
 #: Offset of uncompressed_crc in an MCAP Chunk record: opcode, length, start, end, size.
 _CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Chunk size bound of bags written here (rosbags' own bound is 1 MiB as well).
+DEFAULT_CHUNK_BYTES = 1 << 20
 
 
 class SerializedMessage(NamedTuple):
@@ -96,6 +107,44 @@ def absolute_topic(name: str) -> str:
     if not name or name == "/":
         raise BagError(f"invalid topic name {name!r}")
     return name if name.startswith("/") else "/" + name
+
+
+def match_topics(requested: Iterable[str], stored: Iterable[str],
+                 where: object = "the bag") -> list[str]:
+    """Return the stored topics that ``requested`` names, matching the leading slash both ways.
+
+    ``AAA`` selects a stored ``AAA`` or ``/AAA``; ``/AAA`` selects either as well.  An
+    exact match wins where a bag holds both spellings.  A name that selects nothing
+    raises :class:`BagError` listing the bag's topics.
+    """
+    present = list(dict.fromkeys(stored))
+    chosen: list[str] = []
+    missing: list[str] = []
+    for name in requested:
+        name = str(name).strip()
+        if name in present:
+            hits = [name]
+        else:
+            key = name.lstrip("/")
+            hits = [t for t in present if key and t.lstrip("/") == key]
+        if not hits:
+            missing.append(name)
+        chosen.extend(h for h in hits if h not in chosen)
+    if missing:
+        raise BagError(f"{where}: no topic {', '.join(missing)} in the bag "
+                       f"(it has {', '.join(sorted(present)) or 'no topics'})")
+    return chosen
+
+
+def same_topic(a: str, b: str) -> bool:
+    """True when two topic names differ at most by the leading slash."""
+    return a.lstrip("/") == b.lstrip("/")
+
+
+def ros_distro() -> str:
+    """The distribution name written to metadata: ``$ROS_DISTRO``, else ``jazzy``."""
+    name = os.environ.get("ROS_DISTRO", "").strip()
+    return name if re.fullmatch(r"[a-z][a-z0-9_]*", name) else "jazzy"
 
 
 def msgtype_of(msg_or_class: Any) -> str:
@@ -179,12 +228,58 @@ def _nested_names(fieldtype: Any) -> list[str]:
     return []
 
 
+def _known_type(store: Any, msgtype: str) -> None:
+    if msgtype not in store.fielddefs:
+        _register_from_share(store, msgtype, set())
+
+
+def _parse_cdr(data: bytes | memoryview, msgtype: str) -> tuple[Any, int, bool]:
+    """Parse CDR with ``rosbags``: (message, real length with header, little endian)."""
+    store = _typestore()
+    try:
+        _known_type(store, msgtype)
+        msgdef = store.get_msgdef(msgtype)
+        little = len(data) > 1 and data[1] == 1  # encapsulation CDR_LE is 00 01
+        parse = msgdef.deserialize_cdr_le if little else msgdef.deserialize_cdr_be
+        msg, end = parse(memoryview(data)[4:], 0, msgdef.cls, store)
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - struct, unicode and value errors alike
+        raise BagError(f"{len(data)} bytes do not hold a CDR {msgtype}: "
+                       f"{_describe(exc)}") from None
+    if 4 + end > len(data):
+        raise BagError(f"{len(data)} bytes do not hold a CDR {msgtype} (it needs {4 + end})")
+    return msg, 4 + end, little
+
+
+def cdr_length(data: bytes | memoryview, msgtype: str) -> int:
+    """Return the real length of a CDR message (4-byte encapsulation header included).
+
+    Raises :class:`BagError` when ``data`` does not hold a ``msgtype`` at all.
+    """
+    return _parse_cdr(data, msgtype)[1]
+
+
+def exact_cdr(data: bytes | memoryview, msgtype: str) -> bytes:
+    """Return the ``msgtype`` in ``data`` as exact CDR: its real length, zeroed padding.
+
+    ``rclpy.serialization.serialize_message`` on this rmw (rmw_fastrtps) returns its
+    size *estimate*, and leaves alignment padding unwritten: the bytes past the message
+    and between fields are uninitialised heap memory, and ``rosbags`` refuses such
+    messages ("CDR message size mismatch").  The message is re-encoded with ``rosbags``.
+    """
+    msg, length, little = _parse_cdr(data, msgtype)
+    exact = bytes(_typestore().serialize_cdr(msg, msgtype, little_endian=little))
+    if len(exact) != length:
+        raise BagError(f"re-encoding a {msgtype} gave {len(exact)} bytes, not {length}")
+    return exact
+
+
 def type_definition(msgtype: str) -> tuple[str, str]:
     """Return (ros2msg definition text with dependencies, RIHS01 type description hash)."""
     store = _typestore()
     try:
-        if msgtype not in store.fielddefs:
-            _register_from_share(store, msgtype, set())
+        _known_type(store, msgtype)
         msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
         return msgdef, store.hash_rihs01(msgtype)
     except BagError:
@@ -303,13 +398,31 @@ def default_qos_record() -> Any:
 # --------------------------------------------------------------------------- writing
 
 
+_DISTRO_LINE = re.compile(r"^(\s*ros_distro:)\s*rosbags\s*$", re.MULTILINE)
+
+
+def _with_distro(text: str) -> str:
+    """Replace the ``ros_distro: rosbags`` that rosbags writes by the real distribution."""
+    return _DISTRO_LINE.sub(lambda m: f"{m.group(1)} {ros_distro()}", text)
+
+
 def _writer_class() -> type:
-    """Build a rosbags Writer whose MCAP channels also carry ``topic_type_hash`` (as Jazzy)."""
+    """Build a rosbags Writer for Jazzy-like bags.
+
+    Its MCAP channels also carry ``topic_type_hash``; chunks carry their CRC, close at
+    ``chunk_bytes`` (and at ``chunk_seconds`` of age, when set) and go to the file at
+    once, so a killed writer leaves every closed chunk readable (see ``reindex``).
+    """
     from rosbags.rosbag2 import Writer
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
 
     class _McapWriter(McapWriter):
+        chunk_bytes = DEFAULT_CHUNK_BYTES
+        chunk_seconds = 0.0  # 0: no age bound
+        sync = False  # fsync every closed chunk (survives a power cut, not only a kill)
+        chunk_opened: float | None = None  # monotonic time of the pending chunk's 1st message
+
         def add_connection(self, connection: Any, offered_qos_profiles: str) -> None:
             metadata = BytesIO()
             write_string(metadata, "offered_qos_profiles")
@@ -322,6 +435,27 @@ def _writer_class() -> type:
             self.channel_stats[connection.id] = 0
             write_channel(self.chunk.bio, self.channels[-1], self.schemas)
 
+        def write(self, connection: Any, timestamp: int, data: bytes | memoryview) -> None:
+            super().write(connection, timestamp, data)  # closes the chunk past 1 MiB itself
+            if not self.chunk.msgs:
+                self.chunk_opened = None
+                return
+            now = time.monotonic()
+            if self.chunk_opened is None:
+                self.chunk_opened = now
+            if self.chunk.bio.tell() >= self.chunk_bytes or (
+                    self.chunk_seconds > 0 and now - self.chunk_opened >= self.chunk_seconds):
+                self.close_chunk()
+
+        def flush_chunk(self, max_age: float | None = None) -> bool:
+            """Close the pending chunk if it holds messages (and is ``max_age`` s old)."""
+            if not self.chunk.msgs or self.chunk_opened is None:
+                return False
+            if max_age is not None and time.monotonic() - self.chunk_opened < max_age:
+                return False
+            self.close_chunk()
+            return True
+
         def close_chunk(self) -> None:
             # rosbags leaves the chunk CRC at 0 (unchecked); store the CRC32 of the
             # uncompressed records so readers that validate CRCs catch damaged chunks.
@@ -332,6 +466,13 @@ def _writer_class() -> type:
             self.bio.seek(start + _CHUNK_CRC_OFFSET)
             self.bio.write(crc.to_bytes(4, "little"))
             self.bio.seek(end)
+            self.bio.flush()
+            if self.sync:
+                os.fsync(self.bio.fileno())
+            self.chunk_opened = None
+
+        def close(self, version: int, metadata: str) -> None:
+            super().close(version, _with_distro(metadata))
 
     class _Writer(Writer):
         STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _McapWriter}
@@ -346,14 +487,30 @@ class BagWriter:
     qos=qos_profile_sensor_data); bag.write("image/compressed", msg, t_ns)``.
     The bag is finalised (summary, Statistics, indexes, metadata) when the block ends,
     also when it ends with an exception: what was written is kept and readable.
+
+    Messages are gathered in MCAP chunks of at most ``chunk_bytes`` (and, when
+    ``chunk_seconds`` > 0, at most that old); each closed chunk is written to the file
+    at once (and fsync'ed with ``sync``), so a writer killed without closing loses only
+    its pending chunk: ``reindex`` recovers the rest.  :meth:`flush` closes the pending
+    chunk early (a recorder calls it on a timer so quiet topics are not held back).
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, overwrite: bool = False,
+                 chunk_bytes: int = DEFAULT_CHUNK_BYTES, chunk_seconds: float = 0.0,
+                 sync: bool = False) -> None:
         self.path = Path(path)
+        if not 0 < int(chunk_bytes) <= DEFAULT_CHUNK_BYTES:
+            raise BagError(f"chunk size must be in (0, {DEFAULT_CHUNK_BYTES}] bytes, "
+                           f"got {chunk_bytes}")
+        if not float(chunk_seconds) >= 0.0:
+            raise BagError(f"chunk age bound must be >= 0 s, got {chunk_seconds}")
         if self.path.exists():
             if not overwrite:
                 raise BagError(f"{self.path}: exists already; not overwriting a bag")
             _remove_bag_dir(self.path)
+        self.chunk_bytes = int(chunk_bytes)
+        self.chunk_seconds = float(chunk_seconds)
+        self.sync = bool(sync)
         self._writer: Any = None
         self._connections: dict[str, Any] = {}
         self._types: dict[str, str] = {}
@@ -379,7 +536,16 @@ class BagWriter:
             writer.open()
         except Exception as exc:  # noqa: BLE001 - WriterError and OSError alike
             raise BagError(f"{self.path}: cannot create bag: {exc}") from None
+        storage = writer.storage
+        storage.chunk_bytes, storage.chunk_seconds = self.chunk_bytes, self.chunk_seconds
+        storage.sync = self.sync
         self._writer = writer
+
+    def flush(self, max_age: float | None = None) -> bool:
+        """Write the pending chunk now (when it is ``max_age`` s old); True if one was."""
+        if self._writer is None:
+            return False
+        return bool(self._writer.storage.flush_chunk(max_age))
 
     def set_custom_data(self, key: str, value: str) -> None:
         """Store a string key/value in the metadata's ``custom_data``."""
@@ -418,7 +584,10 @@ class BagWriter:
         self._types[name] = typename
 
     def write(self, topic: str, msg: Any, t_ns: int) -> None:
-        """Serialize ``msg`` with rclpy and store it on ``topic`` at ``t_ns`` (ns since epoch)."""
+        """Serialize ``msg`` with rclpy and store it on ``topic`` at ``t_ns`` (ns since epoch).
+
+        The CDR is cut to the message's real length (see :func:`exact_cdr`).
+        """
         from rclpy.serialization import serialize_message
 
         topic = absolute_topic(topic)
@@ -427,7 +596,7 @@ class BagWriter:
         elif msgtype_of(msg) != self._types[topic]:
             raise BagError(f"{self.path}: topic {topic!r} has type {self._types[topic]}, "
                            f"got a {msgtype_of(msg)}")
-        self.write_serialized(topic, serialize_message(msg), t_ns)
+        self.write_serialized(topic, exact_cdr(serialize_message(msg), self._types[topic]), t_ns)
 
     def write_serialized(self, topic: str, data: bytes, t_ns: int) -> None:
         """Store already serialized (CDR) bytes on a declared topic."""
@@ -451,6 +620,8 @@ class BagWriter:
             writer.set_custom_data(key, value)
         try:
             writer.close()
+            meta = self.path / "metadata.yaml"
+            meta.write_text(_with_distro(meta.read_text(encoding="utf-8")), encoding="utf-8")
         except Exception as exc:  # noqa: BLE001
             raise BagError(f"{self.path}: cannot finalise bag: {exc}") from None
 
@@ -483,7 +654,9 @@ def _bag_dir(path: str | os.PathLike[str]) -> Path:
     if bag.is_file() and bag.suffix != ".mcap":
         raise BagError(f"{bag}: not a rosbag2 directory or .mcap file")
     if bag.is_dir() and not (bag / "metadata.yaml").is_file():
-        raise BagError(f"{bag}: not a rosbag2 directory (metadata.yaml missing)")
+        hint = (" - a recording that was cut short? `reindex` rebuilds the metadata"
+                if any(bag.glob("*.mcap")) else "")
+        raise BagError(f"{bag}: not a rosbag2 directory (metadata.yaml missing{hint})")
     return bag
 
 
@@ -513,7 +686,8 @@ def _diagnose(bag: Path) -> str | None:
             return f"{file}: not an MCAP file (bad start magic)"
         if tail != _MCAP_MAGIC or size < 2 * len(_MCAP_MAGIC):
             return (f"{file}: truncated MCAP file: {size} bytes and no footer/end magic "
-                    f"(the recording was cut short or the copy is incomplete)")
+                    f"(the recording was cut short or the copy is incomplete; `reindex` "
+                    f"recovers its complete chunks)")
     return None
 
 
@@ -568,18 +742,17 @@ def read_serialized(path: str | os.PathLike[str], topics: Iterable[str] | None =
                     stop_ns: int | None = None) -> Iterator[SerializedMessage]:
     """Yield the stored messages of ``topics`` (all when None) in time order, undecoded.
 
-    ``start_ns`` / ``stop_ns`` limit the time range (start included, stop excluded).
+    Topic names match as stored, with or without the leading slash (:func:`match_topics`);
+    the messages carry the stored name.  ``start_ns`` / ``stop_ns`` limit the time range
+    (start included, stop excluded).
     Raises :class:`BagError` naming the file on a corrupt or truncated bag, including
     when the MCAP holds fewer messages than its metadata promises (whole-bag reads).
     """
     bag = _bag_dir(path)
-    wanted = None if topics is None else {absolute_topic(t) for t in topics}
     reader = _open_reader(bag)
     try:
-        present = {c.topic for c in reader.connections}
-        if wanted is not None and (missing := sorted(wanted - present)):
-            raise BagError(f"{bag}: no topic {', '.join(missing)} in the bag "
-                           f"(it has {', '.join(sorted(present)) or 'no topics'})")
+        present = [c.topic for c in reader.connections]
+        wanted = None if topics is None else set(match_topics(topics, present, bag))
         connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
         if not connections:
             return
@@ -636,29 +809,60 @@ def _message_sources(bag: Path, reader: Any, connections: list[Any], start_ns: i
             part.close()
 
 
-def read_bag(path: str | os.PathLike[str],
-             topics: Iterable[str] | None = None) -> Iterator[tuple[str, Any, int]]:
-    """Yield ``(topic, message, t_ns)`` in time order, deserialized with rclpy.
+def iter_decoded(path: str | os.PathLike[str], topics: Iterable[str] | None = None,
+                 start_ns: int | None = None, stop_ns: int | None = None,
+                 ) -> Iterator[tuple[SerializedMessage, Any, str | None]]:
+    """Yield ``(raw, message, error)`` in time order, decoding each message with rclpy.
 
-    ``topics`` limits the topics read (all when None); ``t_ns`` is the receive time
-    stored in the bag, nanoseconds since the epoch.  A message that does not decode
-    as its topic's type raises :class:`BagError` naming the file, topic and index.
+    ``message`` is None and ``error`` says why when the topic's type is not installed or
+    the bytes do not decode as it; storage faults still raise :class:`BagError`.
     """
     from rclpy.serialization import deserialize_message
 
-    classes: dict[str, type] = {}
-    index = 0
+    classes: dict[str, type | str] = {}
+    index: dict[str, int] = {}
     bag = Path(path)
-    for raw in read_serialized(path, topics):
+    for raw in read_serialized(path, topics, start_ns, stop_ns):
         cls = classes.get(raw.msgtype)
         if cls is None:
-            cls = classes[raw.msgtype] = message_class(raw.msgtype)
+            try:
+                cls = classes[raw.msgtype] = message_class(raw.msgtype)
+            except BagError as exc:
+                cls = classes[raw.msgtype] = str(exc)
+        n = index[raw.topic] = index.get(raw.topic, -1) + 1
+        if isinstance(cls, str):
+            yield raw, None, cls
+            continue
         try:
             msg = deserialize_message(raw.data, cls)
         except Exception as exc:  # noqa: BLE001 - rclpy raises RMWError / RuntimeError
-            raise BagError(f"{bag}: message {index} on {raw.topic!r} (t={raw.t_ns} ns) does not "
-                           f"decode as {raw.msgtype}: {_describe(exc)}") from None
-        index += 1
+            yield raw, None, (f"{bag}: message {n} on {raw.topic!r} (t={raw.t_ns} ns) does not "
+                              f"decode as {raw.msgtype}: {_describe(exc)}")
+            continue
+        yield raw, msg, None
+
+
+def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None,
+             errors: dict[str, str] | None = None) -> Iterator[tuple[str, Any, int]]:
+    """Yield ``(topic, message, t_ns)`` in time order, deserialized with rclpy.
+
+    ``topics`` limits the topics read (all when None; names match with or without the
+    leading slash); ``t_ns`` is the receive time stored in the bag, nanoseconds since
+    the epoch.  A message that cannot be decoded (type not installed, bytes not of
+    its type) raises :class:`BagError` naming the file, topic and index - unless an
+    ``errors`` dict is given: then such messages are skipped and ``errors`` gets one
+    entry per topic (its first error and how many messages were skipped).
+    """
+    skipped: dict[str, int] = {}
+    first: dict[str, str] = {}
+    for raw, msg, error in iter_decoded(path, topics):
+        if error is not None:
+            if errors is None:
+                raise BagError(error)
+            skipped[raw.topic] = skipped.get(raw.topic, 0) + 1
+            first.setdefault(raw.topic, error)
+            errors[raw.topic] = f"{first[raw.topic]} ({skipped[raw.topic]} message(s) skipped)"
+            continue
         yield raw.topic, msg, raw.t_ns
 
 

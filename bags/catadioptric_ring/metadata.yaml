@@ -26,7 +26,7 @@ rosbag2_bagfile_information:
   message_count: 90
   relative_file_paths:
   - catadioptric_ring.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 1700000000000000000
   storage_identifier: mcap

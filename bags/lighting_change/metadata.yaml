@@ -25,7 +25,7 @@ rosbag2_bagfile_information:
   message_count: 120
   relative_file_paths:
   - lighting_change.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 1700000000000000000
   storage_identifier: mcap

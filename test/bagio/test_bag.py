@@ -47,10 +47,13 @@ def test_round_trip_keeps_messages_order_and_times(tmp_path: Path) -> None:
     assert list(bag.read_bag(path, topics=[])) == []
 
 
-def test_metadata_is_rosbag2_v9_as_jazzy_writes_it(tmp_path: Path) -> None:
+def test_metadata_is_rosbag2_v9_as_jazzy_writes_it(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("ROS_DISTRO", raising=False)
     path = _small_bag(tmp_path / "b")
     meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert meta["ros_distro"] == "jazzy"
     assert meta["relative_file_paths"] == ["b.mcap"] and meta["message_count"] == 10
     assert meta["files"][0]["message_count"] == 10
     assert meta["duration"]["nanoseconds"] == 4 * 10**9 + 1
@@ -96,6 +99,18 @@ def test_mcap_channels_carry_qos_and_type_hash_and_chunks_have_crcs(tmp_path: Pa
             assert "reliability:" in channel.metadata["offered_qos_profiles"]
         assert sum(1 for _ in reader.iter_messages()) == 10
         assert {m.name for m in reader.iter_metadata()} == {"rosbag2"}
+        stored = yaml.safe_load(next(reader.iter_metadata()).metadata["serialized_metadata"])
+        assert stored["ros_distro"] == bag.ros_distro()
+
+
+def test_ros_distro_follows_the_environment(tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ROS_DISTRO", "rolling")
+    path = _small_bag(tmp_path / "b", frames=1)
+    meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["ros_distro"] == "rolling"
+    monkeypatch.setenv("ROS_DISTRO", "not a: name")
+    assert bag.ros_distro() == "jazzy"
 
 
 def test_writer_refuses_to_overwrite_and_bad_input(tmp_path: Path) -> None:
@@ -276,6 +291,42 @@ def test_library_bag_read_by_mcap_ros2_support(path: Path) -> None:
     assert counts == expected
 
 
+@pytest.mark.parametrize("path", LIBRARY, ids=[p.name for p in LIBRARY])
+def test_library_bag_is_exact_cdr_for_rosbags(path: Path) -> None:
+    """Every stored message decodes with rosbags and is its canonical CDR (no stray bytes)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    count = 0
+    for raw in bag.read_serialized(path):
+        msg = store.deserialize_cdr(raw.data, raw.msgtype)  # refuses a size mismatch
+        assert store.serialize_cdr(msg, raw.msgtype) == raw.data, (raw.topic, count)
+        count += 1
+    assert count == bag.bag_info(path).message_count
+
+
+def test_written_cdr_is_exact_with_zeroed_padding(tmp_path: Path) -> None:
+    from rclpy.serialization import deserialize_message, serialize_message
+    from rosbags.typesys import Stores, get_typestore
+    from sensor_msgs.msg import JointState
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    msg = JointState(name=["L1", "L2", "L3"], position=[0.5, -1.0, 3.0], effort=[1.0, 0.5, 0.0])
+    rclpy_bytes = serialize_message(msg)
+    exact = bag.exact_cdr(rclpy_bytes, "sensor_msgs/msg/JointState")
+    assert len(exact) == bag.cdr_length(rclpy_bytes, "sensor_msgs/msg/JointState")
+    assert len(exact) < len(rclpy_bytes)  # the size estimate this rmw returns is cut off
+    assert deserialize_message(exact, JointState) == msg
+    assert store.serialize_cdr(store.deserialize_cdr(exact, "sensor_msgs/msg/JointState"),
+                               "sensor_msgs/msg/JointState") == exact
+    with bag.BagWriter(tmp_path / "b") as writer:
+        writer.write("/js", msg, 5)
+    raw = next(bag.read_serialized(tmp_path / "b"))
+    assert raw.data == exact
+    with pytest.raises(BagError, match="do not hold a CDR"):
+        bag.exact_cdr(exact[:20], "sensor_msgs/msg/JointState")
+
+
 def test_library_is_deterministic(tmp_path: Path) -> None:
     from anglenav_ros.bagio import fixtures as bag_fixtures
 
@@ -295,6 +346,8 @@ def test_library_is_deterministic(tmp_path: Path) -> None:
             assert float(np.mean(np.abs(a.astype(float) - b))) < 1.5
         else:
             assert m1 == m2
+    assert [r.data for r in bag.read_serialized(tmp_path / "corrupt_frames")] == \
+        [r.data for r in bag.read_serialized(BAGS / "corrupt_frames")]
     assert bag.bag_info(tmp_path / "corrupt_frames").custom_data == \
         bag.bag_info(BAGS / "corrupt_frames").custom_data
 
