@@ -26,6 +26,8 @@ TOOLS: dict[str, tuple[str, str, str]] = {
                    "the paper's Table I/II protocol in simulation"),
     "record": ("anglenav_ros.cli.record", "main",
                "record topics to a rosbag2 MCAP bag (where rosbag2 is not installed)"),
+    "reindex": ("anglenav_ros.cli.reindex", "main",
+                "rebuild metadata.yaml and MCAP summaries of a bag cut short (ros2 bag reindex)"),
     "play": ("anglenav_ros.cli.play", "main",
              "play a rosbag2 MCAP bag over DDS with /clock (where rosbag2 is not installed)"),
     "bench": ("anglenav_ros.cli.bench", "main",

@@ -46,7 +46,7 @@ def test_colcon_identifies_an_ament_python_package() -> None:
 
 def test_registry_and_setup_py_agree() -> None:
     expected = {"tracker", "homing", "sim", "demo", "reachability", "track", "calibrate",
-                "experiment", "record", "play", "bench"}
+                "experiment", "record", "reindex", "play", "bench"}
     assert set(TOOLS) == expected
 
 

@@ -7,7 +7,10 @@ positional topics or ``--topics``, ``-a/--all``, ``-e/--regex``, ``--exclude-reg
 ``--qos-profile-overrides-path``, ``--custom-data KEY=VALUE``.  Messages are stored
 undecoded with their receive time and the QoS their publishers offer, as rosbag2 does.
 Ctrl-C (or ``--duration``, or ``--max-messages``, which rosbag2 lacks) ends the
-recording and finalises the bag.
+recording and finalises the bag.  Messages go to disk in MCAP chunks of at most
+``--chunk-size`` bytes and ``--chunk-interval`` seconds, each fsync'ed when it closes:
+a recording that is killed loses at most its last chunk, and ``reindex`` rebuilds the
+metadata and summary of what it wrote.
 """
 
 from __future__ import annotations
@@ -26,6 +29,11 @@ from anglenav_ros.cli.play import apply_qos_override, load_qos_overrides, split_
 from anglenav_ros.common.errors import AnglenavError
 
 __all__ = ["Recorder", "build_parser", "main"]
+
+#: Chunk bounds of recordings: what a SIGKILL can cost at most (rosbag2's MCAP
+#: plugin uses 768 KiB chunks and no time bound).
+DEFAULT_CHUNK_SIZE = 256 * 1024
+DEFAULT_CHUNK_INTERVAL = 1.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,6 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="stop after SEC seconds of wall time (0: until Ctrl-C)")
     parser.add_argument("--max-messages", type=int, default=0, metavar="N",
                         help="stop after N messages in all (0: no limit)")
+    parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="BYTES",
+                        help="close an MCAP chunk at this size (1..1048576; a killed "
+                             "recording loses at most its last chunk)")
+    parser.add_argument("--chunk-interval", type=float, default=DEFAULT_CHUNK_INTERVAL,
+                        metavar="SEC", help="close an MCAP chunk this many seconds after "
+                                            "its first message at the latest (> 0)")
     return parser
 
 
@@ -194,7 +208,10 @@ def main(argv: list[str] | None = None) -> int:
         overrides = load_qos_overrides(args.qos_profile_overrides_path)
         for topic, override in overrides.items():  # refuse bad values before recording
             apply_qos_override(QoSProfile(depth=1), override, f"QoS override for {topic}")
-        writer = BagWriter(output)
+        if not args.chunk_interval > 0:
+            raise AnglenavError(f"--chunk-interval must be > 0, got {args.chunk_interval}")
+        writer = BagWriter(output, chunk_bytes=args.chunk_size,
+                           chunk_seconds=args.chunk_interval, sync=True)
         writer.open()
     except AnglenavError as exc:
         print(f"record: error: {exc}", file=sys.stderr)
@@ -218,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         recorder.discover()
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
+            writer.flush(max_age=args.chunk_interval)  # quiet topics are not held back
             if args.duration > 0 and time.monotonic() - begin >= args.duration:
                 break
             if args.max_messages > 0 and recorder.message_count >= args.max_messages:

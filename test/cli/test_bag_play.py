@@ -197,3 +197,67 @@ def test_record_refuses_a_bad_qos_override_file(tmp_path: Path,
     _, err = recorder.communicate(timeout=20)
     assert recorder.returncode == 1 and str(overrides) in err
     assert not (tmp_path / "rec").exists() and not (tmp_path / "rec2").exists()
+
+
+def test_killed_recording_is_recovered_by_reindex(tmp_path: Path, ros_context: Any,
+                                                  ros_env: dict[str, str]) -> None:
+    """SIGKILL record mid-run: reindex keeps every message up to the last chunk, in order."""
+    import signal
+
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import String
+
+    interval = 0.3
+    out_path = tmp_path / "killed"
+    recorder = _run(["record", "/count", "-o", str(out_path), "--chunk-interval",
+                     str(interval), "--duration", "60"], ros_env)
+    sent: list[int] = []  # wall time (ns) each message was published
+    try:
+        with _spinning(ros_context, "counter") as node:
+            pub = node.create_publisher(String, "/count", QoSProfile(depth=100))
+            deadline = time.monotonic() + 20
+            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+                assert recorder.poll() is None, recorder.communicate()[1]
+                time.sleep(0.05)
+            assert pub.get_subscription_count() >= 1, "record never subscribed"
+            time.sleep(0.5)  # the recorder's reader is matched as well
+            for i in range(150):  # 3 s at 50 Hz
+                sent.append(time.time_ns())
+                pub.publish(String(data=str(i)))
+                time.sleep(0.02)
+            recorder.send_signal(signal.SIGKILL)
+            killed = time.time_ns()
+            recorder.wait(timeout=10)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+        recorder.communicate(timeout=10)
+    assert recorder.returncode == -signal.SIGKILL
+    assert not (out_path / "metadata.yaml").exists()
+    with pytest.raises(bag.BagError, match="reindex"):
+        bag.bag_info(out_path)
+
+    tool = subprocess.run([sys.executable, "-m", "anglenav_ros", "reindex", str(out_path)],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert tool.returncode == 0, tool.stderr
+    report = json.loads(tool.stdout)
+    assert report["files"][0]["complete"] is False
+
+    info = bag.check_bag(out_path)
+    items = [(int(m.data), t) for _, m, t in bag.read_bag(out_path)]
+    assert info.message_count == len(items)
+    numbers = [n for n, _ in items]
+    assert numbers == list(range(len(numbers)))  # nothing lost before the end, in order
+    times = [t for _, t in items]
+    assert times == sorted(times)
+    for n, t in items:  # stamped on receipt: after publishing, before the kill
+        assert sent[n] <= t <= killed
+    # lost at most the last chunk: what arrived more than one chunk interval (plus
+    # delivery slack) before the kill is on disk
+    margin_ns = int((interval + 0.5) * 1e9)
+    must_have = sum(1 for s in sent if s < killed - margin_ns)
+    assert len(items) >= must_have > 50, (len(items), must_have)
+    meta = yaml.safe_load((out_path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["ros_distro"] == bag.ros_distro() and meta["message_count"] == len(items)
+    assert meta["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"][0][
+        "depth"] in (0, 100)
