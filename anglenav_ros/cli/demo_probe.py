@@ -3,7 +3,9 @@
 Used by :mod:`anglenav_ros.cli.demo`; it runs with ``use_sim_time`` so its clock is the
 simulator's.  Every message it sees on the recorded topics goes into the MCAP bag
 (:class:`anglenav_ros.bagio.bag.BagWriter`), with the panorama thinned to one frame per
-``image_period`` simulated seconds and stored JPEG-compressed.
+``image_period`` simulated seconds and stored JPEG-compressed.  Each topic's recorded
+QoS is what its publishers offer (read from the graph when its first message arrives,
+as ``ros2 bag record`` does), so a replay reaches the subscribers the live run had.
 """
 
 from __future__ import annotations
@@ -43,8 +45,9 @@ _LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 class DemoProbe(Node):
     """Observer + service client of the demo (no algorithm here)."""
 
-    def __init__(self, world: World, bag_path: str | None, image_period: float) -> None:
-        super().__init__("anglenav_demo",
+    def __init__(self, world: World, bag_path: str | None, image_period: float,
+                 context: Any = None) -> None:
+        super().__init__("anglenav_demo", context=context,
                          parameter_overrides=[Parameter("use_sim_time", value=True)])
         self.world = world
         self.ids = world.landmark_ids
@@ -64,12 +67,6 @@ class DemoProbe(Node):
 
             self.bag = BagWriter(bag_path)
             self.bag.open()
-            for topic, kind, qos in (
-                    ("odom", Odometry, None), ("bearings", JointState, qos_profile_sensor_data),
-                    ("truth_bearings", JointState, None), ("cmd_vel", Twist, None),
-                    ("homing_state", String, _LATCHED), ("homing_error", Float64, None),
-                    ("image/compressed", CompressedImage, qos_profile_sensor_data)):
-                self.bag.add_topic(topic, kind, qos=qos)
         self.create_subscription(Odometry, "odom", self._on_odom, 10)
         self.create_subscription(JointState, "bearings", self._on_bearings,
                                  qos_profile_sensor_data)
@@ -90,9 +87,23 @@ class DemoProbe(Node):
         """Simulated time (s) of the probe's clock."""
         return self.get_clock().now().nanoseconds * 1e-9
 
+    #: Recorded topics whose messages the probe makes from another topic's.
+    _SOURCES = {"image/compressed": "image"}
+
+    def offered_qos(self, topic: str) -> list[Any]:
+        """The QoS profiles the publishers of ``topic`` (or of its source) offer."""
+        name = self._SOURCES.get(topic, topic)
+        try:
+            name = self.resolve_topic_name(name)
+        except Exception:  # noqa: BLE001 - an unresolvable name: take it as absolute
+            name = "/" + name.lstrip("/")
+        return [info.qos_profile for info in self.get_publishers_info_by_topic(name)]
+
     def _record(self, topic: str, msg: Any, stamp_ns: int | None = None) -> None:
         if self.bag is None:
             return
+        if "/" + topic not in self.bag.topics:
+            self.bag.add_topic(topic, type(msg), qos=self.offered_qos(topic) or None)
         t_ns = stamp_ns if stamp_ns is not None else self.get_clock().now().nanoseconds
         self.bag.write(topic, msg, int(t_ns))
 

@@ -49,12 +49,19 @@ def _image_topics(path: str | Path) -> dict[str, str]:
 
 
 def _bag_topic(path: str | Path, topic: str | None) -> str:
+    """Return the bag's image topic ``topic`` names, or its only one when ``topic`` is None.
+
+    ``topic`` matches the stored name with or without the leading slash.
+    """
+    from anglenav_ros.bagio.bag import same_topic
+
     topics = _image_topics(path)
     if topic is not None:
-        if topic not in topics:
+        hits = [t for t in topics if t == topic] or [t for t in topics if same_topic(t, topic)]
+        if not hits:
             raise BagError(f"{path}: no image topic {topic!r} (image topics: "
                            f"{sorted(topics) or 'none'})")
-        return topic
+        return hits[0]
     if len(topics) != 1:
         raise BagError(f"{path}: {len(topics)} image topics {sorted(topics)}; choose one with "
                        "--topic")
@@ -78,17 +85,22 @@ def count_frames(inputs: Sequence[str], topic: str | None = None) -> int:
 def iter_frames(inputs: Sequence[str], topic: str | None = None) -> Iterator[Frame]:
     """Yield the frames of image files (PNG/JPEG) and bags, in the order given.
 
-    A file that cannot be read or decoded gives a Frame with ``error`` set (the tools
-    report it and go on); a missing or corrupt bag raises BagError.
+    A file that cannot be read or decoded, and a bag message that does not deserialize,
+    gives a Frame with ``error`` set (the tools report it and go on); a missing or
+    corrupt bag raises BagError.
     """
     for item in inputs:
         if is_bag(item):
-            from anglenav_ros.bagio.bag import read_bag
+            from anglenav_ros.bagio.bag import iter_decoded
 
             name = _bag_topic(item, topic)
-            for index, (_, msg, t_ns) in enumerate(read_bag(item, topics=[name])):
-                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            for index, (raw, msg, error) in enumerate(iter_decoded(item, topics=[name])):
+                t_ns = raw.t_ns
                 label = f"{item}:{name}#{index}"
+                if msg is None:
+                    yield Frame(label, None, t_ns * 1e-9, error)
+                    continue
+                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
                 try:
                     yield Frame(label, message_image(msg), stamp or t_ns * 1e-9)
                 except ImageError as exc:

@@ -8,7 +8,9 @@ exist there: ``-r/--rate``, ``--topics``, ``--exclude-topics``, ``-e/--regex``,
 (40 Hz; ``--clock 0`` turns it off) and ``--wait-for-subscribers SEC`` holds the start
 until each played topic has a subscriber (``--min-subscribers N``: N of them).  The
 whole bag is checked before the first message goes out, so a corrupt or truncated bag
-is refused with the file and the fault named.
+is refused with the file and the fault named.  Topic names are taken as stored and
+match with or without the leading slash; a topic whose message type is not installed
+is skipped with one warning and the rest is played, as ``ros2 bag play`` does.
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from anglenav_ros.common.errors import AnglenavError, BagError
+from anglenav_ros.common.errors import AnglenavError
 
 __all__ = ["PlayOptions", "Player", "apply_qos_override", "build_parser", "load_qos_overrides",
-           "main", "split_ros_args"]
+           "main", "playable_topics", "select_topics", "split_ros_args"]
 
 DEFAULT_CLOCK_HZ = 40.0
 
@@ -189,25 +191,62 @@ def apply_qos_override(profile: Any, override: dict[str, Any], where: str) -> An
     return profile
 
 
+def _lookup(mapping: dict[str, Any], topic: str) -> Any:
+    """``mapping[topic]``, matching the leading slash both ways; None when absent."""
+    from anglenav_ros.bagio.bag import same_topic
+
+    if topic in mapping:
+        return mapping[topic]
+    return next((v for k, v in mapping.items() if same_topic(k, topic)), None)
+
+
 def select_topics(available: Sequence[str], options: PlayOptions) -> list[str]:
-    """Return the bag topics to play after --topics, --exclude-*, --regex filters."""
-    from anglenav_ros.bagio.bag import absolute_topic
+    """Return the bag topics to play after --topics, --exclude-*, --regex filters.
+
+    Names match the stored ones with or without the leading slash; regular expressions
+    are tried on the stored name and on its absolute form.
+    """
+    from anglenav_ros.bagio.bag import match_topics, same_topic
+
+    def search(pattern: str, topic: str) -> bool:
+        return bool(re.search(pattern, topic) or re.search(pattern, "/" + topic.lstrip("/")))
 
     chosen = list(available)
     if options.topics:
-        wanted = {absolute_topic(t) for t in options.topics}
-        missing = sorted(wanted - set(available))
-        if missing:
-            raise BagError(f"{options.bag}: no topic {', '.join(missing)} in the bag "
-                           f"(it has {', '.join(sorted(available))})")
+        wanted = set(match_topics(options.topics, available, options.bag))
         chosen = [t for t in chosen if t in wanted]
     if options.regex:
-        chosen = [t for t in chosen if re.search(options.regex, t)]
-    excluded = {absolute_topic(t) for t in options.exclude_topics}
-    chosen = [t for t in chosen if t not in excluded]
+        chosen = [t for t in chosen if search(options.regex, t)]
+    chosen = [t for t in chosen if not any(same_topic(t, x) for x in options.exclude_topics)]
     if options.exclude_regex:
-        chosen = [t for t in chosen if not re.search(options.exclude_regex, t)]
+        chosen = [t for t in chosen if not search(options.exclude_regex, t)]
     return chosen
+
+
+def playable_topics(info: Any, topics: Sequence[str]) -> tuple[list[str], dict[str, str]]:
+    """Split ``topics`` into those that can be published and {topic: why not} for the rest.
+
+    A topic cannot be played when its message type is not installed (no Python module)
+    or its messages are not CDR.
+    """
+    from anglenav_ros.bagio import bag
+
+    playable: list[str] = []
+    skipped: dict[str, str] = {}
+    for topic in topics:
+        topic_info = info.topics[topic]
+        if topic_info.serialization_format != "cdr":
+            skipped[topic] = (f"Ignoring topic {topic!r}: serialization format "
+                              f"{topic_info.serialization_format!r} is not cdr")
+            continue
+        try:
+            bag.message_class(topic_info.msgtype)
+        except AnglenavError as exc:
+            skipped[topic] = (f"Ignoring topic {topic!r} ({topic_info.message_count} "
+                              f"messages): {exc}")
+            continue
+        playable.append(topic)
+    return playable, skipped
 
 
 class Player:
@@ -218,7 +257,8 @@ class Player:
 
         self.options = options
         self.info = bag.check_bag(options.bag, decode=False)
-        self.topics = select_topics(list(self.info.topics), options)
+        self.topics, self.skipped = playable_topics(
+            self.info, select_topics(list(self.info.topics), options))
         self.context = context
         self.progress = progress
         self.published: dict[str, int] = dict.fromkeys(self.topics, 0)
@@ -239,17 +279,23 @@ class Player:
             topic_info = self.info.topics[topic]
             cls = bag.message_class(topic_info.msgtype)
             qos = bag.playback_qos(topic_info.offered_qos, depth=self.options.depth)
-            if topic in self.options.qos_overrides:
-                qos = apply_qos_override(qos, self.options.qos_overrides[topic],
-                                      f"QoS override for {topic}")
-            name = self.options.remap.get(topic, topic)
-            self._publishers[topic] = self.node.create_publisher(cls, name, qos)
-        played = {self.options.remap.get(t, t) for t in self.topics}
+            override = _lookup(self.options.qos_overrides, topic)
+            if override is not None:
+                qos = apply_qos_override(qos, override, f"QoS override for {topic}")
+            self._publishers[topic] = self.node.create_publisher(cls, self.output_name(topic),
+                                                                 qos)
+        played = {self.output_name(t) for t in self.topics}
         if (self.options.clock_hz > 0 or self.options.clock_each_message) and \
                 "/clock" not in played:
             from rosgraph_msgs.msg import Clock
 
             self._clock_pub = self.node.create_publisher(Clock, "/clock", 10)
+
+    def output_name(self, topic: str) -> str:
+        """The name ``topic`` is published under: remapped, else absolute as stored."""
+        from anglenav_ros.bagio.bag import absolute_topic
+
+        return _lookup(self.options.remap, topic) or absolute_topic(topic)
 
     def _publish_clock(self, t_ns: int) -> None:
         from rosgraph_msgs.msg import Clock
@@ -303,6 +349,7 @@ class Player:
         options = self.options
         if options.wait_for_subscribers > 0:
             self._wait_for_subscribers()
+        offset = options.start_offset > 0
         start = self.info.start_ns + int(options.start_offset * 1e9)
         stop = (start + int(options.playback_duration * 1e9)
                 if options.playback_duration >= 0 else None)
@@ -315,19 +362,23 @@ class Player:
             if options.delay > 0:
                 time.sleep(options.delay)
             # open the bag before the clock starts: the first message must not be late
-            stream = bag.read_serialized(options.bag, self.topics, start_ns=start,
+            stream = bag.read_serialized(options.bag, self.topics,
+                                         start_ns=start if offset else None,
                                          stop_ns=None if stop is None else stop + 1)
             first = next(stream, None)
+            # without an offset every message is played, also those stamped before the
+            # metadata's starting time (rosbag2's own test bags have such)
+            base = start if offset or first is None else min(start, first.t_ns)
             wall_t0 = time.monotonic()
-            self._publish_clock(start)
+            self._publish_clock(base)
             with Progress(total, "play", enabled=self.progress) as bar:
                 for raw in itertools.chain([first] if first else [], stream):
-                    if raw.t_ns < start:
+                    if raw.t_ns < base:
                         continue
                     if stop is not None and raw.t_ns > stop:
                         break
-                    target = wall_t0 + (raw.t_ns - start) / 1e9 / options.rate
-                    self._sleep_until(target, start, wall_t0)
+                    target = wall_t0 + (raw.t_ns - base) / 1e9 / options.rate
+                    self._sleep_until(target, base, wall_t0)
                     lateness.append(time.monotonic() - target)
                     if options.clock_each_message:
                         self._publish_clock(raw.t_ns)
@@ -350,13 +401,14 @@ class Player:
         wall = time.monotonic() - self._wall_begin if self._wall_begin else 0.0
         lateness = self._lateness
         result = {"bag": str(self.info.path), "rate": self.options.rate, "loops": self._loops,
-                  "published": {self.options.remap.get(t, t): n
-                                for t, n in self.published.items()},
+                  "published": {self.output_name(t): n for t, n in self.published.items()},
                   "messages": sum(self.published.values()),
                   "bag_duration_s": self.info.duration_ns / 1e9,
                   "wall_time_s": round(wall, 3),
                   "late_ms_median": _ms(lateness, 50), "late_ms_p99": _ms(lateness, 99),
                   "late_ms_max": _ms(lateness, 100)}
+        if self.skipped:
+            result["skipped"] = dict(self.skipped)
         if interrupted:
             result["interrupted"] = True
         return result
@@ -406,6 +458,8 @@ def main(argv: list[str] | None = None) -> int:
     except (AnglenavError, OSError) as exc:
         print(f"play: error: {exc}", file=sys.stderr)
         return 1
+    for why in player.skipped.values():
+        print(f"play: warning: {why}", file=sys.stderr)
     rclpy.init(args=raw)
     summary: dict[str, Any] | None = None
     try:

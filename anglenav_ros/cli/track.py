@@ -36,7 +36,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="tracker YAML (default: the packaged config/tracker.yaml)")
     parser.add_argument("--out", required=True, help="JSON file to write ('-' = stdout)")
     parser.add_argument("--topic", default=None,
-                        help="bag image topic (default: the bag's only image topic)")
+                        help="bag image topic as stored, with or without the leading slash "
+                             "(default: the bag's only image topic)")
     parser.add_argument("--independent", action="store_true",
                         help="forget tracks between frames (unrelated still images)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -448,3 +448,30 @@ def test_definitions_of_types_unknown_to_rosbags_come_from_installed_msg_files(
     assert bag.type_definition(msgtype) == expected  # same text, same RIHS01 hash
     with pytest.raises(BagError, match="no message definition found"):
         bag.type_definition("no_such_pkg/msg/Nothing")
+
+
+def test_track_takes_topics_as_stored_and_reports_undecodable_messages(tmp_path: Path) -> None:
+    """``track --topic`` without the slash; an undecodable message is one frame error."""
+    import subprocess
+
+    raws = [r for r in bag.read_serialized(BAGS / "still_views", ["/image/compressed"])][:3]
+    with bag.BagWriter(tmp_path / "b") as writer:
+        writer.add_topic("/image/compressed", "sensor_msgs/msg/CompressedImage")
+        for i, raw in enumerate(raws):
+            data = b"\x00\x01\x00\x00\xff\xff\xff\x7f" if i == 1 else raw.data  # 2 GB string
+            writer.write_serialized("/image/compressed", data, raw.t_ns)
+    errors: dict[str, str] = {}
+    assert len(list(bag.read_bag(tmp_path / "b", errors=errors))) == 2
+    assert list(errors) == ["/image/compressed"]
+    assert "message 1 on '/image/compressed'" in errors["/image/compressed"]
+    assert "(1 message(s) skipped)" in errors["/image/compressed"]
+
+    out = tmp_path / "bearings.json"
+    proc = subprocess.run([sys.executable, "-m", "anglenav_ros", "track", str(tmp_path / "b"),
+                           "--topic", "image/compressed", "--out", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    frames = json.loads(out.read_text())
+    assert len(frames) == 3 and "landmarks" in frames[0] and "landmarks" in frames[2]
+    assert "does not decode as sensor_msgs/msg/CompressedImage" in frames[1]["error"]
+    assert "1 of 3 frames could not be used" in proc.stderr

@@ -261,3 +261,58 @@ def test_killed_recording_is_recovered_by_reindex(tmp_path: Path, ros_context: A
     assert meta["ros_distro"] == bag.ros_distro() and meta["message_count"] == len(items)
     assert meta["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"][0][
         "depth"] in (0, 100)
+
+
+def test_demo_bag_records_the_offered_qos_and_exact_cdr(tmp_path: Path,
+                                                        ros_context: Any) -> None:
+    """The demo's bag: QoS as the publishers offer it, every message readable by rosbags."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from rosbags.typesys import Stores, get_typestore
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from anglenav_ros.cli.demo_probe import DemoProbe
+    from anglenav_ros.sim.world import load_lab_world
+
+    out_path = tmp_path / "demo_bag"
+    probe = DemoProbe(load_lab_world("lab"), str(out_path), 1.0, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(probe)
+    with _spinning(ros_context, "tracker_like") as node:
+        bearings = node.create_publisher(JointState, "/bearings", QoSProfile(depth=10))
+        errors = node.create_publisher(Float64, "/homing_error", QoSProfile(
+            depth=3, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        deadline = time.monotonic() + 15
+        while (bearings.get_subscription_count() < 1 or errors.get_subscription_count() < 1) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        sent = 0
+        while time.monotonic() < deadline and sent < 20:
+            msg = JointState(name=["L1", "L2", "L3"], position=[0.1 * sent, 1.0, -2.0])
+            msg.header.stamp.sec = 100 + sent
+            bearings.publish(msg)
+            errors.publish(Float64(data=0.5 * sent))
+            sent += 1
+            end = time.monotonic() + 0.05
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    probe.close()
+    executor.shutdown()
+    probe.destroy_node()
+
+    meta = yaml.safe_load((out_path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert topics["/bearings"]["message_count"] >= 15
+    offered = topics["/bearings"]["topic_metadata"]["offered_qos_profiles"]
+    assert [q["reliability"] for q in offered] == ["reliable"]  # as the publisher offers it
+    offered = topics["/homing_error"]["topic_metadata"]["offered_qos_profiles"]
+    assert [q["durability"] for q in offered] == ["transient_local"]
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for raw in bag.read_serialized(out_path):
+        decoded = store.deserialize_cdr(raw.data, raw.msgtype)
+        assert store.serialize_cdr(decoded, raw.msgtype) == raw.data
+    assert len(list(bag.read_bag(out_path))) == meta["message_count"]
