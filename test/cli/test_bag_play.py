@@ -39,6 +39,28 @@ def _bag(path: Path, count: int = 20) -> Path:
     return path
 
 
+def _read_by_every_reader(path: Path) -> int:
+    """Decode every message with rosbags (exact CDR), rclpy and mcap; return the count."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    raws = list(bag.read_serialized(path))
+    for raw in raws:
+        decoded = store.deserialize_cdr(raw.data, raw.msgtype)  # refuses a size mismatch
+        exact = bytes(store.serialize_cdr(decoded, raw.msgtype))
+        # DDS pads a sample to a multiple of 4 bytes, with zeros; nothing else may follow
+        data = bytes(raw.data)
+        assert data[:len(exact)] == exact, raw.topic
+        assert len(data) - len(exact) < 4 and not any(data[len(exact):]), raw.topic
+    assert len(list(bag.read_bag(path))) == len(raws)
+    with (path / f"{path.name}.mcap").open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        assert sum(1 for _ in reader.iter_decoded_messages()) == len(raws)
+    return len(raws)
+
+
 @contextmanager
 def _spinning(context: Any, name: str) -> Iterator[Any]:
     from rclpy.executors import SingleThreadedExecutor
@@ -168,6 +190,7 @@ def test_record_stores_messages_with_offered_qos(tmp_path: Path, ros_context: An
     assert info.custom_data == {"who": "test"}
     data = [m.data for _, m, _ in bag.read_bag(out_path)]
     assert len(data) == 5 and data == sorted(data, key=lambda s: int(s[1:]))
+    assert _read_by_every_reader(out_path) == 5
     meta = yaml.safe_load((out_path / "metadata.yaml").read_text())
     offered = meta["rosbag2_bagfile_information"]["topics_with_message_count"][0][
         "topic_metadata"]["offered_qos_profiles"]
@@ -268,7 +291,6 @@ def test_demo_bag_records_the_offered_qos_and_exact_cdr(tmp_path: Path,
     """The demo's bag: QoS as the publishers offer it, every message readable by rosbags."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile
-    from rosbags.typesys import Stores, get_typestore
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
@@ -311,8 +333,4 @@ def test_demo_bag_records_the_offered_qos_and_exact_cdr(tmp_path: Path,
     assert [q["reliability"] for q in offered] == ["reliable"]  # as the publisher offers it
     offered = topics["/homing_error"]["topic_metadata"]["offered_qos_profiles"]
     assert [q["durability"] for q in offered] == ["transient_local"]
-    store = get_typestore(Stores.ROS2_JAZZY)
-    for raw in bag.read_serialized(out_path):
-        decoded = store.deserialize_cdr(raw.data, raw.msgtype)
-        assert store.serialize_cdr(decoded, raw.msgtype) == raw.data
-    assert len(list(bag.read_bag(out_path))) == meta["message_count"]
+    assert _read_by_every_reader(out_path) == meta["message_count"]
