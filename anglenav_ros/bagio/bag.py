@@ -44,6 +44,7 @@ __all__ = [
     "read_bag",
     "read_serialized",
     "ros_distro",
+    "same_topic",
 ]
 
 #: rmw's RMW_DURATION_INFINITE as (sec, nsec); Jazzy writes it for "no deadline" etc.
