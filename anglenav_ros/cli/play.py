@@ -226,8 +226,9 @@ def select_topics(available: Sequence[str], options: PlayOptions) -> list[str]:
 def playable_topics(info: Any, topics: Sequence[str]) -> tuple[list[str], dict[str, str]]:
     """Split ``topics`` into those that can be published and {topic: why not} for the rest.
 
-    A topic cannot be played when its message type is not installed (no Python module)
-    or its messages are not CDR.
+    A topic cannot be played when its message type is not installed (no Python module).
+    (A bag with messages that are not CDR is refused as a whole when it is opened, as
+    ``ros2 bag play`` refuses it for want of a converter.)
     """
     from anglenav_ros.bagio import bag
 
@@ -235,10 +236,6 @@ def playable_topics(info: Any, topics: Sequence[str]) -> tuple[list[str], dict[s
     skipped: dict[str, str] = {}
     for topic in topics:
         topic_info = info.topics[topic]
-        if topic_info.serialization_format != "cdr":
-            skipped[topic] = (f"Ignoring topic {topic!r}: serialization format "
-                              f"{topic_info.serialization_format!r} is not cdr")
-            continue
         try:
             bag.message_class(topic_info.msgtype)
         except AnglenavError as exc:

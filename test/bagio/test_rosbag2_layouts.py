@@ -205,6 +205,18 @@ def test_library_reads_every_layout(layouts: dict[str, Path], layout: Layout) ->
         assert errors == {}
 
 
+def test_a_bag_that_is_not_cdr_is_refused_naming_the_format(tmp_path: Path) -> None:
+    """As ``ros2 bag play`` refuses it ("Could not find converter for format ...")."""
+    path = make_layout(tmp_path, Layout("mcap", 7, 1))
+    meta_path = path / "metadata.yaml"
+    meta = yaml.safe_load(meta_path.read_text())
+    meta["rosbag2_bagfile_information"]["topics_with_message_count"][1]["topic_metadata"][
+        "serialization_format"] = "wrong_format"
+    meta_path.write_text(yaml.safe_dump(meta))
+    with pytest.raises(BagError, match="wrong_format"):
+        play_cli.Player(play_cli.PlayOptions(bag=path))
+
+
 def test_old_qos_strings_become_playable_profiles(layouts: dict[str, Path]) -> None:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
