@@ -334,3 +334,15 @@ def test_demo_bag_records_the_offered_qos_and_exact_cdr(tmp_path: Path,
     offered = topics["/homing_error"]["topic_metadata"]["offered_qos_profiles"]
     assert [q["durability"] for q in offered] == ["transient_local"]
     assert _read_by_every_reader(out_path) == meta["message_count"]
+
+
+def test_record_refuses_bad_chunk_bounds(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    for flags, expected in ((["--chunk-size", "0"], "chunk size must be in"),
+                            (["--chunk-size", str(2**21)], "chunk size must be in"),
+                            (["--chunk-interval", "0"], "--chunk-interval must be > 0")):
+        out_path = tmp_path / f"rec{len(flags[1])}"
+        recorder = _run(["record", "/x", "-o", str(out_path), "--duration", "1", *flags],
+                        ros_env)
+        _, err = recorder.communicate(timeout=20)
+        assert recorder.returncode == 1 and expected in err, err
+        assert not out_path.exists()
