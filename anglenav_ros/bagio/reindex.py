@@ -69,8 +69,9 @@ class _Span:
     count: int = 0
 
     def add(self, t_ns: int) -> None:
-        self.start, self.end, self.count = min(self.start, t_ns), max(self.end, t_ns), \
-            self.count + 1
+        self.start = min(self.start, t_ns)
+        self.end = max(self.end, t_ns)
+        self.count += 1
 
 
 def _natural(path: Path) -> list[Any]:
