@@ -1,4 +1,4 @@
-# The default lab scene (the paper's Sec. V / Fig. 8 made concrete; see DESIGN.md).
+# The default lab scene (the paper's Sec. V / Fig. 8 made concrete; see docs/conventions.md).
 # Units: metres, colours BGR [b, g, r] or a name.  Landmark order = pair order
 # (theta_12, theta_23, theta_31).  Read by anglenav_ros.sim.world.World.from_yaml.
 world:

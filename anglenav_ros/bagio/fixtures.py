@@ -7,7 +7,7 @@ Each bag holds, per frame and with one shared stamp:
 * ``/image/compressed`` (sensor_msgs/CompressedImage, JPEG, ``bgr8; jpeg compressed bgr8``),
 * ``/odom`` (nav_msgs/Odometry, ground-truth pose in the room frame ``odom``),
 * ``/bearings_truth`` (sensor_msgs/JointState: name = landmark id, position = true
-  bearing (rad, DESIGN.md convention), effort = visible fraction of the landmark).
+  bearing (rad, as in docs/conventions.md), effort = visible fraction of the landmark).
 
 The scenario, camera model and the times of its events are in the metadata's
 ``custom_data`` (JSON strings), so tests need nothing but the bag.

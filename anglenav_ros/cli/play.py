@@ -247,7 +247,7 @@ def playable_topics(info: Any, topics: Sequence[str]) -> tuple[list[str], dict[s
 
 
 class Player:
-    """Publish a checked bag's messages on DDS at the recorded pace (Sec. "Bags" of DESIGN)."""
+    """Publish a checked bag's messages on DDS at the recorded pace (docs/bags.md)."""
 
     def __init__(self, options: PlayOptions, context: Any = None, progress: bool = True) -> None:
         from anglenav_ros.bagio import bag

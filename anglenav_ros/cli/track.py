@@ -28,8 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="anglenav_ros track",
         description="Track the configured landmarks through image files (PNG/JPEG) or a "
-                    "bag's image topic and write their bearings (rad, DESIGN.md convention) "
-                    "and confidences per frame as JSON.")
+                    "bag's image topic and write their bearings (rad, as in "
+                    "docs/conventions.md) and confidences per frame as JSON.")
     parser.add_argument("inputs", nargs="+", metavar="INPUT",
                         help="image files and/or rosbag2 bags (directory or .mcap)")
     parser.add_argument("--config", default=None,

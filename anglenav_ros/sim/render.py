@@ -1,7 +1,7 @@
 """Panoramic renderer: cylindrical panorama or catadioptric ring image of a :class:`World`.
 
 A ray is cast per panorama column (bearing of column u: ``pi - 2 pi (u + 0.5) / W`` plus
-the camera's offset/direction, DESIGN.md); rows are linear in the tangent of the
+the camera's offset/direction, docs/conventions.md); rows are linear in the tangent of the
 elevation (a true cylindrical projection, square pixels by default, horizon on the middle
 row).  Walls, floor and ceiling come from one texture atlas through ``cv2.remap``;
 cylinders are painted far to near with analytic, anti-aliased coverage, so a landmark's
@@ -144,7 +144,7 @@ def _camera_attr(camera: object, *names: str, default: Any = None) -> Any:
 def column_bearings(camera: object | None, width: int) -> np.ndarray:
     """Return the bearing (rad) of each column centre of a cylindrical camera.
 
-    Uses ``camera.bearing_of_column`` when the camera provides it, else DESIGN.md's
+    Uses ``camera.bearing_of_column`` when the camera provides it, else docs/conventions.md's
     ``offset + direction * (pi - 2 pi (u + 0.5) / W)``.
     """
     u = np.arange(width, dtype=float)
@@ -339,7 +339,7 @@ class Renderer:
             raise ConfigError(f"camera: need 0 <= r_inner < r_outer, got {r_in}, {r_out}")
         pano_w = max(256, int(round(_TWO_PI * r_out / 64.0)) * 64)
         pano_h = max(16, 4 * int(math.ceil((r_out - r_in) / 4.0)))  # divisible by 2 and 4
-        # Panorama columns follow DESIGN.md's default convention (no offset).
+        # Panorama columns follow docs/conventions.md's default convention (no offset).
         self.geometry = panorama_geometry(None, pano_w, pano_h)
         ys, xs = np.mgrid[0:height, 0:width].astype(np.float64)
         bearing_at = _camera_attr(camera, "bearing_at")

@@ -437,5 +437,5 @@ def scene_path(name: str = "lab") -> Path:
 
 
 def load_lab_world(name: str = "lab") -> World:
-    """Load ``config/<name>.yaml`` (default: the lab scene of DESIGN.md / the paper's Fig. 8)."""
+    """Load ``config/<name>.yaml`` (default: the lab scene, see docs/conventions.md)."""
     return World.from_yaml(scene_path(name))

@@ -1,4 +1,4 @@
-"""Panoramic camera models: image position <-> landmark bearing (DESIGN.md, Conventions).
+"""Panoramic camera models: image position <-> landmark bearing (docs/conventions.md).
 
 Bearings are in (-pi, pi], counter-clockwise positive, 0 = the robot's forward axis
 (+x); the paper (Sec. II) only needs them relative to the robot's heading.
