@@ -58,6 +58,9 @@ def _node_classes() -> Iterator[tuple[str, type]]:
         module = importlib.import_module(module_name)
         classes = [cls for _, cls in inspect.getmembers(module, inspect.isclass)
                    if issubclass(cls, Node) and cls.__module__ == module.__name__]
+        # A base class with a subclass beside it is not the node the executable runs.
+        classes = [c for c in classes if not any(o is not c and issubclass(o, c)
+                                                 for o in classes)]
         if len(classes) != 1:
             raise RuntimeError(f"{module_name}: expected one rclpy Node subclass, found "
                                f"{[c.__name__ for c in classes]}")
@@ -181,8 +184,8 @@ def nodes_markdown(config_dir: Path | None = None) -> str:
         "# Node parameters",
         "",
         "Generated from the nodes' own declarations (each node is constructed and its",
-        "declared parameters read back); do not edit by hand. When a node's parameters",
-        "change, regenerate it:",
+        "declared parameters read back); do not edit by hand. Whenever a node's",
+        "parameters change (after a merge too), regenerate it:",
         "",
         f"    {COMMAND}",
         "",
