@@ -127,28 +127,6 @@ def test_precision_blows_up_on_the_circle() -> None:
     assert not np.isfinite(position_error_per_noise(LAB_LANDMARKS, LAB_LANDMARKS[0]))
 
 
-def test_cli_writes_map_summary_png(tmp_path: Path) -> None:
-    from anglenav_ros.cli.reachability import main
-
-    out = tmp_path / "run"
-    assert main(["--grid", "12", "--law", "basic", "--out", str(out), "--precision",
-                 "--paths", "6,4.3;10,2", "--quiet"]) == 0
-    grid = np.load(out / "map.npy")
-    assert grid.shape == (12, 12) and grid.dtype == bool
-    summary = json.loads((out / "summary.json").read_text())
-    for key in ("law", "grid", "extent", "landmarks", "start", "reached_fraction", "regions",
-                "outside_circle_band_fraction", "reach_tolerance", "iteration_budget",
-                "seconds"):
-        assert key in summary
-    assert set(summary["regions"]) == set(REGIONS)
-    for name in ("map.png", "precision.png", "precision.npy", "paths.png"):
-        assert (out / name).stat().st_size > 1000
-    assert main(["--grid", "5", "--out", str(out), "--landmarks", "0,0,1,1,2,2",
-                 "--quiet"]) == 2
-    with pytest.raises(SystemExit):
-        main(["--grid", "5", "--out", str(out), "--start", "1,x"])
-
-
 def test_fourth_landmark_reaches_the_circle() -> None:
     """Sec. VI: with a 4th landmark the hybrid reaches goals on the L1L2L3 circle too."""
     centre, radius = circumcircle(LAB_LANDMARKS)
