@@ -34,7 +34,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml", "README.md"]),
-        *share_files("config", ("*.yaml",)),
+        *share_files("config", ("*.yaml", "*.xml")),
         *share_files("launch", ("*.launch.py",)),
         *share_files("bags", ("*.yaml", "*.mcap", "*.md")),
     ],

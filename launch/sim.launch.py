@@ -7,17 +7,32 @@ Publishes image (and/or image/compressed), odom (ground truth), truth_bearings, 
 (a 24-beam ring) and /clock; subscribes cmd_vel.  Other nodes should run with use_sim_time:=true.
 """
 
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.substitutions import (
+    EnvironmentVariable,
+    LaunchConfiguration,
+    PathJoinSubstitution,
+)
 from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
 
 from launch import LaunchDescription
+
+SHARE = FindPackageShare("anglenav_ros")
 
 
 def generate_launch_description() -> LaunchDescription:
     """Return the launch description of the sim node."""
     args = [
+        DeclareLaunchArgument(
+            "fastdds_profile",
+            default_value=EnvironmentVariable(
+                "FASTRTPS_DEFAULT_PROFILES_FILE",
+                default_value=PathJoinSubstitution(
+                    [SHARE, "config", "fastdds_large_images.xml"])),
+            description="Fast DDS profile (default: the package's large-image profile, "
+                        "16 MB shared memory, unless FASTRTPS_DEFAULT_PROFILES_FILE is set)"),
         DeclareLaunchArgument("initial_pose", default_value="6.0,1.2,1.5708",
                               description="goal name A-F of the scene or 'x,y[,yaw]'"),
         DeclareLaunchArgument("real_time_factor", default_value="1.0",
@@ -45,4 +60,6 @@ def generate_launch_description() -> LaunchDescription:
                                               value_type=bool),
         }],
     )
-    return LaunchDescription([*args, sim])
+    profile = [SetEnvironmentVariable(name, LaunchConfiguration("fastdds_profile"))
+               for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")]
+    return LaunchDescription([*args, *profile, sim])

@@ -10,13 +10,19 @@ goal name A-F of the scene or 'x,y[,yaw]'), real_time_factor, scene (YAML, '' = 
 lab scene), stamped (TwistStamped on cmd_vel, both ends), tracker_params, homing_params.
 """
 
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.substitutions import (
+    EnvironmentVariable,
+    LaunchConfiguration,
+    PathJoinSubstitution,
+)
 from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 from launch import LaunchDescription
+
+SHARE = FindPackageShare("anglenav_ros")
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -24,6 +30,14 @@ def generate_launch_description() -> LaunchDescription:
     share = FindPackageShare("anglenav_ros")
     stamped = ParameterValue(LaunchConfiguration("stamped"), value_type=bool)
     args = [
+        DeclareLaunchArgument(
+            "fastdds_profile",
+            default_value=EnvironmentVariable(
+                "FASTRTPS_DEFAULT_PROFILES_FILE",
+                default_value=PathJoinSubstitution(
+                    [SHARE, "config", "fastdds_large_images.xml"])),
+            description="Fast DDS profile (default: the package's large-image profile, "
+                        "16 MB shared memory, unless FASTRTPS_DEFAULT_PROFILES_FILE is set)"),
         DeclareLaunchArgument("initial_pose", default_value="6.0,1.2,1.5708",
                               description="start pose: goal name (A-F) or 'x,y[,yaw]'"),
         DeclareLaunchArgument("real_time_factor", default_value="1.0",
@@ -63,4 +77,6 @@ def generate_launch_description() -> LaunchDescription:
         parameters=[LaunchConfiguration("homing_params"),
                     {"stamped": stamped, "use_sim_time": True}],
     )
-    return LaunchDescription([*args, sim, tracker, homing])
+    profile = [SetEnvironmentVariable(name, LaunchConfiguration("fastdds_profile"))
+               for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")]
+    return LaunchDescription([*args, *profile, sim, tracker, homing])

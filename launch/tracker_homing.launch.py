@@ -8,13 +8,19 @@ cmd_vel (base topic), stamped (TwistStamped), tracker_params / homing_params (YA
 default: the package's config/tracker.yaml and config/homing.yaml), use_sim_time.
 """
 
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.substitutions import (
+    EnvironmentVariable,
+    LaunchConfiguration,
+    PathJoinSubstitution,
+)
 from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 from launch import LaunchDescription
+
+SHARE = FindPackageShare("anglenav_ros")
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -22,6 +28,14 @@ def generate_launch_description() -> LaunchDescription:
     share = FindPackageShare("anglenav_ros")
     sim_time = ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)
     args = [
+        DeclareLaunchArgument(
+            "fastdds_profile",
+            default_value=EnvironmentVariable(
+                "FASTRTPS_DEFAULT_PROFILES_FILE",
+                default_value=PathJoinSubstitution(
+                    [SHARE, "config", "fastdds_large_images.xml"])),
+            description="Fast DDS profile (default: the package's large-image profile, "
+                        "16 MB shared memory, unless FASTRTPS_DEFAULT_PROFILES_FILE is set)"),
         DeclareLaunchArgument("image", default_value="image",
                               description="panoramic camera image topic"),
         DeclareLaunchArgument("cmd_vel", default_value="cmd_vel",
@@ -57,4 +71,6 @@ def generate_launch_description() -> LaunchDescription:
         ],
         remappings=[("cmd_vel", LaunchConfiguration("cmd_vel"))],
     )
-    return LaunchDescription([*args, tracker, homing])
+    profile = [SetEnvironmentVariable(name, LaunchConfiguration("fastdds_profile"))
+               for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")]
+    return LaunchDescription([*args, *profile, tracker, homing])

@@ -13,7 +13,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="session")
 def ros_domain() -> Iterator[int]:
-    """Reserve a ROS_DOMAIN_ID for this test run and keep discovery on localhost.
+    """Reserve a ROS_DOMAIN_ID for this test run, keep discovery on localhost, large images.
 
     ``domain_coordinator`` holds a local port per domain id, so parallel test
     runs on one machine never share a domain.  The environment is set before any
@@ -21,11 +21,16 @@ def ros_domain() -> Iterator[int]:
     """
     import domain_coordinator
 
+    from anglenav_ros.common.dds_profile import PROFILE_VARS, apply_large_image_profile
+
     saved = {key: os.environ.get(key)
-             for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+             for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", *PROFILE_VARS)}
     with domain_coordinator.domain_id() as domain:
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        # Raw frames exceed rmw_fastrtps's 512 KB shared-memory segment: the packaged
+        # profile for this process (read at its first rclpy.init) and every child.
+        apply_large_image_profile()
         try:
             yield domain
         finally:
@@ -38,7 +43,7 @@ def ros_domain() -> Iterator[int]:
 
 @pytest.fixture
 def ros_env(ros_domain: int) -> dict[str, str]:
-    """Environment for subprocesses that start rclpy: same domain, localhost only."""
+    """Environment for subprocesses that start rclpy: same domain, localhost, DDS profile."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(ros_domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

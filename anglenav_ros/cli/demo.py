@@ -1,7 +1,8 @@
 """``demo``: the whole loop as real nodes over DDS, in simulation, in under two minutes.
 
 Starts ``sim``, ``tracker`` and ``homing`` as separate processes (``use_sim_time``;
-DDS kept on localhost, in a domain of the demo's own unless ``ROS_DOMAIN_ID`` is set),
+DDS kept on localhost, in a domain of the demo's own unless ``ROS_DOMAIN_ID`` is set,
+with the packaged Fast DDS large-image profile unless a profiles file is set),
 puts the robot at the goal, captures the goal snapshot through ``capture_snapshot``,
 teleports it to the start, calls ``start_homing`` and waits for ``reached``.  Prints the
 final position error, time, path length and the automaton states; writes a PNG of the
@@ -27,6 +28,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from anglenav_ros.common.dds_profile import apply_large_image_profile
 from anglenav_ros.common.errors import AnglenavError, ConfigError
 from anglenav_ros.sim.world import World, load_lab_world, parse_pose, scene_path
 
@@ -167,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.bag and Path(args.bag).exists():
             shutil.rmtree(args.bag)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        apply_large_image_profile()  # every raw frame delivered, here and in the nodes
         with _domain() as domain:
             os.environ["ROS_DOMAIN_ID"] = domain
             result = run_demo(args, world)

@@ -2,7 +2,9 @@
 
 Subscribes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped``).
 Publishes ``image`` (sensor_msgs/Image bgr8) and/or ``image/compressed``
-(sensor_msgs/CompressedImage JPEG), sensor-data QoS; ``odom`` (nav_msgs/Odometry, the
+(sensor_msgs/CompressedImage JPEG), sensor-data QoS (the process selects the packaged
+Fast DDS large-image profile unless a profiles file is set: raw frames are bigger than
+rmw_fastrtps's default shared-memory segment); ``odom`` (nav_msgs/Odometry, the
 ground-truth pose, frame ``odom`` -> ``base_link``); ``truth_bearings``
 (sensor_msgs/JointState: true bearing per landmark, effort = visible fraction);
 ``scan`` (sensor_msgs/LaserScan, sensor-data QoS: ``scan_beams`` beams evenly round the
@@ -49,6 +51,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CompressedImage, Image, JointState, LaserScan
 
+from anglenav_ros.common.dds_profile import apply_large_image_profile
 from anglenav_ros.common.errors import AnglenavError, ConfigError
 from anglenav_ros.nav.command_shaping import BaseLimits
 from anglenav_ros.sim.kinematics import UnicycleBase
@@ -361,6 +364,7 @@ def main(args: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
 
     _parser().parse_args(remove_ros_args(list(sys.argv if args is None else args))[1:])
+    apply_large_image_profile()  # raw frames over 512 KB need it (before rclpy.init)
     rclpy.init(args=args)
     node: SimNode | None = None
     status = 0

@@ -223,3 +223,55 @@ def test_sim_node_scan_shows_walls_and_landmarks(ros_context: Any,
         executor.shutdown()
         node.destroy_node()
         _stop(proc)
+
+
+def test_every_raw_frame_reaches_a_subscriber(ros_context: Any,
+                                              ros_env: dict[str, str]) -> None:
+    """Every 1024x256 bgr8 frame (786 KB) at 10 Hz arrives.
+
+    The tests' environment and the sim select the packaged Fast DDS profile; without it
+    most are lost (rmw_fastrtps's 512 KB shared-memory segment; ``bench delivery``
+    measures both).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image, JointState
+
+    from anglenav_ros.common.dds_profile import PROFILE_VARS
+
+    assert ros_env.get(PROFILE_VARS[0], "").endswith("fastdds_large_images.xml")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "sim", "--ros-args",
+         "-p", "real_time_factor:=1.0", "-p", "physics_rate:=20.0", "-p", "scan_beams:=0"],
+        env=ros_env)
+    node = Node("sim_delivery_probe", context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    images: list[int] = []
+    truths: list[int] = []
+
+    def stamp_ns(msg: Any) -> int:
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    node.create_subscription(Image, "image", lambda m: images.append(stamp_ns(m)),
+                             qos_profile_sensor_data)
+    node.create_subscription(JointState, "truth_bearings",
+                             lambda m: truths.append(stamp_ns(m)), 50)
+    try:
+        deadline = time.monotonic() + 20.0
+        while not (images or len(truths) > 10):
+            assert proc.poll() is None and time.monotonic() < deadline, "no sim frames"
+            executor.spin_once(timeout_sec=0.05)
+        start = time.monotonic()
+        while time.monotonic() - start < 4.0:
+            executor.spin_once(timeout_sec=0.05)
+        window = [t for t in truths[1:-1] if t >= (images[0] if images else 0)]
+        received = set(images)
+        delivered = sum(t in received for t in window) / max(len(window), 1)
+        assert len(window) >= 20
+        assert delivered == 1.0, f"{delivered:.0%} of {len(window)} frames arrived"
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        _stop(proc)
