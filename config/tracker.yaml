@@ -64,4 +64,3 @@
     # The node's own parameters.
     marker_frame: base_link    # frame of the RViz bearing rays
     marker_length: 3.0         # m, length of each ray
-    diagnostic_period: 1.0     # s between diagnostics

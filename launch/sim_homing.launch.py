@@ -7,7 +7,8 @@
 
 Every node follows the simulator's /clock (use_sim_time).  Arguments: initial_pose (a
 goal name A-F of the scene or 'x,y[,yaw]'), real_time_factor, scene (YAML, '' = the
-lab scene), stamped (TwistStamped on cmd_vel, both ends), tracker_params, homing_params.
+lab scene), stamped (TwistStamped on cmd_vel, both ends), transport (raw or compressed
+images, both ends), tracker_params, homing_params, fastdds_profile.
 """
 
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
@@ -46,6 +47,9 @@ def generate_launch_description() -> LaunchDescription:
                               description="scene YAML ('' = the package's lab scene)"),
         DeclareLaunchArgument("stamped", default_value="false",
                               description="TwistStamped on cmd_vel (sim and homing)"),
+        DeclareLaunchArgument("transport", default_value="raw",
+                              description="image transport: the sim publishes it, the "
+                                          "tracker subscribes it (raw or compressed)"),
         DeclareLaunchArgument(
             "tracker_params",
             default_value=PathJoinSubstitution([share, "config", "tracker.yaml"]),
@@ -64,12 +68,14 @@ def generate_launch_description() -> LaunchDescription:
                                                value_type=float),
             "scene": LaunchConfiguration("scene"),
             "cmd_vel_stamped": stamped,
+            "image_format": LaunchConfiguration("transport"),
         }],
     )
     tracker = Node(
         package="anglenav_ros", executable="tracker", name="tracker", output="screen",
         emulate_tty=True,
-        parameters=[LaunchConfiguration("tracker_params"), {"use_sim_time": True}],
+        parameters=[LaunchConfiguration("tracker_params"),
+                    {"use_sim_time": True, "transport": LaunchConfiguration("transport")}],
     )
     homing = Node(
         package="anglenav_ros", executable="homing", name="homing", output="screen",

@@ -3,8 +3,9 @@
     ros2 launch anglenav_ros tracker_homing.launch.py image:=/camera/image_raw \
         cmd_vel:=/b21/cmd_vel
 
-Arguments: image (camera topic; the tracker also listens on <image>/compressed),
-cmd_vel (base topic), stamped (TwistStamped), tracker_params / homing_params (YAML,
+Arguments: image (camera base topic), transport (raw: the tracker subscribes <image>;
+compressed: <image>/compressed, as image_transport names them), cmd_vel (base topic),
+stamped (TwistStamped), tracker_params / homing_params (YAML,
 default: the package's config/tracker.yaml and config/homing.yaml), use_sim_time.
 """
 
@@ -38,6 +39,8 @@ def generate_launch_description() -> LaunchDescription:
                         "16 MB shared memory, unless FASTRTPS_DEFAULT_PROFILES_FILE is set)"),
         DeclareLaunchArgument("image", default_value="image",
                               description="panoramic camera image topic"),
+        DeclareLaunchArgument("transport", default_value="raw",
+                              description="image transport of the tracker: raw or compressed"),
         DeclareLaunchArgument("cmd_vel", default_value="cmd_vel",
                               description="topic the base listens on, e.g. /b21/cmd_vel"),
         DeclareLaunchArgument("stamped", default_value="false",
@@ -56,10 +59,9 @@ def generate_launch_description() -> LaunchDescription:
     tracker = Node(
         package="anglenav_ros", executable="tracker", name="tracker", output="screen",
         emulate_tty=True,
-        parameters=[LaunchConfiguration("tracker_params"), {"use_sim_time": sim_time}],
-        remappings=[("image", LaunchConfiguration("image")),
-                    ("image/compressed",
-                     [LaunchConfiguration("image"), "/compressed"])],
+        parameters=[LaunchConfiguration("tracker_params"),
+                    {"use_sim_time": sim_time, "transport": LaunchConfiguration("transport")}],
+        remappings=[("image", LaunchConfiguration("image"))],
     )
     homing = Node(
         package="anglenav_ros", executable="homing", name="homing", output="screen",

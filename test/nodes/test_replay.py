@@ -164,7 +164,7 @@ def _nodes(source: str, env: dict[str, str], homing_params: dict[str, Any], logs
     procs: dict[str, subprocess.Popen] = {}
     try:
         if source == "tracker":
-            params = {"use_sim_time": True, **(tracker_params or {})}
+            params = {"use_sim_time": True, "transport": "compressed", **(tracker_params or {})}
             procs["tracker"] = _start(["tracker", "--ros-args", *_params(params)], env,
                                       logs / "tracker.log")
         if homing:
