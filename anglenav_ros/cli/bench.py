@@ -12,6 +12,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
                 "baseline"),
     "reachability": ("anglenav_ros.benchmarks.reachability",
                      "reachability goals/s vs a plain fixed-step vectorised integrator"),
+    "delivery": ("anglenav_ros.benchmarks.delivery",
+                 "raw 1024x256 / 2048x512 frames at 30 Hz over DDS to the tracker node: % "
+                 "received and image->bearings latency, with and without the Fast DDS "
+                 "profile"),
     "sim": ("anglenav_ros.benchmarks.sim",
             "renderer ms/frame vs a full-resolution ray-cast baseline; in-process loop "
             "real-time factor"),
