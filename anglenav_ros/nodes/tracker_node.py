@@ -295,6 +295,7 @@ class TrackerNode(LifecycleNode):
     def _on_image(self, msg: Image) -> None:
         if self._config is None:
             return
+        self._count_arrival(msg.header)  # before any check: a bad frame did arrive
         expect, cap = self._limits()
         try:
             image = image_from_msg_fields(msg.encoding, msg.width, msg.height, msg.step,
@@ -310,6 +311,7 @@ class TrackerNode(LifecycleNode):
     def _on_compressed(self, msg: CompressedImage) -> None:
         if self._config is None:
             return
+        self._count_arrival(msg.header)  # before any check: a bad frame did arrive
         expect, cap = self._limits()
         try:
             image = decode_compressed(msg.format, msg.data, expect_size=expect,
@@ -322,7 +324,8 @@ class TrackerNode(LifecycleNode):
             return
         self._track(image, msg.header)
 
-    def _count_arrival(self, stamp: float) -> None:
+    def _count_arrival(self, header: Any) -> None:
+        stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec
         missing = self._gaps.add(stamp) if stamp > 0 else 0
         self._window_frames += 1
         self._window_missing += missing
@@ -355,7 +358,6 @@ class TrackerNode(LifecycleNode):
             except (ConfigError, ValueError, TypeError) as exc:  # validated: not expected
                 self._drop(f"new parameters not applied: {exc}")
         stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec
-        self._count_arrival(stamp)
         self._hardware_id = header.frame_id or self._hardware_id
         assert self._tracker is not None and self._config is not None
         try:

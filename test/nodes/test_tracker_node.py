@@ -527,7 +527,8 @@ def test_diagnostics_rate_from_the_sim_clock_and_missing_frames(ros_context,
                 stamp = Clock()
                 stamp.clock.sec, stamp.clock.nanosec = int(sim), int((sim % 1) * 1e9)
                 clock.publish(stamp)
-                frame = h.image_msg(lab_frame.image, 0, 0)
+                frame = h.image_msg(lab_frame.image, 0, 0,
+                                    encoding="yuv422" if k == 10 else "bgr8")
                 t = 1000.0 + 0.1 * k  # the camera's stamps: 10 Hz
                 frame.header.stamp.sec, frame.header.stamp.nanosec = int(t), \
                     int(round((t % 1) * 1e9))
@@ -548,6 +549,9 @@ def test_diagnostics_rate_from_the_sim_clock_and_missing_frames(ros_context,
                  and int(dict((v.key, v.value) for v in s.values)["frames_received"]) > 25]
         assert rates and all(5.0 < r < 20.0 for r in rates if r > 0), rates
         assert latest("tracker: image input").level == DiagnosticStatus.OK
+        values = {v.key: v.value for v in latest("tracker: image input").values}
+        # the bad frame arrived: dropped, never counted as missing
+        assert values["frames_missing"] == "0" and values["dropped_frames"] == "1"
         # every other frame lost on the way: WARN, counted, and said in the log
         tick(list(range(40, 80, 2)), 0.2)
         assert h.spin_until(lambda: latest("tracker: image input") is not None
