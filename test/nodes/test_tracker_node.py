@@ -392,6 +392,87 @@ def test_node_process_with_params_file_and_remap(ros_env, lab_frame, tmp_path) -
     assert "Traceback" not in output, output
 
 
+def test_node_process_driven_by_a_lifecycle_manager_fed_both_transports(
+        ros_env, lab_frame) -> None:
+    """The executable as a lifecycle manager runs it: autostart off, services, one transport."""
+    import subprocess
+    import sys
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import CompressedImage, Image, JointState
+
+    from anglenav_ros.vision.tracker import default_config_path
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "tracker", "--ros-args", "--params-file",
+         str(default_config_path()), "-p", "autostart:=false", "-p", "transport:=compressed",
+         "-r", "image:=/cam/image", "-r", "__ns:=/robot"],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        peer = rclpy.create_node("lifecycle_manager_like", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(peer)
+
+        def spin_until(done, timeout: float = 15.0) -> bool:
+            end = time.monotonic() + timeout
+            while not done() and time.monotonic() < end and process.poll() is None:
+                executor.spin_once(timeout_sec=0.05)
+            return done()
+
+        def change(transition: int) -> bool:
+            assert spin_until(client.service_is_ready)
+            future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+            assert spin_until(future.done)
+            return bool(future.result().success)
+
+        raw = peer.create_publisher(Image, "/cam/image", qos_profile_sensor_data)
+        compressed = peer.create_publisher(CompressedImage, "/cam/image/compressed",
+                                           qos_profile_sensor_data)
+        received: list[JointState] = []
+        diagnostics: list[DiagnosticArray] = []
+        peer.create_subscription(JointState, "/robot/bearings", received.append, 50)
+        peer.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+        client = peer.create_client(ChangeState, "/robot/tracker/change_state")
+        assert change(Transition.TRANSITION_CONFIGURE)
+        assert raw.get_subscription_count() == compressed.get_subscription_count() == 0
+        assert change(Transition.TRANSITION_ACTIVATE)
+        assert spin_until(lambda: compressed.get_subscription_count() == 1)
+        assert raw.get_subscription_count() == 0
+        ok, jpeg = cv2.imencode(".jpg", lab_frame.image)
+        for k in range(20):
+            frame = Image(height=256, width=1024, encoding="bgr8", step=3072,
+                          data=lab_frame.image.tobytes())
+            frame.header.stamp.sec = 300 + k
+            packed = CompressedImage(format="jpeg", data=jpeg.tobytes())
+            packed.header.stamp.sec = 300 + k
+            raw.publish(frame)
+            compressed.publish(packed)
+            spin_until(lambda: False, timeout=0.1)
+        assert spin_until(lambda: any(s.name == "robot/tracker: image input"
+                                      for d in diagnostics for s in d.status), timeout=5.0)
+        seen = [m.header.stamp.sec for m in received]
+        assert len(seen) >= 15 and len(seen) == len(set(seen)), seen  # each frame once
+        assert all(m.header.frame_id == "base_link" for m in received)
+        assert change(Transition.TRANSITION_DEACTIVATE)
+        assert spin_until(lambda: compressed.get_subscription_count() == 0)
+        executor.shutdown()
+        peer.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+        process.terminate()
+        output = process.communicate(timeout=10)[0]
+    assert "Traceback" not in output, output
+    assert "active: compressed images on /cam/image/compressed" in output, output
+
+
 def test_markers_and_diagnostics(harness, lab_frame) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from visualization_msgs.msg import Marker, MarkerArray
