@@ -332,6 +332,10 @@ def _imdecode(raw: bytes) -> tuple[np.ndarray | None, str]:
     Other output written to stderr meanwhile (by any thread) is passed on afterwards.
     """
     buffer = np.frombuffer(raw, dtype=np.uint8)
+    try:
+        os.fstat(2)
+    except OSError:  # no stderr to read the decoder's warnings from: decode as it is
+        return _plain_imdecode(buffer)
     with _STDERR_LOCK, tempfile.TemporaryFile() as sink:
         try:
             sys.stderr.flush()
@@ -360,6 +364,15 @@ def _imdecode(raw: bytes) -> tuple[np.ndarray | None, str]:
     if others:
         sys.stderr.write("\n".join(others) + "\n")
     return image, "; ".join(t for t in (failure, *warnings) if t)
+
+
+def _plain_imdecode(buffer: np.ndarray) -> tuple[np.ndarray | None, str]:
+    try:
+        return cv2.imdecode(buffer, cv2.IMREAD_COLOR), ""
+    except cv2.error as exc:
+        return None, f"cv2.error: {str(exc).strip().splitlines()[-1]}"
+    except MemoryError:
+        return None, "out of memory"
 
 
 #: Decoder messages that mean lost or damaged data (libjpeg: "Premature end of JPEG
