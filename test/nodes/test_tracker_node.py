@@ -677,3 +677,18 @@ def test_packaged_config_lists_the_code_defaults() -> None:
     assert listed, "tracker.yaml lists none of the node's own parameters"
     assert listed == {k: NODE_DEFAULTS[k] for k in listed}
     assert "diagnostic_period" not in packaged  # replaced by diagnostic_updater.period
+
+
+def test_node_process_with_a_bad_config_exits_with_the_reason(ros_env) -> None:
+    """``ros2 run`` with autostart: a configure that fails ends the process, status 1."""
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-m", "anglenav_ros", "tracker", "--ros-args",
+         "-p", "landmarks.L1.covariance:=[0.001, 0.002, 0.001]"],
+        env=ros_env, capture_output=True, text=True, timeout=60)
+    output = result.stdout + result.stderr
+    assert result.returncode == 1, output
+    assert "positive definite" in output and "configure failed" in output
+    assert "Traceback" not in output
