@@ -654,14 +654,18 @@ def test_qos_overridden_from_parameters(ros_context) -> None:
     h = Harness(ros_context, parameter_overrides=[
         Parameter("qos_overrides./bearings.publisher.reliability", value="best_effort"),
         Parameter("qos_overrides./bearings.publisher.depth", value=3),
-        Parameter("qos_overrides./image.subscription.reliability", value="reliable")])
+        # (depth, not reliability: with a reliable reader facing the harness's
+        # best-effort camera, an incompatible pair, later tests in this process were
+        # seen to receive no raw image from the sim at all)
+        Parameter("qos_overrides./image.subscription.depth", value=2)])
     try:
         assert h.spin_until(lambda: len(h.peer.get_publishers_info_by_topic("/bearings")) == 1)
         bearings = h.peer.get_publishers_info_by_topic("/bearings")[0].qos_profile
         assert bearings.reliability == ReliabilityPolicy.BEST_EFFORT
         assert h.node._bearings.qos_profile.depth == 3  # the graph does not carry depth
+        assert h.node._image_sub.qos_profile.depth == 2
         image = h.peer.get_subscriptions_info_by_topic("/image")[0].qos_profile
-        assert image.reliability == ReliabilityPolicy.RELIABLE
+        assert image.reliability == ReliabilityPolicy.BEST_EFFORT  # sensor data, kept
     finally:
         h.close()
 
