@@ -7,7 +7,10 @@ rendered lab panoramas as raw bgr8 sensor_msgs/Image at ``--rate`` Hz, best effo
 collects the bearings the tracker publishes for each.  Figures: the share of frames
 that came back as bearings (a frame lost on the way, or dropped by a tracker that
 cannot keep up, has none) and the latency from publishing an image to receiving its
-bearings (one process's clock; median and p99).  The mode ``none`` is rmw_fastrtps's
+bearings (one process's clock; median and p99), and the frames the tracker itself
+counted as missing (its diagnostics: ``frames_missing`` from the gaps in the stamps,
+``lost_by_middleware`` from the rmw's message-lost events) against those that truly
+never came back.  The mode ``none`` is rmw_fastrtps's
 default (512 KB shared-memory segment), the in-run baseline; ``profile`` is
 config/fastdds_large_images.xml.
 
@@ -69,6 +72,7 @@ def publish_and_collect(width: int, height: int, frames: int, rate: float,
                         timeout: float) -> dict[str, Any]:
     """The publisher side (run in its own process): send, collect, return the figures."""
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Image, JointState
 
@@ -84,6 +88,14 @@ def publish_and_collect(width: int, height: int, frames: int, rate: float,
                         time.monotonic())
 
     node.create_subscription(JointState, "bearings", on_bearings, 100)
+    seen_by_tracker: dict[str, str] = {}
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith(": image input"):
+                seen_by_tracker.update({v.key: v.value for v in status.values})
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
 
     def spin_for(seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -120,12 +132,14 @@ def publish_and_collect(width: int, height: int, frames: int, rate: float,
             spin_for(0.2)
         sent.clear()
         back.clear()
-        base = 2_000_000_000
+        spin_for(1.2)  # a diagnostics period: the counts before the run
+        before = {k: int(seen_by_tracker.get(k, "0"))
+                  for k in ("frames_missing", "lost_by_middleware")}
         start = time.monotonic()
-        for k in range(frames):
-            send(k, base)
+        for k in range(frames):  # stamps go on from the warm-up's: no gap in between
+            send(warm + k, 1_000_000_000)
             spin_for(max(0.0, start + (k + 1) / rate - time.monotonic()))
-        spin_for(1.0)  # the last frames' bearings
+        spin_for(1.5)  # the last frames' bearings, and a diagnostics period
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -135,6 +149,10 @@ def publish_and_collect(width: int, height: int, frames: int, rate: float,
     return {"width": width, "height": height, "rate_hz": rate, "sent": len(sent),
             "received": received, "received_pct": 100.0 * received / max(len(sent), 1),
             "longest_gap_s": gaps,
+            "tracker_counted_missing": int(seen_by_tracker.get("frames_missing", "0"))
+            - before["frames_missing"],
+            "tracker_lost_by_middleware": int(seen_by_tracker.get("lost_by_middleware", "0"))
+            - before["lost_by_middleware"],
             "latency_median_ms": float(np.median(latencies)) if received else math.nan,
             "latency_p99_ms": float(np.percentile(latencies, 99)) if received else math.nan}
 
@@ -205,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
           f"(ROS_AUTOMATIC_DISCOVERY_RANGE="
           f"{os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')})")
     print(f"{'size':>10} {'profile':>8} {'received':>9} {'longest gap':>12} "
-          f"{'image->bearings median':>23} {'p99':>9}")
+          f"{'image->bearings median':>23} {'p99':>9}   lost / tracker saw: gaps, rmw")
     for size in args.sizes.split(","):
         width, height = _size(size)
         for mode in args.modes.split(","):
@@ -213,7 +231,9 @@ def main(argv: list[str] | None = None) -> int:
             results.append(r)
             print(f"{width:>5}x{height:<4} {mode:>8} {r['received_pct']:>8.1f}% "
                   f"{r['longest_gap_s']:>10.2f} s {r['latency_median_ms']:>20.1f} ms "
-                  f"{r['latency_p99_ms']:>6.1f} ms", flush=True)
+                  f"{r['latency_p99_ms']:>6.1f} ms {r['sent'] - r['received']:>6d} / "
+                  f"{r['tracker_counted_missing']:d}, {r['tracker_lost_by_middleware']:d}",
+                  flush=True)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump({"frames": args.frames, "rate_hz": args.rate, "runs": results}, f,

@@ -204,7 +204,7 @@ class TrackerNode(LifecycleNode):
         result = super().on_activate(state)
         self._gaps.reset()
         self._window_start = self._now()
-        self._window_frames = self._window_missing = 0
+        self._window_frames = self._window_missing = self._window_lost = 0
         self._startup_checked = False
         self._active = True
         self._subscribe()
@@ -270,7 +270,7 @@ class TrackerNode(LifecycleNode):
         self._frames = self._dropped = self._lost_by_middleware = 0
         self._gaps = FrameGaps(float(self.get_parameter("expected_rate").value))
         self._window_start = self._now()
-        self._window_frames = self._window_missing = 0
+        self._window_frames = self._window_missing = self._window_lost = 0
         self._startup_checked = False
         self._last_problem = ""
         self._visible: list[str] = []
@@ -285,7 +285,13 @@ class TrackerNode(LifecycleNode):
         self.get_logger().error(f"dropped a frame: {problem}", throttle_duration_sec=2.0)
 
     def _on_message_lost(self, info: QoSMessageLostInfo) -> None:
-        self._lost_by_middleware += int(info.total_count_change)
+        lost = int(info.total_count_change)
+        self._lost_by_middleware += lost
+        self._window_lost += lost
+        self.get_logger().warning(
+            f"{lost} sample(s) on {self._image_topic} lost by the middleware "
+            f"({self._lost_by_middleware} so far)" + self._profile_hint(),
+            throttle_duration_sec=5.0)
 
     def _limits(self) -> tuple[tuple[int, int] | None, int]:
         assert self._config is not None
@@ -336,10 +342,11 @@ class TrackerNode(LifecycleNode):
                 + self._profile_hint(), throttle_duration_sec=5.0)
         if not self._startup_checked and self._gaps.received >= _STARTUP_FRAMES:
             self._startup_checked = True
-            if self._gaps.missing:
+            if self._gaps.missing or self._lost_by_middleware:
                 self.get_logger().warning(
                     f"frames go missing from the start: {self._gaps.missing} of the first "
-                    f"{self._gaps.missing + self._gaps.received} on {self._image_topic}"
+                    f"{self._gaps.missing + self._gaps.received} on {self._image_topic} "
+                    f"(stamp gaps), {self._lost_by_middleware} lost by the middleware"
                     + self._profile_hint())
 
     def _profile_hint(self) -> str:
@@ -436,10 +443,11 @@ class TrackerNode(LifecycleNode):
         elif self._window_frames == 0:
             status.level = DiagnosticStatus.WARN
             status.message = f"no images on {self._image_topic}"
-        elif self._window_missing:
+        elif self._window_missing or self._window_lost:
             status.level = DiagnosticStatus.WARN
             status.message = (f"frames missing: {self._window_missing} of {window_total} "
-                              "never arrived (stamp gaps)")
+                              f"never arrived (stamp gaps); {self._window_lost} lost by "
+                              "the middleware")
         elif expected > 0 and math.isfinite(rate) and rate < 0.8 * expected:
             status.level = DiagnosticStatus.WARN
             status.message = f"rate {rate:.1f} Hz below the expected {expected:.1f} Hz"
@@ -456,6 +464,7 @@ class TrackerNode(LifecycleNode):
             "frames_missing": str(self._gaps.missing),
             "frames_missing_in_period": str(self._window_missing),
             "lost_by_middleware": str(self._lost_by_middleware),
+            "lost_by_middleware_in_period": str(self._window_lost),
             "dropped_frames": str(self._dropped),
             "last_problem": self._last_problem,
             "fastdds_profile": profile,
@@ -492,7 +501,7 @@ class TrackerNode(LifecycleNode):
         array.status = [self._input_status(elapsed), self._landmark_status()]
         self._diagnostics.publish(array)
         self._window_start = now
-        self._window_frames = self._window_missing = 0
+        self._window_frames = self._window_missing = self._window_lost = 0
 
 
 def _parser() -> argparse.ArgumentParser:
