@@ -61,6 +61,18 @@
       forget_after: 3.0        # s unseen before the landmark is searched afresh
       ambiguity: 0.8           # no track: a rival blob this good means "missing"
       min_confidence: 0.05     # weaker detections are reported missing
+      # Filter gains (rarely changed; see TrackingSettings in vision/tracker_config.py).
+      width_gain: 0.4          # alpha-beta gains on the log apparent width, per view
+      width_rate_gain: 0.08
+      max_width_rate: 1.0      # 1/s, largest rate of change of log width kept
+      width_noise_px: 0.2      # least width noise of a clean blob: px ...
+      width_noise_fraction: 0.02  # ... plus this fraction of the width
+      max_occluded_time: 2.0   # s narrower than predicted before the new width is taken
+      width_rate_memory: 1.0   # s, decay of the width rate while the landmark is missing
+      prediction_noise_px: 0.5 # least bearing prediction noise one frame on
+      rate_noise: 0.03         # rad/s, bearing-rate error over unseen frames ...
+      bearing_acceleration: 0.3  # rad/s^2 ... and half this acceleration
+      side_prior: 0.95         # an occluder stays on the side it was on
     # The node's own parameters.
     marker_frame: base_link    # frame of the RViz bearing rays
     marker_length: 3.0         # m, length of each ray

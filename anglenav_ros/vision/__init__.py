@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from anglenav_ros.vision.annotate import annotate_frame, class_map
 from anglenav_ros.vision.blobs import (
     BandDetector,
     Candidate,
@@ -41,15 +42,14 @@ from anglenav_ros.vision.synthetic_panorama import (
     bar_for_cylinder,
     render_bars,
 )
-from anglenav_ros.vision.tracker import (
+from anglenav_ros.vision.tracker import BlobTracker, Detection, draw_detections
+from anglenav_ros.vision.tracker_config import (
     NODE_KEYS,
-    BlobTracker,
-    Detection,
+    LandmarkSettings,
     TrackerConfig,
     TrackingSettings,
     camera_to_dict,
     default_config_path,
-    draw_detections,
     flatten_parameters,
     nest_parameters,
     ros_parameters,
@@ -69,6 +69,7 @@ __all__ = [
     "DetectionSettings",
     "Effects",
     "LAB_BGR",
+    "LandmarkSettings",
     "NODE_KEYS",
     "PanoramicCamera",
     "SUPPORTED_ENCODINGS",
@@ -76,12 +77,14 @@ __all__ = [
     "TrackerConfig",
     "TrackingSettings",
     "Truth",
+    "annotate_frame",
     "band_row_indices",
     "bar_for_cylinder",
     "camera_from_config",
     "camera_to_dict",
     "chromaticity",
     "circular_mean",
+    "class_map",
     "decode_compressed",
     "default_config_path",
     "draw_detections",

@@ -27,6 +27,7 @@ All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -42,6 +43,7 @@ __all__ = [
     "DetectionSettings",
     "Shape",
     "band_row_indices",
+    "band_rows_between",
     "BandDetector",
     "find_runs",
     "measure_shape",
@@ -131,6 +133,13 @@ class Shape:
     aspect: float
 
 
+def band_rows_between(camera: CylindricalCamera, band: tuple[float, float],
+                      settings: DetectionSettings) -> NDArray[np.intp]:
+    """``band_rows`` image rows spread over ``band`` = (top, bottom) rows (unique, inside)."""
+    rows = np.rint(np.linspace(band[0], band[1], settings.band_rows)).astype(np.intp)
+    return np.unique(np.clip(rows, 0, camera.height - 1))
+
+
 def band_row_indices(camera: CylindricalCamera, settings: DetectionSettings) -> NDArray[np.intp]:
     """Image rows of the horizon band (unique, inside the image)."""
     half = settings.band_half_height * camera.height
@@ -212,12 +221,28 @@ def subpixel_edges(pixels: NDArray[np.uint8], fg: NDArray[np.bool_],
     return out
 
 
-def _midpoint_stats(lefts: list[float], rights: list[float]) -> tuple[list[float], float]:
-    """Trimmed row midpoints (outer quarters dropped) and their median absolute deviation."""
-    mids = sorted(0.5 * (a + b) for a, b in zip(lefts, rights))
+def _midpoint_stats(lefts: list[float], rights: list[float],
+                    rows: list[int]) -> tuple[list[float], float]:
+    """Trimmed row midpoints (outer quarters dropped) and their spread.
+
+    The spread is the median absolute deviation of the midpoints about a straight line
+    through them (median of the pairwise slopes over the band ``rows``): a blob whose
+    edges lean in the panorama, as a near goal's do on a ring, is not scored as
+    ragged; with upright edges the line is the median.
+    """
+    raw = [0.5 * (a + b) for a, b in zip(lefts, rights)]
+    mids = sorted(raw)
     n = len(mids)
     centre = 0.5 * (mids[(n - 1) // 2] + mids[n // 2])
-    deviations = sorted(abs(m - centre) for m in mids)
+    slopes = [(raw[j] - raw[i]) / (rows[j] - rows[i]) for i in range(n)
+              for j in range(i + 1, n) if rows[j] != rows[i]] if n >= 3 else []
+    if slopes and abs(_median(slopes)) > 1e-9:
+        slope = _median(slopes)
+        row_centre = _median([float(r) for r in rows])
+        deviations = sorted(abs(m - centre - slope * (r - row_centre))
+                            for m, r in zip(raw, rows))
+    else:
+        deviations = sorted(abs(m - centre) for m in mids)
     spread = 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2])
     quarter = n // 4
     return mids[quarter:n - quarter], spread
@@ -243,21 +268,41 @@ class BandDetector:
     """
 
     def __init__(self, camera: CylindricalCamera, classifier: ColourClassifier,
-                 settings: DetectionSettings) -> None:
+                 settings: DetectionSettings,
+                 label_bands: Sequence[tuple[float, float] | None] | None = None) -> None:
         self.camera = camera
         self.classifier = classifier
         self.settings = settings
-        self.rows = band_row_indices(camera, settings)
+        common = band_row_indices(camera, settings)
         self._labels = len(classifier.models)
+        bands = list(label_bands or [])
+        bands += [None] * (self._labels - len(bands))
+        per_label = [common if band is None else band_rows_between(camera, band, settings)
+                     for band in bands]
+        self.rows = np.unique(np.concatenate(per_label))
+        # allowed[i, k]: band row i counts for label k (label 0, background, everywhere).
+        allowed = np.ones((self.rows.size, self._labels + 1), bool)
+        for k, rows in enumerate(per_label, start=1):
+            allowed[:, k] = np.isin(self.rows, rows)
+        self._allowed = None if allowed.all() else allowed
+        self._label_rows = per_label
+        self._row_counts = np.array([rows.size for rows in per_label], dtype=float)
         stride = self._labels + 1
         self._keys = np.broadcast_to(np.arange(camera.width, dtype=np.intp) * stride,
                                      (self.rows.size, camera.width)).copy()
-        self._need = max(1, int(math.ceil(settings.band_vote * self.rows.size - 1e-9)))
+        self._need = np.maximum(1, np.ceil(settings.band_vote * self._row_counts - 1e-9))
         reach = settings.edge_window + settings.max_gap_px + 3
         self._offsets = np.arange(-reach, reach + 1)
         self._rad_per_px = camera.radians_per_pixel
         self._strip_rows = strip_row_indices(camera, settings)
-        self._strip_horizon = _strip_horizon(camera, settings, self._strip_rows)
+        self._strip_horizons = [
+            _strip_horizon(camera, settings, self._strip_rows) if band is None
+            else int(np.argmin(np.abs(self._strip_rows - 0.5 * (band[0] + band[1]))))
+            for band in bands]
+
+    def label_rows(self, label: int) -> NDArray[np.intp]:
+        """Panorama rows searched for colour ``label`` (1-based): its band."""
+        return self._label_rows[label - 1]
 
     def _bearing(self, continuous_column: float) -> float:
         cam = self.camera
@@ -270,10 +315,13 @@ class BandDetector:
         nr, nl = self.rows.size, self._labels
         band = panorama[self.rows]
         labels = self.classifier.classify(band)
+        if self._allowed is not None:  # a label outside its own band is background there
+            labels = np.where(np.take_along_axis(self._allowed, labels.astype(np.intp), 1),
+                              labels, np.uint8(0))
         # Votes per (column, label) in one bincount: key = column * (nl + 1) + label.
         votes = np.bincount((labels + self._keys).ravel(),
                             minlength=w * (nl + 1)).reshape(w, nl + 1)
-        runs = find_runs_2d((votes[:, 1:] >= self._need).T, settings.max_gap_px,
+        runs = find_runs_2d((votes[:, 1:] >= self._need[None, :]).T, settings.max_gap_px,
                             settings.min_width_px)
         found = [(k + 1, s, e) for k, label_runs in enumerate(runs) for s, e in label_runs]
         if not found:
@@ -290,14 +338,18 @@ class BandDetector:
         edges = subpixel_edges(px.reshape(-1, nw, 3), fg.reshape(-1, nw),
                                settings.edge_window).reshape(nr, 2 * nc).T.tolist()
         out = []
+        allowed = self._allowed
         for i, (k, start, end) in enumerate(found):
             first_left, first_right = start - reach, end + reach + 1.0
-            pairs = [(first_left + a, first_right - b) for a, b in zip(edges[i], edges[nc + i])
-                     if first_left + a < first_right - b]  # NaN fails the comparison
+            rows_k = self._row_counts[k - 1]
+            pairs = [(first_left + a, first_right - b, r) for r, (a, b)
+                     in enumerate(zip(edges[i], edges[nc + i]))
+                     if first_left + a < first_right - b  # NaN fails the comparison
+                     and (allowed is None or allowed[r, k])]
             if not pairs:
                 continue
-            lefts, rights = [a for a, _ in pairs], [b for _, b in pairs]
-            kept, spread = _midpoint_stats(lefts, rights)
+            lefts, rights = [a for a, _, _ in pairs], [b for _, b, _ in pairs]
+            kept, spread = _midpoint_stats(lefts, rights, [r for _, _, r in pairs])
             left, right = _median(lefts), _median(rights)
             if end < w:
                 total = int(votes[start:end + 1, k].sum())
@@ -307,14 +359,14 @@ class BandDetector:
                 label=k, start=start, end=end, left=left, right=right,
                 bearing=circular_mean([self._bearing(c) for c in kept]),
                 width=max(right - left, 0.0) * self._rad_per_px,
-                vote=total / float(nr * (end - start + 1)),
-                edge_support=len(pairs) / nr, edge_spread=spread))
+                vote=total / float(rows_k * (end - start + 1)),
+                edge_support=len(pairs) / rows_k, edge_spread=spread))
         return out
 
     def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
         """Shape of the blob through ``candidate`` (:func:`measure_shape`)."""
         return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
-                             self._strip_rows, self._strip_horizon)
+                             self._strip_rows, self._strip_horizons[candidate.label - 1])
 
 
 def strip_row_indices(camera: CylindricalCamera,
