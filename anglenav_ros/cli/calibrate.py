@@ -1,16 +1,43 @@
-r"""``calibrate``: learn landmark colours from labelled image regions; write tracker YAML.
+r"""``calibrate``: set the tracker up from one labelled frame; write tracker YAML.
 
-    python -m anglenav_ros calibrate IMAGE --region L1:x0,y0,x1,y1 [--region ...] \\
-        --out tracker.yaml
+    python -m anglenav_ros calibrate IMAGE --region ID:x0,y0,x1,y1 [--region ...] \\
+        [--camera cylindrical|catadioptric] [--center auto|CX,CY] [--radii auto|R_IN,R_OUT] \\
+        [--background x0,y0,x1,y1 ...] [--forward ID|ANGLE] [--mirrored] \\
+        --out tracker.yaml [--preview PNG]
 
 IMAGE is a PNG/JPEG file or a rosbag2 bag (``--topic``, ``--frame``).  Each region is a
-pixel rectangle (x0, y0 inclusive, x1, y1 exclusive) on one landmark; its pixels train
-that landmark's colour model (:func:`anglenav_ros.vision.colour.learn_colour_model`).  The
-landmark order is the order of the ``--region`` options.  The camera model and the
-detection/tracking settings come from ``--base`` (default: the packaged
-config/tracker.yaml; a cylindrical camera takes the image's size).  The new config is
-then tried on the same image and each landmark's bearing printed, so a bad region shows
-at once.
+pixel rectangle (x0, y0 inclusive, x1, y1 exclusive) round one landmark; the landmark
+order is the order of the ``--region`` options.
+
+* Camera.  ``--camera catadioptric``: the raw ring image of a camera and a convex
+  mirror; ``--center auto`` finds the optical centre from the lens reflection at the
+  mirror apex (:func:`anglenav_ros.vision.ring_calibration.find_lens_centre`),
+  ``--radii auto`` the useful ring (outside the lens reflection, inside the mirror rim
+  and the image).  ``--camera cylindrical``: an unwrapped panorama of the image's
+  size.  Without ``--camera`` the camera of ``--base`` is kept (a cylindrical one
+  resized to the image).  The image size is recorded: other sizes are refused.
+* Robot frame.  ``--mirrored``: the camera looks up into the mirror and sees the world
+  mirrored (bearings run clockwise in the image); ``--forward ID`` puts the robot's
+  forward axis (bearing 0) on landmark ID as seen in this frame, ``--forward ANGLE``
+  at ANGLE degrees in the image (counter-clockwise as displayed, 0 = image right, for
+  a ring; the panorama's bearing, for a cylinder).  Bearings then come out in the robot
+  frame, counter-clockwise positive.
+* Colours (:func:`anglenav_ros.vision.colour.learn_contrasted_model`, the default for
+  a catadioptric camera): each landmark's colour is learned from its region against
+  the rest of the image (the other regions, everything outside them and, weighted four
+  times, the ``--background`` rectangles), with its own gate.  ``--colour plain`` (the
+  default for a cylindrical camera, whose regions are drawn on the landmark alone)
+  fits the region's pixels with ``--tolerance`` added: on the package's clean renders
+  it keeps bearings within 0.1 deg where the contrasted gate gives 0.3 deg.
+* Search limits (catadioptric): each landmark's radial band and vote from where its
+  pixels lie, and the gap closed inside its runs (the widest gap inside the labelled
+  landmark, at least 35 % of its width: a robot in front must not split a goal in
+  two); for every camera its width and aspect limits from the blob found in this
+  frame (a third to three times its width, 0.4 to 2.5 times its aspect).
+
+The new config is tried on the same image and a JSON report printed: each landmark's
+bearing and confidence, the share of the image its colour claims, the camera found;
+``--preview`` writes the annotated frame (:func:`anglenav_ros.vision.annotate.annotate_frame`).
 """
 
 from __future__ import annotations
@@ -20,58 +47,131 @@ import json
 import math
 import sys
 from dataclasses import replace
+from typing import Any
+
+import cv2
+import numpy as np
 
 from anglenav_ros.cli.frames import is_bag, iter_frames
 from anglenav_ros.common.errors import AnglenavError, ConfigError, ImageError
-from anglenav_ros.vision.camera import CylindricalCamera
-from anglenav_ros.vision.colour import learn_colour_model
-from anglenav_ros.vision.tracker import BlobTracker, TrackerConfig, default_config_path
+from anglenav_ros.vision.annotate import annotate_frame
+from anglenav_ros.vision.camera import CatadioptricCamera, CylindricalCamera, PanoramicCamera
+from anglenav_ros.vision.colour import ColourModel, learn_colour_model, learn_contrasted_model
+from anglenav_ros.vision.ring_calibration import (
+    Circle,
+    auto_radii,
+    find_lens_centre,
+    find_mirror_rim,
+    landmark_radii,
+)
+from anglenav_ros.vision.tracker import BlobTracker, Detection
+from anglenav_ros.vision.tracker_config import (
+    LandmarkSettings,
+    TrackerConfig,
+    default_config_path,
+)
+
+Box = tuple[int, int, int, int]
 
 
-def parse_region(text: str) -> tuple[str, tuple[int, int, int, int]]:
-    """Parse ``ID:x0,y0,x1,y1`` (pixels; x1, y1 exclusive)."""
-    ident, sep, rest = text.partition(":")
-    parts = rest.split(",")
-    if not sep or not ident.strip() or len(parts) != 4:
-        raise argparse.ArgumentTypeError(f"region {text!r}: expected ID:x0,y0,x1,y1")
+def _box(text: str, what: str) -> Box:
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: expected x0,y0,x1,y1")
     try:
         x0, y0, x1, y1 = (int(p) for p in parts)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"region {text!r}: coordinates must be integers") \
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: coordinates must be integers") \
             from None
     if x1 <= x0 or y1 <= y0 or x0 < 0 or y0 < 0:
-        raise argparse.ArgumentTypeError(f"region {text!r}: need 0 <= x0 < x1 and 0 <= y0 < y1")
-    return ident.strip(), (x0, y0, x1, y1)
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: need 0 <= x0 < x1 and 0 <= y0 < y1")
+    return x0, y0, x1, y1
+
+
+def parse_region(text: str) -> tuple[str, Box]:
+    """Parse ``ID:x0,y0,x1,y1`` (pixels; x1, y1 exclusive)."""
+    ident, sep, rest = text.partition(":")
+    if not sep or not ident.strip():
+        raise argparse.ArgumentTypeError(f"region {text!r}: expected ID:x0,y0,x1,y1")
+    return ident.strip(), _box(rest, f"region {text!r}:")
+
+
+def parse_background(text: str) -> Box:
+    """Parse ``x0,y0,x1,y1`` (pixels; x1, y1 exclusive)."""
+    return _box(text, "background")
+
+
+def _pair(text: str, what: str) -> tuple[float, float] | None:
+    if text.strip().lower() == "auto":
+        return None
+    parts = text.split(",")
+    try:
+        a, b = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: expected auto or two numbers "
+                                         "A,B") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: numbers must be finite")
+    return a, b
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="anglenav_ros calibrate",
-        description="Learn each landmark's colour (a Gaussian in rg-chromaticity) from "
-                    "labelled rectangles of one image or bag frame and write the tracker "
+        description="Set the landmark tracker up from one labelled image or bag frame: the "
+                    "camera model (a ring's centre and radii found automatically), the "
+                    "robot's forward axis and handedness, each landmark's colour learned "
+                    "against the rest of the image, its band and shape; write the tracker "
                     "config (ROS params-file form).",
-        epilog="example: calibrate view.png --region L1:500,120,506,136 "
-               "--region L2:620,120,626,136 --region L3:300,110,310,140 --out tracker.yaml")
+        epilog="example (ring camera looking up into a mirror): calibrate frame.jpg "
+               "--camera catadioptric --center auto --radii auto --mirrored --forward Y "
+               "--region Y:645,370,735,555 --region B:72,400,165,580 --out tracker.yaml "
+               "--preview preview.png")
     parser.add_argument("image", help="PNG/JPEG image, or a rosbag2 bag directory / .mcap")
     parser.add_argument("--region", action="append", type=parse_region, required=True,
                         metavar="ID:x0,y0,x1,y1",
-                        help="pixels of landmark ID (repeat, in the landmark order)")
+                        help="rectangle round landmark ID (repeat, in the landmark order)")
+    parser.add_argument("--background", action="append", type=parse_background, default=[],
+                        metavar="x0,y0,x1,y1",
+                        help="rectangle with no landmark in it (repeat): extra negative "
+                             "evidence for the colours")
     parser.add_argument("--out", required=True, help="tracker YAML to write")
+    parser.add_argument("--camera", choices=("cylindrical", "catadioptric"), default=None,
+                        help="camera model (default: the one in --base)")
+    parser.add_argument("--center", default="auto", metavar="auto|CX,CY",
+                        help="catadioptric: ring centre in pixels, or auto (default)")
+    parser.add_argument("--radii", default="auto", metavar="auto|R_IN,R_OUT",
+                        help="catadioptric: useful ring radii in pixels, or auto (default)")
+    parser.add_argument("--unwrap-width", type=int, default=1024,
+                        help="catadioptric: columns of the unwrapped panorama (default 1024)")
+    parser.add_argument("--forward", default=None, metavar="ID|ANGLE",
+                        help="robot forward axis: on landmark ID as seen in this frame, or "
+                             "at ANGLE degrees in the image (default: image right / the "
+                             "panorama's own zero)")
+    parser.add_argument("--mirrored", action="store_true",
+                        help="the camera sees the world mirrored (looks up into the mirror)")
+    parser.add_argument("--preview", default=None, metavar="PNG",
+                        help="write the annotated calibration frame here")
     parser.add_argument("--base", default=None,
                         help="config to take the camera and settings from "
                              "(default: the packaged config/tracker.yaml)")
     parser.add_argument("--topic", default=None, help="bag image topic (default: the only one)")
     parser.add_argument("--frame", type=int, default=0, help="bag frame index (default 0)")
+    parser.add_argument("--colour", choices=("auto", "contrast", "plain"), default="auto",
+                        help="colour learning: against the rest of the image (contrast), "
+                             "or the region alone with --tolerance/--max-distance (plain); "
+                             "auto (default): contrast for a catadioptric camera, plain "
+                             "for a cylindrical one")
     parser.add_argument("--tolerance", type=float, default=0.03,
-                        help="chromaticity std added to the learned spread (default 0.03)")
+                        help="plain: chromaticity std added to the learned spread (0.03)")
     parser.add_argument("--max-distance", type=float, default=3.0,
-                        help="Mahalanobis gate of each colour model (default 3.0)")
+                        help="plain: Mahalanobis gate of each colour model (default 3.0)")
     parser.add_argument("--min-brightness", type=float, default=25.0,
-                        help="darkest pixel (brightest channel, 0-255) used (default 25)")
+                        help="plain: darkest pixel (brightest channel, 0-255) used (25)")
     return parser
 
 
-def _load_image(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+def _load_image(args: argparse.Namespace) -> np.ndarray:
     if is_bag(args.image):
         for index, frame in enumerate(iter_frames([args.image], args.topic)):
             if index == args.frame:
@@ -85,44 +185,289 @@ def _load_image(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return frame.image
 
 
+def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
+                 found: dict[str, Any]) -> CatadioptricCamera:
+    h, w = image.shape[:2]
+    centre = _pair(args.center, "--center")
+    lens: Circle | None = None
+    if centre is None or _pair(args.radii, "--radii") is None:
+        try:
+            lens = find_lens_centre(image)
+        except ImageError:
+            if centre is None:
+                raise
+    if centre is None:
+        assert lens is not None
+        centre = (lens.cx, lens.cy)
+        found["centre"] = {"method": "lens reflection", "cx": round(lens.cx, 1),
+                           "cy": round(lens.cy, 1), "lens_radius": round(lens.radius, 1),
+                           "circles": lens.support}
+    cx, cy = centre
+    radii = _pair(args.radii, "--radii")
+    if radii is None:
+        try:
+            rim: Circle | None = find_mirror_rim(image)
+        except ImageError:
+            rim = None
+        radii = auto_radii((w, h), cx, cy, lens, rim)
+        found["radii"] = {"r_inner": round(radii[0], 1), "r_outer": round(radii[1], 1)}
+        if rim is not None:
+            found["mirror_rim"] = {"cx": round(rim.cx, 1), "cy": round(rim.cy, 1),
+                                   "radius": round(rim.radius, 1),
+                                   "off_centre_px": round(math.hypot(rim.cx - cx,
+                                                                     rim.cy - cy), 1)}
+    r_inner, r_outer = radii
+    height = max(8, int(round(r_outer - r_inner)))
+    return CatadioptricCamera(cx, cy, r_inner, r_outer, 0.0, direction, image_width=w,
+                              image_height=h, unwrap_width=args.unwrap_width,
+                              unwrap_height=height)
+
+
+def _camera(args: argparse.Namespace, image: np.ndarray, base: PanoramicCamera,
+            found: dict[str, Any]) -> PanoramicCamera:
+    h, w = image.shape[:2]
+    model = args.camera or ("catadioptric" if isinstance(base, CatadioptricCamera)
+                            else "cylindrical")
+    direction = -1 if args.mirrored else base.direction
+    if model == "catadioptric":
+        if args.camera is None:  # keep the base's ring, pin the image size
+            return replace(base, image_width=w, image_height=h, direction=direction,
+                           _maps={})  # type: ignore[call-arg]
+        return _ring_camera(args, image, direction, found)
+    if isinstance(base, CylindricalCamera) and base.image_shape == (h, w):
+        return replace(base, direction=direction)
+    offset = base.offset if isinstance(base, CylindricalCamera) else 0.0
+    return CylindricalCamera(w, h, offset, direction)
+
+
+def _masks(image: np.ndarray, regions: list[tuple[str, Box]], backgrounds: list[Box],
+           camera: PanoramicCamera) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """Region masks, the mask of unlabelled pixels and of background rectangles (on the ring)."""
+    h, w = image.shape[:2]
+    usable = np.ones((h, w), bool)
+    if isinstance(camera, CatadioptricCamera):
+        v, u = np.mgrid[:h, :w]
+        r = np.hypot(u - camera.cx, v - camera.cy)
+        usable = (r >= camera.r_inner) & (r <= camera.r_outer)
+    masks = {}
+    labelled = np.zeros((h, w), bool)
+    for ident, (x0, y0, x1, y1) in regions:
+        if x1 > w or y1 > h:
+            raise ConfigError(f"--region {ident}:{x0},{y0},{x1},{y1} leaves the {w}x{h} image")
+        m = np.zeros((h, w), bool)
+        m[y0:y1, x0:x1] = True
+        labelled |= m
+        masks[ident] = m & usable
+        if not masks[ident].any():
+            raise ConfigError(f"--region {ident}: lies outside the camera's useful ring")
+    background = np.zeros((h, w), bool)
+    for x0, y0, x1, y1 in backgrounds:
+        if x1 > w or y1 > h:
+            raise ConfigError(f"--background {x0},{y0},{x1},{y1} leaves the {w}x{h} image")
+        background[y0:y1, x0:x1] = True
+    background &= usable
+    for ident in masks:
+        masks[ident] &= ~background
+    return masks, usable & ~labelled & ~background, background
+
+
+def _learn(args: argparse.Namespace, image: np.ndarray, masks: dict[str, np.ndarray],
+           unlabelled: np.ndarray, background: np.ndarray
+           ) -> tuple[list[ColourModel], dict[str, dict[str, float]], dict[str, np.ndarray]]:
+    models, report, pixels = [], {}, {}
+    for ident, mask in masks.items():
+        region = image[mask]
+        if args.colour == "plain":
+            models.append(learn_colour_model(ident, region, tolerance=args.tolerance,
+                                             max_distance=args.max_distance,
+                                             min_brightness=args.min_brightness))
+            pixels[ident] = mask
+            continue
+        others = [image[unlabelled]] + [image[m] for k, m in masks.items() if k != ident]
+        others += [image[background]] * 4
+        model, fit = learn_contrasted_model(ident, region, np.concatenate(others))
+        models.append(model)
+        pixels[ident] = mask & model.matches(image)
+        report[ident] = {"gate": model.max_distance, "recall": round(fit.recall, 3),
+                         "false_claims_per_landmark_pixel": round(fit.false_claims, 3)}
+    return models, report, pixels
+
+
+def _region_bearings(camera: PanoramicCamera, mask: np.ndarray) -> np.ndarray:
+    v, u = np.nonzero(mask)
+    if isinstance(camera, CatadioptricCamera):
+        return np.asarray(camera.bearing_at(u, v), dtype=float)
+    return np.asarray(camera.bearing_of_column(u), dtype=float)
+
+
+def _in_region(d: Detection, bearings: np.ndarray) -> bool:
+    if bearings.size == 0:
+        return False
+    offsets = np.remainder(bearings - d.bearing + math.pi, 2 * math.pi) - math.pi
+    return bool(offsets.min() <= 1e-9 <= offsets.max() or np.abs(offsets).min() < 0.02)
+
+
+def _largest_gap(on: np.ndarray, columns: np.ndarray, width: int) -> int:
+    """Longest run of off columns between on ones inside the region's columns."""
+    centre = math.atan2(np.sin(columns * 2 * math.pi / width).mean(),
+                        np.cos(columns * 2 * math.pi / width).mean()) * width / (2 * math.pi)
+    rel = np.remainder(columns - centre + width / 2, width) - width / 2
+    span = np.arange(int(np.floor(rel.min())), int(np.ceil(rel.max())) + 1)
+    inside = on[np.remainder(np.round(centre + span).astype(int), width)]
+    hits = np.flatnonzero(inside)
+    if hits.size < 2:
+        return 0
+    return int(np.diff(hits).max() - 1)
+
+
+def _learned_limits(config: TrackerConfig, image: np.ndarray,
+                    pixels: dict[str, np.ndarray]) -> TrackerConfig:
+    """Gap, width and aspect limits from each landmark's blob in the calibration frame.
+
+    The gap closed inside a run is the widest one inside the labelled landmark (a goal
+    split by something in front of it), plus one column.
+    """
+    panorama, pano_camera = config.camera.to_panorama(image)
+    detector = BlobTracker(config).detector
+    on = detector.columns_on(detector.column_votes(panorama)[1])
+    search = []
+    for k, ident in enumerate(config.landmark_ids, start=1):
+        bearings = _region_bearings(config.camera, pixels[ident])
+        columns = np.asarray(pano_camera.column_of_bearing(bearings), dtype=float)
+        gap = _largest_gap(on[k - 1], columns, pano_camera.width) if columns.size else 0
+        if isinstance(config.camera, CatadioptricCamera) and columns.size:
+            # Something in front may split the landmark: close gaps up to a third of it.
+            rel = np.remainder(columns - columns[0] + pano_camera.width / 2,
+                               pano_camera.width)
+            gap = max(gap, int(0.35 * (rel.max() - rel.min())))
+        current = config.landmark(ident)
+        search.append(replace(current, max_gap_px=min(64, max(config.detection.max_gap_px,
+                                                             gap + 1))))
+    config = replace(config, search=tuple(search))
+    tracker = BlobTracker(config)
+    candidates = tracker.detector.detect(panorama)
+    search = []
+    for k, ident in enumerate(config.landmark_ids, start=1):
+        bearings = _region_bearings(config.camera, pixels[ident])
+        own = [c for c in candidates if c.label == k and
+               _in_region(Detection(c.bearing, 1.0, c.width, 0.0), bearings)]
+        current = config.landmark(ident)
+        if not own:
+            search.append(current)
+            continue
+        best = max(own, key=lambda c: c.width)
+        shape = tracker.detector.shape(panorama, best)
+        width = math.degrees(best.width)
+        limits: dict[str, Any] = {"min_width_deg": width / 3.0,
+                                  "max_width_deg": min(360.0, 3.0 * width)}
+        if shape is not None:
+            limits.update(min_aspect=0.4 * shape.aspect, max_aspect=2.5 * shape.aspect,
+                          min_fill=min(config.detection.min_fill, 0.8 * shape.fill))
+        search.append(replace(current, **limits))
+    return replace(config, search=tuple(search))
+
+
+def _forward_offset(args: argparse.Namespace, config: TrackerConfig,
+                    image: np.ndarray) -> float:
+    """The camera offset that puts bearing 0 on the robot's forward axis."""
+    camera = config.camera
+    text = args.forward
+    if text is None:
+        return camera.offset
+    if text in config.landmark_ids:
+        seen = BlobTracker(replace(config, camera=replace(camera, offset=0.0))).process(image)
+        if text not in seen:
+            raise ConfigError(f"--forward {text}: the landmark is not found in this frame")
+        return -seen[text].bearing
+    try:
+        angle = math.radians(float(text))
+    except ValueError:
+        raise ConfigError(f"--forward {text!r}: expected a landmark id "
+                          f"{list(config.landmark_ids)} or an angle in degrees") from None
+    return -camera.direction * angle
+
+
+def calibrate(args: argparse.Namespace, image: np.ndarray
+              ) -> tuple[TrackerConfig, dict[str, Any]]:
+    """The calibrated config and the report (the tool without its file output)."""
+    ids = [ident for ident, _ in args.region]
+    if len(set(ids)) != len(ids):
+        raise ConfigError(f"--region: each landmark once, got {ids}")
+    base = TrackerConfig.from_yaml(args.base or default_config_path())
+    found: dict[str, Any] = {}
+    camera = _camera(args, image, base.camera, found)
+    masks, unlabelled, background = _masks(image, args.region, args.background, camera)
+    if args.colour == "auto":
+        args.colour = "contrast" if isinstance(camera, CatadioptricCamera) else "plain"
+    models, colour_report, pixels = _learn(args, image, masks, unlabelled, background)
+    search = []
+    detection = base.detection
+    if isinstance(camera, CatadioptricCamera):
+        for ident in ids:
+            band, vote = landmark_radii(camera, pixels[ident])
+            search.append(LandmarkSettings(ident, radii=band, band_vote=vote))
+        detection = replace(detection, band_rows=max(detection.band_rows, 32))
+    else:
+        search = [LandmarkSettings(ident) for ident in ids]
+    config = TrackerConfig(landmark_ids=tuple(ids), models=tuple(models), camera=camera,
+                           detection=detection, tracking=base.tracking, search=tuple(search))
+    config = _learned_limits(config, image, pixels)
+    offset = _forward_offset(args, config, image)
+    config = replace(config, camera=replace(config.camera, offset=offset))
+    config = TrackerConfig.from_dict(config.to_dict(), "calibrated config")
+    report: dict[str, Any] = {"camera": {"model": type(config.camera).__name__,
+                                         "image_size": [image.shape[1], image.shape[0]],
+                                         "offset_deg": round(math.degrees(offset), 2),
+                                         "direction": config.camera.direction, **found}}
+    report["colours"] = colour_report
+    return config, report
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the tool; returns 0, 1 on bad input (message on stderr), 2 on usage errors."""
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
         image = _load_image(args)
-        h, w = image.shape[:2]
-        ids = [ident for ident, _ in args.region]
-        if len(set(ids)) != len(ids):
-            raise ConfigError(f"--region: each landmark once, got {ids}")
-        models = []
-        for ident, (x0, y0, x1, y1) in args.region:
-            if x1 > w or y1 > h:
-                raise ConfigError(f"--region {ident}:{x0},{y0},{x1},{y1} leaves the "
-                                  f"{w}x{h} image")
-            models.append(learn_colour_model(ident, image[y0:y1, x0:x1].reshape(-1, 3),
-                                             tolerance=args.tolerance,
-                                             max_distance=args.max_distance,
-                                             min_brightness=args.min_brightness))
-        base = TrackerConfig.from_yaml(args.base or default_config_path())
-        camera = base.camera
-        if isinstance(camera, CylindricalCamera) and camera.image_shape != (h, w):
-            camera = CylindricalCamera(w, h, camera.offset, camera.direction)
-        config = replace(base, landmark_ids=tuple(ids), models=tuple(models), camera=camera)
-        config = TrackerConfig.from_dict(config.to_dict(), "calibrated config")
-        found = BlobTracker(config).process(image)
-        config.to_yaml(args.out)
+        config, report = calibrate(args, image)
+        tracker = BlobTracker(config)
+        found = tracker.process(image)
+        shares = annotate_shares(tracker, image)
+        config.to_yaml(args.out, header="made by: python -m anglenav_ros calibrate "
+                       + " ".join(sys.argv[1:] if argv is None else argv))
+        if args.preview:
+            sheet = annotate_frame(tracker, image, found)
+            if not cv2.imwrite(args.preview, sheet):
+                raise ConfigError(f"{args.preview}: cannot write the preview image")
     except (AnglenavError, OSError) as exc:
         print(f"calibrate: {exc}", file=sys.stderr)
         return 1
-    report = {ident: ({"bearing_deg": round(math.degrees(found[ident].bearing), 3),
-                       "confidence": round(found[ident].confidence, 3)}
-                      if ident in found else None) for ident in ids}
-    print(json.dumps({"out": args.out, "landmarks": report}, indent=1))
-    unseen = [ident for ident, seen in report.items() if seen is None]
+    ids = list(config.landmark_ids)
+    report["landmarks"] = {
+        ident: ({"bearing_deg": round(math.degrees(found[ident].bearing), 3),
+                 "confidence": round(found[ident].confidence, 3)}
+                if ident in found else None) for ident in ids}
+    report["image_share"] = {ident: round(share, 4) for ident, share in zip(ids, shares)}
+    print(json.dumps({"out": args.out, **report}, indent=1))
+    unseen = [ident for ident in ids if report["landmarks"][ident] is None]
     if unseen:
         print(f"calibrate: warning: {unseen} not found in the image with the new config; "
               "check their regions", file=sys.stderr)
     return 0
+
+
+def annotate_shares(tracker: BlobTracker, image: np.ndarray) -> list[float]:
+    """Share of the camera's useful image each colour model claims."""
+    camera = tracker.config.camera
+    if isinstance(camera, CatadioptricCamera):
+        h, w = image.shape[:2]
+        v, u = np.mgrid[:h, :w]
+        r = np.hypot(u - camera.cx, v - camera.cy)
+        pixels = image[(r >= camera.r_inner) & (r <= camera.r_outer)]
+    else:
+        pixels = image.reshape(-1, 3)
+    labels = tracker.classifier.classify(np.ascontiguousarray(pixels))
+    counts = np.bincount(labels.ravel(), minlength=len(tracker.config.models) + 1)
+    return [float(c) / max(labels.size, 1) for c in counts[1:]]
 
 
 if __name__ == "__main__":

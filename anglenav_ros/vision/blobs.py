@@ -160,10 +160,15 @@ def find_runs(on: NDArray[np.bool_], max_gap: int = 0,
     return find_runs_2d(np.asarray(on, dtype=bool).reshape(1, -1), max_gap, min_length)[0]
 
 
-def find_runs_2d(on: NDArray[np.bool_], max_gap: int = 0,
+def find_runs_2d(on: NDArray[np.bool_], max_gap: int | Sequence[int] = 0,
                  min_length: float = 1.0) -> list[list[tuple[int, int]]]:
-    """Apply :func:`find_runs` to each row of a (k, n) boolean array, in one vectorised pass."""
+    """Apply :func:`find_runs` to each row of a (k, n) boolean array, in one vectorised pass.
+
+    ``max_gap`` is one for all rows or one per row.
+    """
     k, n = on.shape
+    gaps = [int(max_gap)] * k if isinstance(max_gap, (int, np.integer)) \
+        else [int(g) for g in max_gap]
     stride = n + 2
     padded = np.zeros((k, stride), np.int8)  # a False column either side of every row
     padded[:, 1:-1] = on
@@ -174,15 +179,15 @@ def find_runs_2d(on: NDArray[np.bool_], max_gap: int = 0,
     for i_start, i_end in zip(flips[::2], flips[1::2]):
         r, s, e = i_start // stride, i_start % stride, i_end % stride - 1
         runs = per_row[r]
-        if runs and s - runs[-1][1] - 1 <= max_gap:
+        if runs and s - runs[-1][1] - 1 <= gaps[r]:
             runs[-1][1] = e
         else:
             runs.append([s, e])
     out: list[list[tuple[int, int]]] = []
-    for runs in per_row:
+    for runs, gap in zip(per_row, gaps):
         if len(runs) == 1 and runs[0] == [0, n - 1]:
             runs = []  # the whole circle: nothing stands out
-        if len(runs) >= 2 and (n - 1 - runs[-1][1]) + runs[0][0] <= max_gap:
+        if len(runs) >= 2 and (n - 1 - runs[-1][1]) + runs[0][0] <= gap:
             # The last run continues across the seam into the first.
             last = runs.pop()
             runs[0] = [last[0], runs[0][1] + n]
@@ -269,7 +274,9 @@ class BandDetector:
 
     def __init__(self, camera: CylindricalCamera, classifier: ColourClassifier,
                  settings: DetectionSettings,
-                 label_bands: Sequence[tuple[float, float] | None] | None = None) -> None:
+                 label_bands: Sequence[tuple[float, float] | None] | None = None,
+                 label_votes: Sequence[float | None] | None = None,
+                 label_gaps: Sequence[int | None] | None = None) -> None:
         self.camera = camera
         self.classifier = classifier
         self.settings = settings
@@ -290,15 +297,32 @@ class BandDetector:
         stride = self._labels + 1
         self._keys = np.broadcast_to(np.arange(camera.width, dtype=np.intp) * stride,
                                      (self.rows.size, camera.width)).copy()
-        self._need = np.maximum(1, np.ceil(settings.band_vote * self._row_counts - 1e-9))
-        reach = settings.edge_window + settings.max_gap_px + 3
+        votes = list(label_votes or [])
+        votes += [None] * (self._labels - len(votes))
+        #: Fraction of its band's rows each label needs on a column (1-based label - 1).
+        self.label_votes = np.array([settings.band_vote if v is None else float(v)
+                                     for v in votes])
+        self._need = np.maximum(1, np.ceil(self.label_votes * self._row_counts - 1e-9))
+        gaps = list(label_gaps or [])
+        gaps += [None] * (self._labels - len(gaps))
+        #: Gap (columns) closed inside a run of each label.
+        self.label_gaps = [settings.max_gap_px if g is None else int(g) for g in gaps]
+        reach = settings.edge_window + max(self.label_gaps) + 3
         self._offsets = np.arange(-reach, reach + 1)
         self._rad_per_px = camera.radians_per_pixel
         self._strip_rows = strip_row_indices(camera, settings)
-        self._strip_horizons = [
-            _strip_horizon(camera, settings, self._strip_rows) if band is None
-            else int(np.argmin(np.abs(self._strip_rows - 0.5 * (band[0] + band[1]))))
-            for band in bands]
+        # Strip rows (first, last index) a blob must cross: the horizon's, or the band's.
+        self._strip_spans: list[tuple[int, int]] = []
+        for band in bands:
+            if band is None:
+                centre = _strip_horizon(camera, settings, self._strip_rows)
+                self._strip_spans.append((max(centre - 1, 0), centre + 1))
+            else:
+                inside = np.flatnonzero((self._strip_rows >= band[0])
+                                        & (self._strip_rows <= band[1]))
+                centre = int(np.argmin(np.abs(self._strip_rows - 0.5 * (band[0] + band[1]))))
+                self._strip_spans.append((int(inside[0]), int(inside[-1])) if inside.size
+                                         else (centre, centre))
 
     def label_rows(self, label: int) -> NDArray[np.intp]:
         """Panorama rows searched for colour ``label`` (1-based): its band."""
@@ -309,10 +333,9 @@ class BandDetector:
         raw = math.pi - continuous_column * self._rad_per_px
         return _wrap(cam.direction * raw + cam.offset)
 
-    def detect(self, panorama: np.ndarray) -> list[Candidate]:
-        """Band scan and sub-pixel bearings: every candidate blob of every colour."""
-        settings, w = self.settings, self.camera.width
-        nr, nl = self.rows.size, self._labels
+    def column_votes(self, panorama: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The band's pixels and the votes per (column, label) (label 0 = background)."""
+        w, nl = self.camera.width, self._labels
         band = panorama[self.rows]
         labels = self.classifier.classify(band)
         if self._allowed is not None:  # a label outside its own band is background there
@@ -321,8 +344,19 @@ class BandDetector:
         # Votes per (column, label) in one bincount: key = column * (nl + 1) + label.
         votes = np.bincount((labels + self._keys).ravel(),
                             minlength=w * (nl + 1)).reshape(w, nl + 1)
-        runs = find_runs_2d((votes[:, 1:] >= self._need[None, :]).T, settings.max_gap_px,
-                            settings.min_width_px)
+        return band, votes
+
+    def columns_on(self, votes: np.ndarray) -> NDArray[np.bool_]:
+        """(labels, columns): where a column has its label's vote."""
+        on: NDArray[np.bool_] = (votes[:, 1:] >= self._need[None, :]).T
+        return on
+
+    def detect(self, panorama: np.ndarray) -> list[Candidate]:
+        """Band scan and sub-pixel bearings: every candidate blob of every colour."""
+        settings, w = self.settings, self.camera.width
+        nr = self.rows.size
+        band, votes = self.column_votes(panorama)
+        runs = find_runs_2d(self.columns_on(votes), self.label_gaps, settings.min_width_px)
         found = [(k + 1, s, e) for k, label_runs in enumerate(runs) for s, e in label_runs]
         if not found:
             return []
@@ -366,7 +400,7 @@ class BandDetector:
     def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
         """Shape of the blob through ``candidate`` (:func:`measure_shape`)."""
         return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
-                             self._strip_rows, self._strip_horizons[candidate.label - 1])
+                             self._strip_rows, self._strip_spans[candidate.label - 1])
 
 
 def strip_row_indices(camera: CylindricalCamera,
@@ -386,18 +420,20 @@ def _strip_horizon(camera: CylindricalCamera, settings: DetectionSettings,
 def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
                   classifier: ColourClassifier, candidate: Candidate,
                   settings: DetectionSettings, rows: NDArray[np.intp] | None = None,
-                  horizon: int | None = None) -> Shape | None:
+                  horizon: int | tuple[int, int] | None = None) -> Shape | None:
     """Vertical extent, fill and aspect of the connected blob through ``candidate``.
 
     None when no component of its colour lies on the band at its columns.  ``rows``
-    (:func:`strip_row_indices`) and ``horizon`` (the index among them nearest the band)
-    may be passed in precomputed.
+    (:func:`strip_row_indices`) and ``horizon`` (the index among them nearest the band,
+    or the first and last index of a landmark's own band) may be passed in precomputed.
     """
     h, w = camera.height, camera.width
     if rows is None:
         rows = strip_row_indices(camera, settings)
     if horizon is None:
         horizon = _strip_horizon(camera, settings, rows)
+    first_row, last_row = (max(horizon - 1, 0), horizon + 1) if isinstance(horizon, int) \
+        else horizon
     length = candidate.end - candidate.start + 1
     margin = max(3, length // 3)
     step = max(1, (length + 2 * margin) // 48)
@@ -413,7 +449,7 @@ def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
         return None
     # Strip columns first + k * step inside the run: k from ceil(margin / step) on.
     k0, k1 = -(-margin // step), (candidate.end - first) // step
-    votes = np.bincount(comp[max(horizon - 1, 0):horizon + 2, k0:k1 + 1].ravel(),
+    votes = np.bincount(comp[first_row:last_row + 1, k0:k1 + 1].ravel(),
                         minlength=count)
     votes[0] = 0
     if not votes.any():

@@ -36,8 +36,10 @@ __all__ = [
     "BITS",
     "ColourClassifier",
     "ColourModel",
+    "ContrastReport",
     "chromaticity",
     "learn_colour_model",
+    "learn_contrasted_model",
 ]
 
 #: Bits kept per channel in the lookup table (64 levels: table of 2**18 labels).
@@ -228,3 +230,107 @@ class ColourClassifier:
     def classify(self, bgr: np.ndarray) -> NDArray[np.uint8]:
         """Labels (uint8, 0 = background) of a uint8 BGR array shaped (..., 3)."""
         return self.table.take(self.indices(bgr))
+
+
+@dataclass(frozen=True)
+class ContrastReport:
+    """How a contrasted colour model fits its samples (:func:`learn_contrasted_model`).
+
+    ``kept``: labelled pixels taken as the landmark's (the rest of its region is
+    background seen through the rectangle); ``recall``: fraction of those inside the
+    gate; ``false_claims``: other pixels (outside every region, and the background
+    regions) inside the gate, as a multiple of ``kept``; ``image_share``: fraction of
+    all the image's pixels the model claims.
+    """
+
+    kept: int
+    recall: float
+    false_claims: float
+    image_share: float
+
+
+def _mahalanobis(rg: NDArray[np.float64], mu: NDArray[np.float64],
+                 cov: NDArray[np.float64]) -> NDArray[np.float64]:
+    d = rg - mu
+    q = np.einsum("...i,ij,...j->...", d, np.linalg.inv(cov), d)
+    return np.sqrt(np.maximum(q, 0.0))
+
+
+def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLike,
+                           tolerance: float = 0.01, min_distance: float = 1.0,
+                           max_distance: float = 8.0, bins: int = 32,
+                           min_ratio: float = 4.0, false_cost: float = 0.5
+                           ) -> tuple[ColourModel, ContrastReport]:
+    """Fit a landmark's colour from its labelled region against the rest of the image.
+
+    ``region_bgr`` (N, 3): the pixels of the labelled rectangle, landmark and whatever
+    background the rectangle caught; ``other_bgr`` (M, 3): pixels known not to be the
+    landmark (the rest of the image, ``--background`` regions).  Steps:
+
+    1. *Which region pixels are the landmark*: colours (a ``bins`` x ``bins``
+       rg-chromaticity histogram) at least ``min_ratio`` times more frequent in the
+       region than outside it.
+    2. *Gaussian*: mean and covariance of those, refitted five times on the pixels
+       within 2.5 standard deviations (robust to the region's edges); ``tolerance**2``
+       is added on the diagonal (JPEG and white-balance noise).
+    3. *Gate fitted to the samples*: ``max_distance`` is the Mahalanobis radius in
+       [``min_distance``, ``max_distance``] (steps of 0.125) that maximises kept
+       landmark pixels inside minus ``false_cost`` times other pixels inside (a stray
+       pixel costs less than a lost landmark pixel: the detector needs a blob of them
+       on the landmark's band, and the gate must reach colours under other light).
+    4. *Brightness floor*: a fifth of the 2nd percentile of the kept pixels' brightest
+       channel (dark mirror and shadow have no reliable colour), at least 10.
+
+    Raises ConfigError when fewer than 20 region pixels stand out from the rest.
+    """
+    region = np.asarray(region_bgr, dtype=float).reshape(-1, 3)
+    other = np.asarray(other_bgr, dtype=float).reshape(-1, 3)
+    if region.shape[0] < 20 or other.shape[0] < 20:
+        raise ConfigError(f"landmark {ident}: need at least 20 pixels in its region and "
+                          f"outside it, got {region.shape[0]} and {other.shape[0]}")
+    if not math.isfinite(tolerance) or tolerance <= 0:
+        raise ConfigError(f"tolerance must be > 0, got {tolerance!r}")
+    rg_in, rg_out = chromaticity(region), chromaticity(other)
+    edges = [[0.0, 1.0], [0.0, 1.0]]
+    h_in, _, _ = np.histogram2d(rg_in[:, 0], rg_in[:, 1], bins=bins, range=edges)
+    h_out, _, _ = np.histogram2d(rg_out[:, 0], rg_out[:, 1], bins=bins, range=edges)
+    floor = 1.0 / max(region.shape[0], other.shape[0])
+    ratio = (h_in / h_in.sum() + floor) / (h_out / h_out.sum() + floor)
+    cell = np.clip((rg_in * bins).astype(int), 0, bins - 1)
+    landmark = ratio[cell[:, 0], cell[:, 1]] >= min_ratio
+    if landmark.sum() < 20:
+        raise ConfigError(f"landmark {ident}: only {int(landmark.sum())} pixels of its region "
+                          "differ in colour from the rest of the image; draw the region "
+                          "tighter on the landmark")
+    sample = rg_in[landmark]
+    keep = np.ones(sample.shape[0], bool)
+    for _ in range(5):
+        mu = sample[keep].mean(axis=0)
+        cov = np.cov(sample[keep].T) + 1e-8 * np.eye(2)
+        inside = _mahalanobis(sample, mu, cov) <= 2.5
+        if inside.sum() < 20:
+            break
+        keep = inside
+    mu = sample[keep].mean(axis=0)
+    cov = np.cov(sample[keep].T) + tolerance ** 2 * np.eye(2)
+    d_in = np.sort(_mahalanobis(sample, mu, cov))
+    d_out = np.sort(_mahalanobis(rg_out, mu, cov))
+    gates = np.arange(min_distance, max_distance + 1e-9, 0.125)
+    score = np.searchsorted(d_in, gates, side="right") \
+        - false_cost * np.searchsorted(d_out, gates, side="right")
+    gate = float(gates[int(np.argmax(score))])
+    bright = region[landmark].max(axis=1)
+    min_brightness = max(10.0, 0.2 * float(np.percentile(bright, 2)))
+    mean_bgr = np.clip(np.median(region[landmark], axis=0), 0, 255)
+    model = ColourModel(ident=ident, chromaticity=(float(mu[0]), float(mu[1])),
+                        covariance=(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),
+                        max_distance=gate, min_brightness=min_brightness,
+                        display_bgr=(int(mean_bgr[0]), int(mean_bgr[1]), int(mean_bgr[2])))
+    claimed_in = model.matches(region[landmark])
+    claimed_out = model.matches(other)
+    report = ContrastReport(
+        kept=int(landmark.sum()), recall=float(claimed_in.mean()),
+        false_claims=float(claimed_out.sum()) / float(landmark.sum()),
+        image_share=float(claimed_out.sum() + model.matches(region).sum())
+        / float(region.shape[0] + other.shape[0]))
+    return model, report

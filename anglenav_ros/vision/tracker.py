@@ -134,7 +134,12 @@ class BlobTracker:
         self.panorama_camera = camera.panorama_camera \
             if isinstance(camera, CatadioptricCamera) else camera
         self.detector = BandDetector(self.panorama_camera, self.classifier, config.detection,
-                                     [self._band_of(s) for s in config.search])
+                                     [self._band_of(s) for s in config.search],
+                                     [s.band_vote for s in config.search],
+                                     [s.max_gap_px for s in config.search])
+        # Colour vote and edge support are scored against twice the vote a column needs
+        # (1 for the common band's 0.5): a wide band's object covers only part of it.
+        self._vote_scale = [1.0 / min(1.0, 2.0 * v) for v in self.detector.label_votes]
         d = config.detection
         self._shape_limits = [
             (d.min_aspect if s.min_aspect is None else s.min_aspect,
@@ -219,8 +224,12 @@ class BlobTracker:
     # -- choice of a blob per landmark ------------------------------------------------------
 
     def _blob_quality(self, c: Candidate) -> float:
-        agreement = 1.0 / (1.0 + c.edge_spread ** 2)  # rows disagreeing by 1 px: halved
-        return max(0.0, min(1.0, c.vote)) * c.edge_support * agreement
+        # Rows disagreeing by 1 px (or 5 % of a blob wider than 20 px): halved.
+        spread = c.edge_spread / max(1.0, 0.05 * (c.right - c.left))
+        agreement = 1.0 / (1.0 + spread * spread)
+        scale = self._vote_scale[c.label - 1]
+        return max(0.0, min(1.0, c.vote * scale)) * min(1.0, c.edge_support * scale) \
+            * agreement
 
     def _landmark_shaped(self, panorama: np.ndarray, c: Candidate) -> float:
         """Fill of the blob when it has its landmark's shape (aspect, fill), else 0."""

@@ -120,8 +120,8 @@ class TrackingSettings:
 
 
 #: Optional keys of ``landmarks.<id>`` beside the colour model's (:class:`LandmarkSettings`).
-LANDMARK_SEARCH_KEYS = ("radii", "rows", "min_aspect", "max_aspect", "min_fill",
-                        "min_width_deg", "max_width_deg")
+LANDMARK_SEARCH_KEYS = ("radii", "rows", "band_vote", "max_gap_px", "min_aspect",
+                        "max_aspect", "min_fill", "min_width_deg", "max_width_deg")
 
 
 def _pair(value: object, where: str, low: float = 0.0) -> tuple[float, float] | None:
@@ -155,8 +155,11 @@ class LandmarkSettings:
     ``radii`` (catadioptric camera, px from the ring centre) or ``rows`` (cylindrical
     camera, image rows top..bottom) is the landmark's own band: it is looked for there
     instead of the common horizon band (a near goal and a ball sit at different radii
-    of a ring).  ``min_aspect``/``max_aspect`` (height / width in the unwrapped
-    panorama), ``min_fill`` and ``min_width_deg``/``max_width_deg`` (apparent width)
+    of a ring); ``band_vote`` is then the fraction of that band's rows that must show
+    its colour for a column to count (a wide band for an object that moves across it
+    needs less than the common ``detection.band_vote``) and ``max_gap_px`` the gap
+    (panorama columns) closed inside its runs (a goal split by a robot in front of it).
+    ``min_aspect``/``max_aspect`` (height / width in the unwrapped panorama), ``min_fill`` and ``min_width_deg``/``max_width_deg`` (apparent width)
     replace the common ``detection.*`` shape limits; unset ones fall back to them.
     ``calibrate`` learns them from the labelled region.
     """
@@ -164,6 +167,8 @@ class LandmarkSettings:
     ident: str
     radii: tuple[float, float] | None = None
     rows: tuple[float, float] | None = None
+    band_vote: float | None = None
+    max_gap_px: int | None = None
     min_aspect: float | None = None
     max_aspect: float | None = None
     min_fill: float | None = None
@@ -177,11 +182,18 @@ class LandmarkSettings:
         if self.radii is not None and self.rows is not None:
             raise ConfigError(f"{where}: set radii (catadioptric) or rows (cylindrical), "
                               "not both")
-        for name, low, high in (("min_aspect", 0.0, 100.0), ("max_aspect", 0.0, 1000.0),
-                                ("min_fill", 0.0, 1.0), ("min_width_deg", 0.0, 360.0),
-                                ("max_width_deg", 0.0, 360.0)):
+        for name, low, high in (("band_vote", 0.01, 1.0), ("min_aspect", 0.0, 100.0),
+                                ("max_aspect", 0.0, 1000.0), ("min_fill", 0.0, 1.0),
+                                ("min_width_deg", 0.0, 360.0), ("max_width_deg", 0.0, 360.0)):
             object.__setattr__(self, name, _optional(getattr(self, name), f"{where}.{name}",
                                                      low, high))
+        if self.max_gap_px is not None:
+            gap = self.max_gap_px
+            if isinstance(gap, bool) or not isinstance(gap, (int, float)) or gap != int(gap) \
+                    or not 0 <= gap <= 256:
+                raise ConfigError(f"{where}.max_gap_px: expected an integer in [0, 256], "
+                                  f"got {gap!r}")
+            object.__setattr__(self, "max_gap_px", int(gap))
         for low_name, high_name in (("min_aspect", "max_aspect"),
                                     ("min_width_deg", "max_width_deg")):
             low, high = getattr(self, low_name), getattr(self, high_name)
@@ -200,8 +212,12 @@ class LandmarkSettings:
             value = getattr(self, f.name)
             if f.name == "ident" or value is None:
                 continue
-            out[f.name] = [round(v, 3) for v in value] if isinstance(value, tuple) \
-                else round(float(value), 4)
+            if isinstance(value, tuple):
+                out[f.name] = [round(v, 3) for v in value]
+            elif isinstance(value, int):
+                out[f.name] = value
+            else:
+                out[f.name] = round(float(value), 4)
         return out
 
 
