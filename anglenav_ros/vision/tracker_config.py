@@ -159,8 +159,9 @@ class LandmarkSettings:
     its colour for a column to count (a wide band for an object that moves across it
     needs less than the common ``detection.band_vote``) and ``max_gap_px`` the gap
     (panorama columns) closed inside its runs (a goal split by a robot in front of it).
-    ``min_aspect``/``max_aspect`` (height / width in the unwrapped panorama), ``min_fill`` and ``min_width_deg``/``max_width_deg`` (apparent width)
-    replace the common ``detection.*`` shape limits; unset ones fall back to them.
+    ``min_aspect``/``max_aspect`` (height / width in the unwrapped panorama),
+    ``min_fill`` and ``min_width_deg``/``max_width_deg`` (apparent width) replace the
+    common ``detection.*`` shape limits; unset ones fall back to them.
     ``calibrate`` learns them from the labelled region.
     """
 
