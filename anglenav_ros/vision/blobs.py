@@ -18,6 +18,10 @@ All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
    blurred step whatever the two colours are.  The candidate's bearing is the circular
    mean (:func:`anglenav_ros.vision.camera.circular_mean`) of the bearings of the row
    midpoints, the outer quarters of the sorted midpoints trimmed (rows an occluder cuts).
+   A landmark with its own band (``label_bands``: a goal or a ball on a ring, seen
+   obliquely, its edges leaning) instead gets the middle of its angular extent over the
+   rows (10th percentile of the left edges to 90th of the right ones), the vote
+   ``label_votes`` of its band and the gap ``label_gaps``.
 3. *Shape* (:func:`measure_shape`, when the tracker must choose between blobs).  A strip
    of rows spanning the image around the candidate is classified, opened with a
    vertical 3x1 kernel and split into 8-connected components; the component on the
@@ -230,25 +234,25 @@ def _midpoint_stats(lefts: list[float], rights: list[float],
                     rows: list[int]) -> tuple[list[float], float]:
     """Trimmed row midpoints (outer quarters dropped) and their spread.
 
-    The spread is the median absolute deviation of the midpoints about a straight line
-    through them (median of the pairwise slopes over the band ``rows``): a blob whose
-    edges lean in the panorama, as a near goal's do on a ring, is not scored as
-    ragged; with upright edges the line is the median.
+    The spread is the median absolute deviation of the midpoints about their median or,
+    when that exceeds half a pixel, about a straight line through them (slope: the
+    median of the pairwise slopes over the band ``rows``), whichever is smaller: a blob
+    whose edges lean in the panorama, as a near goal's do on a ring, is not scored as
+    ragged.
     """
     raw = [0.5 * (a + b) for a, b in zip(lefts, rights)]
     mids = sorted(raw)
     n = len(mids)
     centre = 0.5 * (mids[(n - 1) // 2] + mids[n // 2])
-    slopes = [(raw[j] - raw[i]) / (rows[j] - rows[i]) for i in range(n)
-              for j in range(i + 1, n) if rows[j] != rows[i]] if n >= 3 else []
-    if slopes and abs(_median(slopes)) > 1e-9:
-        slope = _median(slopes)
+    deviations = sorted(abs(m - centre) for m in mids)
+    spread = 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2])
+    if spread > 0.5 and n >= 3:  # ragged about the median: maybe leaning, fit a line
+        slope = _median([(raw[j] - raw[i]) / (rows[j] - rows[i]) for i in range(n)
+                         for j in range(i + 1, n) if rows[j] != rows[i]] or [0.0])
         row_centre = _median([float(r) for r in rows])
         deviations = sorted(abs(m - centre - slope * (r - row_centre))
                             for m, r in zip(raw, rows))
-    else:
-        deviations = sorted(abs(m - centre) for m in mids)
-    spread = 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2])
+        spread = min(spread, 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2]))
     quarter = n // 4
     return mids[quarter:n - quarter], spread
 
@@ -257,6 +261,15 @@ def _wrap(angle: float) -> float:
     """Scalar angle to (-pi, pi] (pure Python: no numpy call per value)."""
     r = math.remainder(angle, 2.0 * math.pi)
     return math.pi if r <= -math.pi else r
+
+
+def _quantile(values: list[float], q: float) -> float:
+    """The ``q`` quantile of ``values`` (linear between order statistics)."""
+    ordered = sorted(values)
+    x = q * (len(ordered) - 1)
+    i = int(math.floor(x))
+    j = min(i + 1, len(ordered) - 1)
+    return ordered[i] + (x - i) * (ordered[j] - ordered[i])
 
 
 def _median(values: list[float]) -> float:
@@ -293,6 +306,7 @@ class BandDetector:
             allowed[:, k] = np.isin(self.rows, rows)
         self._allowed = None if allowed.all() else allowed
         self._label_rows = per_label
+        self._own_band = [band is not None for band in bands]
         self._row_counts = np.array([rows.size for rows in per_label], dtype=float)
         stride = self._labels + 1
         self._keys = np.broadcast_to(np.arange(camera.width, dtype=np.intp) * stride,
@@ -384,15 +398,21 @@ class BandDetector:
                 continue
             lefts, rights = [a for a, _, _ in pairs], [b for _, b, _ in pairs]
             kept, spread = _midpoint_stats(lefts, rights, [r for _, _, r in pairs])
-            left, right = _median(lefts), _median(rights)
+            if self._own_band[k - 1]:
+                # A landmark seen obliquely on its own band (a near goal on a ring leans
+                # and widens row by row): the middle of its angular extent over the rows.
+                left, right = _quantile(lefts, 0.1), _quantile(rights, 0.9)
+                bearing = self._bearing(0.5 * (left + right))
+            else:
+                left, right = _median(lefts), _median(rights)
+                bearing = circular_mean([self._bearing(c) for c in kept])
             if end < w:
                 total = int(votes[start:end + 1, k].sum())
             else:
                 total = int(votes[start:, k].sum()) + int(votes[:end - w + 1, k].sum())
             out.append(Candidate(
                 label=k, start=start, end=end, left=left, right=right,
-                bearing=circular_mean([self._bearing(c) for c in kept]),
-                width=max(right - left, 0.0) * self._rad_per_px,
+                bearing=bearing, width=max(right - left, 0.0) * self._rad_per_px,
                 vote=total / float(rows_k * (end - start + 1)),
                 edge_support=len(pairs) / rows_k, edge_spread=spread))
         return out

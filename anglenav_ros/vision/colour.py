@@ -60,6 +60,25 @@ def chromaticity(bgr: ArrayLike) -> NDArray[np.float64]:
     return np.where(total > 0, rg, 1.0 / 3.0)
 
 
+def _mahalanobis(rg: NDArray[np.float64], mu: NDArray[np.float64], cov: NDArray[np.float64],
+                 open_saturation: bool = False) -> NDArray[np.float64]:
+    """Mahalanobis distance of chromaticities ``rg`` (..., 2) from ``mu``.
+
+    ``open_saturation``: the part of the deviation pointing away from neutral, along
+    the mean's saturation direction, is dropped (see :class:`ColourModel`).
+    """
+    d = rg - mu
+    if open_saturation:
+        away = mu - 1.0 / 3.0
+        norm = float(np.hypot(away[0], away[1]))
+        if norm > 1e-6:
+            u = away / norm
+            along = d @ u
+            d = d - np.maximum(along, 0.0)[..., None] * u
+    q = np.einsum("...i,ij,...j->...", d, np.linalg.inv(cov), d)
+    return np.sqrt(np.maximum(q, 0.0))
+
+
 def _number(value: object, where: str, low: float | None = None,
             high: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -82,7 +101,10 @@ class ColourModel:
     """One landmark's colour: Gaussian over rg-chromaticity plus a brightness floor.
 
     ``covariance`` is ``(s_rr, s_rg, s_gg)``; ``display_bgr`` is the mean colour, used
-    to draw the landmark in debug images and RViz markers.
+    to draw the landmark in debug images and RViz markers.  With ``open_saturation`` the
+    gate is one-sided along saturation: a colour of the same hue but further from
+    neutral (1/3, 1/3) than the mean counts as the mean (a painted goal under stronger
+    light looks more saturated, grey and white mirror areas less).
     """
 
     ident: str
@@ -91,6 +113,7 @@ class ColourModel:
     max_distance: float = 3.0
     min_brightness: float = 25.0
     display_bgr: tuple[int, int, int] = (255, 255, 255)
+    open_saturation: bool = False
 
     def __post_init__(self) -> None:
         where = f"landmarks.{self.ident}"
@@ -114,6 +137,9 @@ class ColourModel:
         if not all(0 <= c <= 255 for c in bgr):
             raise ConfigError(f"{where}.display_bgr: values must lie in 0..255, got {list(bgr)}")
         object.__setattr__(self, "display_bgr", tuple(int(round(c)) for c in bgr))
+        if not isinstance(self.open_saturation, bool):
+            raise ConfigError(f"{where}.open_saturation: expected true or false, got "
+                              f"{self.open_saturation!r}")
 
     @property
     def inverse_covariance(self) -> NDArray[np.float64]:
@@ -123,9 +149,14 @@ class ColourModel:
 
     def distance(self, bgr: ArrayLike) -> NDArray[np.float64]:
         """Mahalanobis distance in chromaticity of BGR values shaped (..., 3)."""
-        d = chromaticity(bgr) - np.asarray(self.chromaticity)
-        q = np.einsum("...i,ij,...j->...", d, self.inverse_covariance, d)
-        return np.sqrt(np.maximum(q, 0.0))
+        return _mahalanobis(chromaticity(bgr), np.asarray(self.chromaticity),
+                            self.full_covariance, self.open_saturation)
+
+    @property
+    def full_covariance(self) -> NDArray[np.float64]:
+        """``Sigma`` as a 2x2 array."""
+        s_rr, s_rg, s_gg = self.covariance
+        return np.array([[s_rr, s_rg], [s_rg, s_gg]])
 
     def matches(self, bgr: ArrayLike) -> NDArray[np.bool_]:
         """Return True where a BGR value is bright enough and within ``max_distance``."""
@@ -134,11 +165,14 @@ class ColourModel:
 
     def to_dict(self) -> dict[str, Any]:
         """Config mapping (the ``landmarks.<id>`` entry of tracker.yaml)."""
-        return {"chromaticity": [round(v, 6) for v in self.chromaticity],
-                "covariance": [float(f"{v:.6g}") for v in self.covariance],
-                "max_distance": float(self.max_distance),
-                "min_brightness": float(self.min_brightness),
-                "display_bgr": list(self.display_bgr)}
+        out = {"chromaticity": [round(v, 6) for v in self.chromaticity],
+               "covariance": [float(f"{v:.6g}") for v in self.covariance],
+               "max_distance": float(self.max_distance),
+               "min_brightness": float(self.min_brightness),
+               "display_bgr": list(self.display_bgr)}
+        if self.open_saturation:
+            out["open_saturation"] = True
+        return out
 
     @classmethod
     def from_dict(cls, ident: str, data: Mapping[str, Any]) -> ColourModel:
@@ -146,7 +180,7 @@ class ColourModel:
         if not isinstance(data, Mapping):
             raise ConfigError(f"landmarks.{ident}: expected a mapping, got {data!r}")
         allowed = {"chromaticity", "covariance", "max_distance", "min_brightness",
-                   "display_bgr"}
+                   "display_bgr", "open_saturation"}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise ConfigError(f"landmarks.{ident}: unknown key(s) {unknown} "
@@ -249,17 +283,13 @@ class ContrastReport:
     image_share: float
 
 
-def _mahalanobis(rg: NDArray[np.float64], mu: NDArray[np.float64],
-                 cov: NDArray[np.float64]) -> NDArray[np.float64]:
-    d = rg - mu
-    q = np.einsum("...i,ij,...j->...", d, np.linalg.inv(cov), d)
-    return np.sqrt(np.maximum(q, 0.0))
 
 
 def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLike,
                            tolerance: float = 0.01, min_distance: float = 1.0,
                            max_distance: float = 8.0, bins: int = 32,
-                           min_ratio: float = 4.0, false_cost: float = 0.5
+                           min_ratio: float = 4.0, false_cost: float = 0.5,
+                           open_saturation: bool = True
                            ) -> tuple[ColourModel, ContrastReport]:
     """Fit a landmark's colour from its labelled region against the rest of the image.
 
@@ -278,6 +308,8 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
        landmark pixels inside minus ``false_cost`` times other pixels inside (a stray
        pixel costs less than a lost landmark pixel: the detector needs a blob of them
        on the landmark's band, and the gate must reach colours under other light).
+       With ``open_saturation`` (default) the gate is one-sided along saturation
+       (:class:`ColourModel`).
     4. *Brightness floor*: a fifth of the 2nd percentile of the kept pixels' brightest
        channel (dark mirror and shadow have no reliable colour), at least 10.
 
@@ -313,8 +345,8 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
         keep = inside
     mu = sample[keep].mean(axis=0)
     cov = np.cov(sample[keep].T) + tolerance ** 2 * np.eye(2)
-    d_in = np.sort(_mahalanobis(sample, mu, cov))
-    d_out = np.sort(_mahalanobis(rg_out, mu, cov))
+    d_in = np.sort(_mahalanobis(sample, mu, cov, open_saturation))
+    d_out = np.sort(_mahalanobis(rg_out, mu, cov, open_saturation))
     gates = np.arange(min_distance, max_distance + 1e-9, 0.125)
     score = np.searchsorted(d_in, gates, side="right") \
         - false_cost * np.searchsorted(d_out, gates, side="right")
@@ -325,7 +357,8 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
     model = ColourModel(ident=ident, chromaticity=(float(mu[0]), float(mu[1])),
                         covariance=(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),
                         max_distance=gate, min_brightness=min_brightness,
-                        display_bgr=(int(mean_bgr[0]), int(mean_bgr[1]), int(mean_bgr[2])))
+                        display_bgr=(int(mean_bgr[0]), int(mean_bgr[1]), int(mean_bgr[2])),
+                        open_saturation=open_saturation)
     claimed_in = model.matches(region[landmark])
     claimed_out = model.matches(other)
     report = ContrastReport(

@@ -136,13 +136,13 @@ def auto_radii(image_size: tuple[int, int], cx: float, cy: float,
     return float(inner), float(outer)
 
 
-def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_]
+def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_], reach: float = 1.0
                    ) -> tuple[tuple[float, float], float]:
     """A landmark's radial band and band vote from its labelled pixels (``mask``).
 
-    The pixels' radii (2nd to 98th percentile) span ``thickness``; the band reaches one
-    thickness further each way (the landmark seen nearer or farther), clipped to the
-    ring, and a column needs 40 % of the thickness in the band's rows.
+    The pixels' radii (2nd to 98th percentile) span ``thickness``; the band reaches
+    ``reach`` thicknesses further each way (the landmark seen nearer or farther),
+    clipped to the ring, and a column needs 40 % of the thickness in the band's rows.
     """
     v, u = np.nonzero(mask)
     if u.size < 20:
@@ -150,8 +150,8 @@ def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_]
     radii = np.hypot(u - camera.cx, v - camera.cy)
     low, high = (float(x) for x in np.percentile(radii, [2, 98]))
     thickness = max(high - low, 4.0)
-    near = max(camera.r_inner, low - thickness)
-    far = min(camera.r_outer, high + thickness)
+    near = max(camera.r_inner, low - reach * thickness)
+    far = min(camera.r_outer, high + reach * thickness)
     if far - near < 4.0:
         raise ConfigError(f"the region lies outside the ring ({low:.0f}-{high:.0f} px from "
                           f"the centre; ring {camera.r_inner:.0f}-{camera.r_outer:.0f} px)")
