@@ -232,12 +232,19 @@ class BlobTracker:
             * agreement
 
     def _landmark_shaped(self, panorama: np.ndarray, c: Candidate) -> float:
-        """Fill of the blob when it has its landmark's shape (aspect, fill), else 0."""
+        """Fill of the blob when it has its landmark's shape (aspect, fill), else 0.
+
+        With both aspect limits of its own, the fill is weighed by how near the aspect is
+        to their geometric middle (the aspect learned): exp(-(ln ratio)^2 / (2 * 0.5^2)).
+        """
         shape = self.detector.shape(panorama, c)
         min_aspect, max_aspect, min_fill, _, _ = self._shape_limits[c.label - 1]
         if shape is None or not min_aspect <= shape.aspect <= max_aspect \
                 or shape.fill < min_fill:
             return 0.0
+        if min_aspect > 0 and math.isfinite(max_aspect):
+            ratio = math.log(shape.aspect / math.sqrt(min_aspect * max_aspect))
+            return shape.fill * math.exp(-2.0 * ratio * ratio)
         return shape.fill
 
     def _width_fits(self, c: Candidate) -> bool:
