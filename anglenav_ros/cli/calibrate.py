@@ -101,6 +101,11 @@ def parse_background(text: str) -> Box:
     return _box(text, "background")
 
 
+def parse_auto_pair(text: str) -> tuple[float, float] | None:
+    """Parse ``auto`` (None) or ``A,B`` (two finite numbers)."""
+    return _pair(text, "value")
+
+
 def _pair(text: str, what: str) -> tuple[float, float] | None:
     if text.strip().lower() == "auto":
         return None
@@ -138,9 +143,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", required=True, help="tracker YAML to write")
     parser.add_argument("--camera", choices=("cylindrical", "catadioptric"), default=None,
                         help="camera model (default: the one in --base)")
-    parser.add_argument("--center", default="auto", metavar="auto|CX,CY",
+    parser.add_argument("--center", default="auto", metavar="auto|CX,CY", type=parse_auto_pair,
                         help="catadioptric: ring centre in pixels, or auto (default)")
-    parser.add_argument("--radii", default="auto", metavar="auto|R_IN,R_OUT",
+    parser.add_argument("--radii", default="auto", metavar="auto|R_IN,R_OUT", type=parse_auto_pair,
                         help="catadioptric: useful ring radii in pixels, or auto (default)")
     parser.add_argument("--unwrap-width", type=int, default=1024,
                         help="catadioptric: columns of the unwrapped panorama (default 1024)")
@@ -188,9 +193,9 @@ def _load_image(args: argparse.Namespace) -> np.ndarray:
 def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
                  found: dict[str, Any]) -> CatadioptricCamera:
     h, w = image.shape[:2]
-    centre = _pair(args.center, "--center")
+    centre = args.center
     lens: Circle | None = None
-    if centre is None or _pair(args.radii, "--radii") is None:
+    if centre is None or args.radii is None:
         try:
             lens = find_lens_centre(image)
         except ImageError:
@@ -203,7 +208,7 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
                            "cy": round(lens.cy, 1), "lens_radius": round(lens.radius, 1),
                            "circles": lens.support}
     cx, cy = centre
-    radii = _pair(args.radii, "--radii")
+    radii = args.radii
     if radii is None:
         try:
             rim: Circle | None = find_mirror_rim(image)
@@ -231,8 +236,7 @@ def _camera(args: argparse.Namespace, image: np.ndarray, base: PanoramicCamera,
     direction = -1 if args.mirrored else base.direction
     if model == "catadioptric":
         if args.camera is None:  # keep the base's ring, pin the image size
-            return replace(base, image_width=w, image_height=h, direction=direction,
-                           _maps={})  # type: ignore[call-arg]
+            return replace(base, image_width=w, image_height=h, direction=direction)
         return _ring_camera(args, image, direction, found)
     if isinstance(base, CylindricalCamera) and base.image_shape == (h, w):
         return replace(base, direction=direction)
@@ -375,6 +379,8 @@ def _forward_offset(args: argparse.Namespace, config: TrackerConfig,
     if text is None:
         return camera.offset
     if text in config.landmark_ids:
+        # The panorama is then resampled at the new offset: the landmark comes out at
+        # 0 to within the sub-pixel noise (about 0.1 deg).
         seen = BlobTracker(replace(config, camera=replace(camera, offset=0.0))).process(image)
         if text not in seen:
             raise ConfigError(f"--forward {text}: the landmark is not found in this frame")

@@ -177,7 +177,9 @@ class CatadioptricCamera:
     unwrap_width: int = 1024
     unwrap_height: int = 128
     horizon_radius: float | None = None
-    _maps: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    # Unwrap maps cache; not an init field, so dataclasses.replace() starts a fresh one.
+    _maps: dict[str, Any] = field(default_factory=dict, compare=False, repr=False,
+                                  init=False)
 
     def __post_init__(self) -> None:
         for name in ("cx", "cy", "r_inner", "r_outer", "offset"):

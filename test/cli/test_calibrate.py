@@ -128,3 +128,137 @@ def test_calibrate_from_a_bag_frame(tmp_path, capsys) -> None:
     assert calibrate.main([str(bag), "--frame", "99", "--region", "L1:0,0,5,5",
                            "--out", str(tmp_path / "u.yaml")]) == 1
     assert "has no frame 99" in capsys.readouterr().err
+
+
+# -- real ring frames (test/data/real/omicron, MPL-2.0; see its NOTICE.md) -----------------
+
+REAL = REPO / "test" / "data" / "real" / "omicron"
+REAL_BOXES = json.loads((REAL / "boxes.json").read_text())
+REAL_TRUTH = json.loads((REAL / "truth.json").read_text())["labels"]
+REAL_FRAMES = sorted(k for k in REAL_BOXES if k.endswith(".jpg"))
+
+
+@pytest.fixture
+def ring_calibration(tmp_path, capsys):
+    made: list[Path] = []
+
+    def run(frame: str, *extra: str) -> tuple[Path, dict]:
+        out = tmp_path / f"tracker_{len(made)}_{frame}.yaml"
+        made.append(out)
+        args = [str(REAL / frame), "--camera", "catadioptric", "--center", "auto",
+                "--radii", "auto", "--out", str(out), *extra]
+        for ident, box in REAL_BOXES[frame].items():
+            args += ["--region", f"{ident}:" + ",".join(map(str, box))]
+        assert calibrate.main(args) == 0
+        return out, json.loads(capsys.readouterr().out)
+    return run
+
+
+def _track(tmp_path: Path, config: Path, frames: list[str], *extra: str) -> list[dict]:
+    out = tmp_path / "bearings.json"
+    assert track.main([*(str(REAL / f) for f in frames), "--config", str(config),
+                       "--out", str(out), "--independent", "--quiet", *extra]) == 0
+    return json.loads(out.read_text())
+
+
+def _error_deg(bearing_rad: float, truth_deg: float) -> float:
+    return abs(math.remainder(math.degrees(bearing_rad) - truth_deg, 360.0))
+
+
+def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
+                                                             tmp_path) -> None:
+    """Calibrated on one frame with the documented command, tracked on the other four.
+
+    Every frame takes its turn as the calibration frame (no frame is the tuned one).
+    Figures on these frames (docs/results/camera/real_frames.md): 36 of 40 labelled
+    goals within 2 deg (3 missed), median 0.5 deg, 3 wrong reports of 48.
+    """
+    goals_labelled = goals_right = wrong = 0
+    goal_errors = []
+    for cal in REAL_FRAMES:
+        config, report = ring_calibration(cal)
+        # The calibration frame itself: every labelled object, within 2 deg.
+        for ident, label in REAL_TRUTH[cal].items():
+            seen = report["landmarks"][ident]
+            assert seen is not None, (cal, ident)
+            assert abs(math.remainder(seen["bearing_deg"] - label["bearing_deg"], 360)) < 2.0
+        assert all(0 < share < 0.06 for share in report["image_share"].values())
+        others = [f for f in REAL_FRAMES if f != cal]
+        for frame, entry in zip(others, _track(tmp_path, config, others)):
+            for ident in REAL_BOXES[cal]:
+                got = entry["landmarks"].get(ident)
+                label = REAL_TRUTH[frame].get(ident)
+                if got is not None and (label is None or
+                                        _error_deg(got["bearing"], label["bearing_deg"]) > 2):
+                    wrong += 1
+                if ident != "O" and label is not None:
+                    goals_labelled += 1
+                    if got is not None:
+                        error = _error_deg(got["bearing"], label["bearing_deg"])
+                        goal_errors.append(error)
+                        goals_right += error <= 2.0
+    assert goals_labelled == 40
+    assert goals_right >= 36
+    assert float(np.median(goal_errors)) < 0.8
+    assert wrong <= 3
+
+
+def test_real_ring_handedness_and_forward_axis(ring_calibration, tmp_path) -> None:
+    """--mirrored --forward Y: Y straight ahead, bearings counter-clockwise in the robot frame.
+
+    Looking up into the mirror, the image shows the world mirrored: a landmark that is
+    counter-clockwise of another in the robot frame is clockwise of it in the image.
+    """
+    plain, _ = ring_calibration("frame08.jpg")
+    robot, report = ring_calibration("frame08.jpg", "--mirrored", "--forward", "Y")
+    assert report["camera"]["direction"] == -1
+    assert abs(report["landmarks"]["Y"]["bearing_deg"]) < 0.3  # resampled at the offset
+    frames = ["frame06.jpg", "frame07.jpg", "frame09.jpg"]
+    image_frame = _track(tmp_path, plain, frames)
+    robot_frame = _track(tmp_path, robot, frames)
+    offset = math.radians(report["camera"]["offset_deg"])
+    for a, b in zip(image_frame, robot_frame):
+        # A marginal blob (the far ball of frame07) may be found in one sampling only.
+        common = set(a["landmarks"]) & set(b["landmarks"])
+        assert {"Y"} <= common and len(common) >= 2
+        for ident in common:
+            expected = -a["landmarks"][ident]["bearing"] + offset
+            got = b["landmarks"][ident]["bearing"]
+            assert abs(math.remainder(got - expected, 2 * math.pi)) < 0.3 * DEG
+
+
+def test_real_ring_preview_annotations_and_size_check(ring_calibration, tmp_path,
+                                                      capsys) -> None:
+    preview = tmp_path / "preview.png"
+    config, _ = ring_calibration("frame07.jpg", "--preview", str(preview))
+    sheet = cv2.imread(str(preview))
+    assert sheet is not None and sheet.shape[1] == 791 and sheet.shape[0] > 711
+    text = config.read_text()
+    assert "image_width: 791" in text and "image_height: 711" in text
+    assert text.startswith("# Landmark tracker configuration") and "calibrate" in text
+    big = tmp_path / "big.jpg"
+    cv2.imwrite(str(big), cv2.resize(cv2.imread(str(REAL / "frame05.jpg")), (1280, 720)))
+    annotate = tmp_path / "sheets"
+    out = tmp_path / "b.json"
+    assert track.main([str(big), str(REAL / "frame05.jpg"), "--config", str(config),
+                       "--out", str(out), "--quiet", "--annotate", str(annotate)]) == 0
+    results = json.loads(out.read_text())
+    assert "expects 791x711" in results[0]["error"]
+    assert "refused" in capsys.readouterr().err
+    assert sorted(p.name for p in annotate.iterdir()) == ["00001_frame05.png"]
+
+
+def test_real_ring_calibrate_errors(tmp_path, capsys) -> None:
+    out = str(tmp_path / "t.yaml")
+    frame = str(REAL / "frame05.jpg")
+    assert calibrate.main([frame, "--camera", "catadioptric", "--region", "Y:645,370,735,555",
+                           "--forward", "Q", "--out", out]) == 1
+    assert "--forward" in capsys.readouterr().err
+    assert calibrate.main([frame, "--camera", "catadioptric", "--center", "401,373",
+                           "--radii", "100,120", "--region", "Y:645,370,735,555",
+                           "--out", out]) == 1
+    assert "outside the camera's useful ring" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        calibrate.main([frame, "--camera", "catadioptric", "--center", "1,2,3",
+                        "--region", "Y:645,370,735,555", "--out", out])
+    assert not Path(out).exists()

@@ -1,0 +1,154 @@
+"""Real ring frames (test/data/real/omicron, MPL-2.0, see NOTICE.md): centre, colour, config."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from anglenav_ros.common.errors import ConfigError, ImageError
+from anglenav_ros.vision.annotate import annotate_frame
+from anglenav_ros.vision.camera import CatadioptricCamera
+from anglenav_ros.vision.colour import ColourModel, learn_contrasted_model
+from anglenav_ros.vision.ring_calibration import auto_radii, find_lens_centre, find_mirror_rim
+from anglenav_ros.vision.tracker import BlobTracker, TrackerConfig, default_config_path
+from anglenav_ros.vision.tracker_config import LandmarkSettings
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "real" / "omicron"
+FRAMES = sorted(p.name for p in DATA.glob("frame*.jpg"))
+TRUTH = json.loads((DATA / "truth.json").read_text())
+BOXES = json.loads((DATA / "boxes.json").read_text())
+
+
+def _image(name: str) -> np.ndarray:
+    image = cv2.imread(str(DATA / name))
+    assert image is not None
+    return image
+
+
+def test_data_and_its_notice_are_here() -> None:
+    assert len(FRAMES) == 5
+    notice = (DATA / "NOTICE.md").read_text()
+    assert "Mozilla Public License 2.0" in notice and "813e51dbc8fe" in notice
+
+
+@pytest.mark.parametrize("name", FRAMES)
+def test_lens_reflection_gives_the_optical_centre(name: str) -> None:
+    """Within 3 px of the hand-read centre (the label's own accuracy) on every frame."""
+    lens = find_lens_centre(_image(name))
+    cx, cy = TRUTH["centre"]
+    assert math.hypot(lens.cx - cx, lens.cy - cy) <= 3.0
+    assert 40 < lens.radius < 140
+
+
+def test_mirror_rim_is_off_the_optical_axis_so_only_bounds_the_ring() -> None:
+    image = _image("frame06.jpg")
+    rim = find_mirror_rim(image)
+    cx, cy = TRUTH["centre"]
+    assert math.hypot(rim.cx - cx, rim.cy - cy) > 10.0  # the mirror is not centred
+    inner, outer = auto_radii((image.shape[1], image.shape[0]), cx, cy,
+                              find_lens_centre(image), rim)
+    # Every labelled object lies inside the ring; the ring fits in the image.
+    for frame in TRUTH["labels"].values():
+        for label in frame.values():
+            low, _, high = label["radius_px"]
+            assert inner < low and high < outer + 2.0
+    assert outer <= image.shape[0] - 1 - cy
+
+
+def test_lens_centre_refuses_an_image_without_one() -> None:
+    with pytest.raises(ImageError, match="--center"):
+        find_lens_centre(np.full((200, 200, 3), 90, np.uint8))
+
+
+def _goal_pixels(image: np.ndarray, ident: str, name: str) -> tuple[np.ndarray, np.ndarray]:
+    x0, y0, x1, y1 = BOXES[name][ident]
+    mask = np.zeros(image.shape[:2], bool)
+    mask[y0:y1, x0:x1] = True
+    return image[mask], image[~mask]
+
+
+def test_contrasted_colour_rejects_grey_mirror_and_holds_under_other_light() -> None:
+    """Yellow learned on frame08 (dim): the bright goal of frame06 is in, grey mirror out."""
+    image = _image("frame08.jpg")
+    region, rest = _goal_pixels(image, "Y", "frame08.jpg")
+    model, report = learn_contrasted_model("Y", region, rest)
+    assert model.open_saturation and 0.5 < report.recall <= 1.0
+    assert report.image_share < 0.05
+    grey = np.array([[200, 200, 200], [150, 160, 165], [90, 95, 100], [235, 240, 240]])
+    assert not model.matches(grey).any()
+    other = _image("frame06.jpg")
+    goal, _ = _goal_pixels(other, "Y", "frame06.jpg")
+    saturated = goal[goal.max(axis=1) > 120]
+    # Most pixels of the goal's box in the other session are claimed (the box also
+    # holds wall and field, so not all).
+    assert model.matches(saturated).mean() > 0.4
+    closed = ColourModel(**{**model.__dict__, "open_saturation": False})
+    assert closed.matches(saturated).mean() < model.matches(saturated).mean()
+
+
+def _ring_config(**landmark: object) -> TrackerConfig:
+    base = TrackerConfig.from_yaml(default_config_path()).to_dict()
+    base["camera"] = {"model": "catadioptric", "cx": 401.0, "cy": 373.0, "r_inner": 100.0,
+                      "r_outer": 333.0, "image_width": 791, "image_height": 711,
+                      "unwrap_width": 1024, "unwrap_height": 233}
+    base["landmark_ids"] = ["L1"]
+    base["landmarks"] = {"L1": {**base["landmarks"]["L1"], **landmark}}
+    return TrackerConfig.from_dict(base)
+
+
+def test_per_landmark_settings_round_trip_and_are_checked(tmp_path) -> None:
+    config = _ring_config(radii=[250.0, 333.0], band_vote=0.2, max_gap_px=20,
+                          min_aspect=0.2, max_aspect=1.0, min_width_deg=8.0,
+                          max_width_deg=80.0, open_saturation=True)
+    assert config.landmark("L1") == LandmarkSettings("L1", (250.0, 333.0), None, 0.2, 20,
+                                                     0.2, 1.0, None, 8.0, 80.0)
+    assert config.models[0].open_saturation
+    config.to_yaml(tmp_path / "t.yaml")
+    assert TrackerConfig.from_yaml(tmp_path / "t.yaml") == config
+    for bad, message in (({"radii": [300.0, 200.0]}, "radii"),
+                         ({"band_vote": 0.0}, "band_vote"),
+                         ({"max_gap_px": 2.5}, "max_gap_px"),
+                         ({"min_aspect": 2.0, "max_aspect": 1.0}, "exceeds"),
+                         ({"rows": [10.0, 20.0]}, "cylindrical")):
+        with pytest.raises(ConfigError, match=message):
+            _ring_config(**bad)
+
+
+def test_old_config_format_still_loads_with_old_behaviour() -> None:
+    """A tracker.yaml without the new keys: no own bands, the common settings."""
+    config = TrackerConfig.from_yaml(default_config_path())
+    assert all(s.is_default for s in config.search)
+    assert not any(m.open_saturation for m in config.models)
+    data = config.to_dict()
+    assert all(set(m) == {"chromaticity", "covariance", "max_distance", "min_brightness",
+                          "display_bgr"} for m in data["landmarks"].values())
+
+
+def test_frame_of_another_size_is_refused() -> None:
+    config = _ring_config()
+    tracker = BlobTracker(config)
+    big = cv2.resize(_image("frame05.jpg"), (1280, 720))
+    with pytest.raises(ImageError, match="expects 791x711"):
+        tracker.process(big)
+
+
+def test_annotated_sheet_shows_ring_panorama_and_class_map() -> None:
+    config = _ring_config(radii=[250.0, 333.0])
+    tracker = BlobTracker(config)
+    image = _image("frame05.jpg")
+    found = tracker.process(image)
+    sheet = annotate_frame(tracker, image, found)
+    assert sheet.shape[1] == image.shape[1] and sheet.shape[0] > image.shape[0]
+    camera = config.camera
+    assert isinstance(camera, CatadioptricCamera)
+    # The inner ring is drawn in white, the landmark's band in its colour.
+    u, v = int(round(camera.cx)), int(round(camera.cy - camera.r_inner))
+    assert (sheet[v - 1:v + 2, u].min(axis=1) >= 220).any()
+    v = int(round(camera.cy - 250.0))
+    colour = np.array(config.models[0].display_bgr)
+    assert (np.abs(sheet[v - 1:v + 2, u].astype(int) - colour).max(axis=1) <= 40).any()
