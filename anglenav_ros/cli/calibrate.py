@@ -29,8 +29,9 @@ order is the order of the ``--region`` options.
   default for a cylindrical camera, whose regions are drawn on the landmark alone)
   fits the region's pixels with ``--tolerance`` added: on the package's clean renders
   it keeps bearings within 0.1 deg where the contrasted gate gives 0.3 deg.
-* Search limits (catadioptric): each landmark's radial band and vote from where its
-  pixels lie, and the gap closed inside its runs (the widest gap inside the labelled
+* Search limits (catadioptric, or ``--bands own``): each landmark's own band (ring radii
+  or panorama rows) and vote from where its pixels lie (one thickness further each
+  way); for a ring also the gap closed inside its runs (the widest gap inside the labelled
   landmark, at least 35 % of its width: a robot in front must not split a goal in
   two); for every camera its width and aspect limits from the blob found in this
   frame (a third to three times its width, 0.4 to 2.5 times its aspect).
@@ -63,6 +64,7 @@ from anglenav_ros.vision.ring_calibration import (
     find_lens_centre,
     find_mirror_rim,
     landmark_radii,
+    landmark_rows,
 )
 from anglenav_ros.vision.tracker import BlobTracker, Detection
 from anglenav_ros.vision.tracker_config import (
@@ -147,6 +149,10 @@ def _parser() -> argparse.ArgumentParser:
                         help="catadioptric: ring centre in pixels, or auto (default)")
     parser.add_argument("--radii", default="auto", metavar="auto|R_IN,R_OUT", type=parse_auto_pair,
                         help="catadioptric: useful ring radii in pixels, or auto (default)")
+    parser.add_argument("--bands", choices=("auto", "own", "horizon"), default="auto",
+                        help="where each landmark is searched: its own band learned from "
+                             "its region (own), or the common horizon band (horizon); "
+                             "auto (default): own for catadioptric, horizon for cylindrical")
     parser.add_argument("--unwrap-width", type=int, default=1024,
                         help="catadioptric: columns of the unwrapped panorama (default 1024)")
     parser.add_argument("--forward", default=None, metavar="ID|ANGLE",
@@ -339,7 +345,8 @@ def _learned_limits(config: TrackerConfig, image: np.ndarray,
         bearings = _region_bearings(config.camera, pixels[ident])
         columns = np.asarray(pano_camera.column_of_bearing(bearings), dtype=float)
         gap = _largest_gap(on[k - 1], columns, pano_camera.width) if columns.size else 0
-        if isinstance(config.camera, CatadioptricCamera) and columns.size:
+        own = config.landmark(ident)
+        if (own.radii is not None or own.rows is not None) and columns.size:
             # Something in front may split the landmark: close gaps up to a third of it.
             rel = np.remainder(columns - columns[0] + pano_camera.width / 2,
                                pano_camera.width)
@@ -408,13 +415,19 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
     models, colour_report, pixels = _learn(args, image, masks, unlabelled, background)
     search = []
     detection = base.detection
-    if isinstance(camera, CatadioptricCamera):
-        for ident in ids:
+    own_bands = args.bands == "own" or (args.bands == "auto"
+                                        and isinstance(camera, CatadioptricCamera))
+    for ident in ids:
+        if not own_bands:
+            search.append(LandmarkSettings(ident))
+        elif isinstance(camera, CatadioptricCamera):
             band, vote = landmark_radii(camera, pixels[ident])
             search.append(LandmarkSettings(ident, radii=band, band_vote=vote))
+        else:
+            band, vote = landmark_rows(camera.height, pixels[ident])
+            search.append(LandmarkSettings(ident, rows=band, band_vote=vote))
+    if own_bands:
         detection = replace(detection, band_rows=max(detection.band_rows, 32))
-    else:
-        search = [LandmarkSettings(ident) for ident in ids]
     config = TrackerConfig(landmark_ids=tuple(ids), models=tuple(models), camera=camera,
                            detection=detection, tracking=base.tracking, search=tuple(search))
     config = _learned_limits(config, image, pixels)

@@ -16,8 +16,8 @@ Used by ``calibrate`` (:mod:`anglenav_ros.cli.calibrate`); ROS-free.
   or tilted): it gives the outer limit of the useful ring, not its centre.
 * :func:`auto_radii`: the useful ring about a centre: outside the lens reflection,
   inside the mirror rim and the image.
-* :func:`landmark_radii`: a landmark's radial band and band vote from where its
-  labelled pixels lie.
+* :func:`landmark_radii` (ring) and :func:`landmark_rows` (panorama): a landmark's own
+  band and band vote from where its labelled pixels lie.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ __all__ = [
     "find_lens_centre",
     "find_mirror_rim",
     "landmark_radii",
+    "landmark_rows",
 ]
 
 
@@ -145,15 +146,27 @@ def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_], reach: f
     clipped to the ring, and a column needs 40 % of the thickness in the band's rows.
     """
     v, u = np.nonzero(mask)
-    if u.size < 20:
-        raise ConfigError("too few landmark pixels in the region to place it on the ring")
-    radii = np.hypot(u - camera.cx, v - camera.cy)
-    low, high = (float(x) for x in np.percentile(radii, [2, 98]))
+    return _band(np.hypot(u - camera.cx, v - camera.cy), camera.r_inner, camera.r_outer,
+                 reach, "ring")
+
+
+def landmark_rows(height: int, mask: NDArray[np.bool_], reach: float = 1.0
+                  ) -> tuple[tuple[float, float], float]:
+    """:func:`landmark_radii` for a cylindrical panorama ``height`` rows high: its rows."""
+    v, _ = np.nonzero(mask)
+    return _band(v.astype(float), 0.0, height - 1.0, reach, "image")
+
+
+def _band(positions: NDArray[np.float64], lowest: float, highest: float, reach: float,
+          where: str) -> tuple[tuple[float, float], float]:
+    if positions.size < 20:
+        raise ConfigError(f"too few landmark pixels in the region to place it on the {where}")
+    low, high = (float(x) for x in np.percentile(positions, [2, 98]))
     thickness = max(high - low, 4.0)
-    near = max(camera.r_inner, low - reach * thickness)
-    far = min(camera.r_outer, high + reach * thickness)
+    near = max(lowest, low - reach * thickness)
+    far = min(highest, high + reach * thickness)
     if far - near < 4.0:
-        raise ConfigError(f"the region lies outside the ring ({low:.0f}-{high:.0f} px from "
-                          f"the centre; ring {camera.r_inner:.0f}-{camera.r_outer:.0f} px)")
+        raise ConfigError(f"the region lies outside the {where} ({low:.0f}-{high:.0f} px; "
+                          f"usable {lowest:.0f}-{highest:.0f} px)")
     vote = min(1.0, max(0.05, 0.4 * min(thickness, far - near) / (far - near)))
     return (near, far), vote

@@ -6,12 +6,13 @@ r"""Score the tracker on labelled real ring frames: calibrate on each, track the
 For every frame F of the data set (``boxes.json``, ``truth.json``; see its NOTICE.md):
 ``calibrate F --camera catadioptric --center auto --radii auto --region ID:box ...``
 (the boxes of F only, nothing else set), then ``track`` the other frames with
-``--independent``.  A report is *right* within 2 deg of the hand label, *wrong*
-otherwise (another object); a report of an object not in the frame is a *ghost*; a
-labelled object not reported is *missed*.  Confidence is scored by the area under the
-ROC curve of right against wrong-or-ghost reports, and the ``min_confidence`` that
-keeps the most right reports while dropping wrong ones is suggested.  Writes
-``real_frames.json`` and ``real_frames.md`` and the previews of the calibration frames.
+``--independent`` (configs in a temporary directory).  A report is *right* within
+2 deg of the hand label, *wrong* otherwise (another object); a report of an object
+not in the frame is a *ghost*; a labelled object not reported is *missed*.
+Confidence is scored by the area under the ROC curve of right against wrong-or-ghost
+reports; the ``min_confidence`` keeping the most right reports (a bad one counted
+twice) and the least one dropping every bad report are given.  Writes
+``real_frames.json`` and ``real_frames.md``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import json
 import math
 import statistics
 import sys
+import tempfile
 from pathlib import Path
 
 from anglenav_ros.cli import calibrate, track
@@ -45,6 +47,7 @@ def _quiet(function, args: list[str]) -> tuple[int, str]:  # type: ignore[no-unt
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the evaluation; writes the results and prints the summary."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("data", type=Path)
     parser.add_argument("--out", type=Path, required=True)
@@ -55,11 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     frames = sorted(k for k in boxes if k.endswith(".jpg"))
     args.out.mkdir(parents=True, exist_ok=True)
     folds, reports = [], []
+    work = Path(tempfile.mkdtemp(prefix="real_frames_"))
     for cal in frames:
-        config = args.out / f"tracker_{Path(cal).stem}.yaml"
+        config = work / f"tracker_{Path(cal).stem}.yaml"
         command = [str(args.data / cal), "--camera", "catadioptric", "--center", "auto",
-                   "--radii", "auto", "--out", str(config),
-                   "--preview", str(args.out / f"preview_{Path(cal).stem}.png")]
+                   "--radii", "auto", "--out", str(config)]
         for ident, box in boxes[cal].items():
             command += ["--region", f"{ident}:" + ",".join(map(str, box))]
         code, text = _quiet(calibrate.main, command)
@@ -100,8 +103,11 @@ def main(argv: list[str] | None = None) -> int:
     right = [r["confidence"] for r in reports if r["result"] == "right"]
     bad = [r["confidence"] for r in reports if r["result"] in ("wrong", "ghost")]
     thresholds = sorted({0.0, *right, *bad})
-    best = max(thresholds, key=lambda t: (sum(c >= t for c in right) - 2 * sum(c >= t for c in bad),
-                                          -t))
+    def kept(t: float) -> tuple[int, int]:
+        return sum(c >= t for c in right), sum(c >= t for c in bad)
+
+    best = max(thresholds, key=lambda t: (kept(t)[0] - 2 * kept(t)[1], -t))
+    clean = min((t for t in thresholds if kept(t)[1] == 0), default=None)
     goals = [r for r in reports if r["kind"] == "goal"]
     summary = {
         "reports": len(reports),
@@ -115,8 +121,10 @@ def main(argv: list[str] | None = None) -> int:
             abs(r["error_deg"]) for r in reports if "error_deg" in r), 3),
         "confidence_auc": _auc(right, bad),
         "suggested_min_confidence": round(best, 3),
-        "right_kept_at_suggestion": sum(c >= best for c in right),
-        "bad_kept_at_suggestion": sum(c >= best for c in bad),
+        "right_kept_at_suggestion": kept(best)[0],
+        "bad_kept_at_suggestion": kept(best)[1],
+        "least_min_confidence_dropping_every_bad_report": clean,
+        "right_kept_then": kept(clean)[0] if clean is not None else None,
     }
     (args.out / "real_frames.json").write_text(
         json.dumps({"summary": summary, "folds": folds}, indent=1) + "\n", encoding="utf-8")
