@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from anglenav_ros.cli import calibrate, track
-from anglenav_ros.vision.camera import CylindricalCamera
+from anglenav_ros.vision.camera import CatadioptricCamera, CylindricalCamera
 from anglenav_ros.vision.tracker import TrackerConfig
 
 REPO = Path(__file__).resolve().parents[2]
@@ -262,3 +262,33 @@ def test_real_ring_calibrate_errors(tmp_path, capsys) -> None:
         calibrate.main([frame, "--camera", "catadioptric", "--center", "1,2,3",
                         "--region", "Y:645,370,735,555", "--out", out])
     assert not Path(out).exists()
+
+
+def test_real_panorama_calibrated_as_a_cylindrical_camera(tmp_path, capsys) -> None:
+    """Panoramas unwrapped from the ring frames, set up as a cylindrical camera.
+
+    The unwrapping (centre (401, 373), radii 100-333 px, 1024 columns) stands in for a
+    camera that delivers panoramas; regions are drawn round each goal of frame06's
+    panorama, and the goals of the four others come out within 2 deg.
+    """
+    ring = CatadioptricCamera(401.0, 373.0, 100.0, 333.0, unwrap_width=1024,
+                              unwrap_height=233)
+    names = {}
+    for frame in REAL_FRAMES:
+        names[frame] = tmp_path / frame.replace(".jpg", ".png")
+        cv2.imwrite(str(names[frame]), ring.unwrap(cv2.imread(str(REAL / frame))))
+    config = tmp_path / "cylinder.yaml"
+    assert calibrate.main([str(names["frame06.jpg"]), "--camera", "cylindrical",
+                           "--bands", "own", "--colour", "contrast",
+                           "--region", "Y:462,0,568,46", "--region", "B:955,0,1024,50",
+                           "--out", str(config)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["camera"]["model"] == "CylindricalCamera"
+    others = [f for f in REAL_FRAMES if f != "frame06.jpg"]
+    out = tmp_path / "b.json"
+    assert track.main([*(str(names[f]) for f in others), "--config", str(config),
+                       "--out", str(out), "--independent", "--quiet"]) == 0
+    for frame, entry in zip(others, json.loads(out.read_text())):
+        assert set(entry["landmarks"]) == {"Y", "B"}
+        for ident, got in entry["landmarks"].items():
+            assert _error_deg(got["bearing"], REAL_TRUTH[frame][ident]["bearing_deg"]) < 2.0
