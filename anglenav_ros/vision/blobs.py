@@ -308,6 +308,9 @@ class BandDetector:
         self._label_rows = per_label
         self._own_band = [band is not None for band in bands]
         self._row_counts = np.array([rows.size for rows in per_label], dtype=float)
+        self._row_count_list = [float(n) for n in self._row_counts]
+        self._allowed_rows = [set(np.flatnonzero(allowed[:, k]).tolist())
+                              for k in range(1, self._labels + 1)]
         stride = self._labels + 1
         self._keys = np.broadcast_to(np.arange(camera.width, dtype=np.intp) * stride,
                                      (self.rows.size, camera.width)).copy()
@@ -389,11 +392,16 @@ class BandDetector:
         allowed = self._allowed
         for i, (k, start, end) in enumerate(found):
             first_left, first_right = start - reach, end + reach + 1.0
-            rows_k = self._row_counts[k - 1]
-            pairs = [(first_left + a, first_right - b, r) for r, (a, b)
-                     in enumerate(zip(edges[i], edges[nc + i]))
-                     if first_left + a < first_right - b  # NaN fails the comparison
-                     and (allowed is None or allowed[r, k])]
+            rows_k = self._row_count_list[k - 1]
+            if allowed is None:
+                pairs = [(first_left + a, first_right - b, r) for r, (a, b)
+                         in enumerate(zip(edges[i], edges[nc + i]))
+                         if first_left + a < first_right - b]  # NaN fails the comparison
+            else:
+                own = self._allowed_rows[k - 1]
+                pairs = [(first_left + a, first_right - b, r) for r, (a, b)
+                         in enumerate(zip(edges[i], edges[nc + i]))
+                         if r in own and first_left + a < first_right - b]
             if not pairs:
                 continue
             lefts, rights = [a for a, _, _ in pairs], [b for _, b, _ in pairs]

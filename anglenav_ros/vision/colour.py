@@ -42,6 +42,9 @@ __all__ = [
     "learn_contrasted_model",
 ]
 
+#: Keys of ``landmarks.<id>`` a colour model may leave out (defaults apply).
+_OPTIONAL_KEYS = ("max_distance", "min_brightness", "display_bgr", "open_saturation")
+
 #: Bits kept per channel in the lookup table (64 levels: table of 2**18 labels).
 BITS = 6
 _SHIFT = 8 - BITS
@@ -188,7 +191,9 @@ class ColourModel:
         for key in ("chromaticity", "covariance"):
             if key not in data:
                 raise ConfigError(f"landmarks.{ident}: missing {key!r} (run calibrate)")
-        kwargs = {key: data[key] for key in allowed if key in data}
+        # None: an optional key left unset (a ROS parameter declared without a value).
+        kwargs = {key: data[key] for key in allowed if key in data
+                  and not (data[key] is None and key in _OPTIONAL_KEYS)}
         return cls(ident=ident, **kwargs)
 
 

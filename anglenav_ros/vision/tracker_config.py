@@ -34,6 +34,7 @@ from anglenav_ros.vision.camera import (
 from anglenav_ros.vision.colour import ColourModel
 
 __all__ = [
+    "LANDMARK_PARAMETER_KINDS",
     "LANDMARK_SEARCH_KEYS",
     "NODE_KEYS",
     "LandmarkSettings",
@@ -119,14 +120,25 @@ class TrackingSettings:
             object.__setattr__(self, name, float(value))
 
 
+#: ROS parameter kind of every optional per-landmark key (``landmarks.<id>.<key>``) that
+#: calibrate may write beside the colour model's required ones: what a node declares
+#: (without a value: unset means the common setting).
+LANDMARK_PARAMETER_KINDS = {
+    "open_saturation": "bool", "radii": "double_array", "rows": "double_array",
+    "band_vote": "double", "max_gap_px": "integer", "min_aspect": "double",
+    "max_aspect": "double", "min_fill": "double", "min_width_deg": "double",
+    "max_width_deg": "double",
+}
+
 #: Optional keys of ``landmarks.<id>`` beside the colour model's (:class:`LandmarkSettings`).
 LANDMARK_SEARCH_KEYS = ("radii", "rows", "band_vote", "max_gap_px", "min_aspect",
                         "max_aspect", "min_fill", "min_width_deg", "max_width_deg")
 
 
 def _pair(value: object, where: str, low: float = 0.0) -> tuple[float, float] | None:
-    if value is None:
-        return None
+    if value is None or (isinstance(value, Sequence) and not isinstance(value, str)
+                         and len(value) == 0):
+        return None  # unset (an empty ROS array parameter)
     if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 2:
         raise ConfigError(f"{where}: expected [low, high], got {value!r}")
     out = []
@@ -255,7 +267,7 @@ def _landmark(ident: str, data: object) -> tuple[ColourModel, LandmarkSettings]:
     if not isinstance(data, Mapping):
         raise ConfigError(f"landmarks.{ident}: expected a mapping, got {data!r}")
     colour = {k: v for k, v in data.items() if k not in LANDMARK_SEARCH_KEYS}
-    search = {k: v for k, v in data.items() if k in LANDMARK_SEARCH_KEYS}
+    search = {k: v for k, v in data.items() if k in LANDMARK_SEARCH_KEYS and v is not None}
     return ColourModel.from_dict(ident, colour), LandmarkSettings(ident, **search)
 
 

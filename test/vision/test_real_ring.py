@@ -152,3 +152,22 @@ def test_annotated_sheet_shows_ring_panorama_and_class_map() -> None:
     v = int(round(camera.cy - 250.0))
     colour = np.array(config.models[0].display_bgr)
     assert (np.abs(sheet[v - 1:v + 2, u].astype(int) - colour).max(axis=1) <= 40).any()
+
+
+def test_unset_optional_keys_as_a_node_declares_them_load_as_defaults() -> None:
+    """Per-landmark keys declared as ROS parameters without a value come back as None."""
+    from anglenav_ros.vision.tracker_config import LANDMARK_PARAMETER_KINDS
+
+    unset = {key: None for key in LANDMARK_PARAMETER_KINDS}
+    config = _ring_config(**unset)
+    assert config.landmark("L1").is_default and not config.models[0].open_saturation
+    assert _ring_config(radii=[]).landmark("L1").radii is None
+
+
+def test_runs_close_gaps_per_row() -> None:
+    from anglenav_ros.vision.blobs import find_runs_2d
+
+    on = np.zeros((2, 40), bool)
+    on[:, 5:10] = True
+    on[:, 14:20] = True  # a 4-column gap
+    assert find_runs_2d(on, [3, 4]) == [[(5, 9), (14, 19)], [(5, 19)]]
