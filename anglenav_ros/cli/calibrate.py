@@ -75,6 +75,9 @@ from anglenav_ros.vision.tracker_config import (
 
 Box = tuple[int, int, int, int]
 
+#: Circles of one centre the lens reflection needs (its barrel's edges, the lens rim).
+MIN_LENS_CIRCLES = 3
+
 
 def _box(text: str, what: str) -> Box:
     parts = text.split(",")
@@ -201,32 +204,43 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
     h, w = image.shape[:2]
     centre = args.center
     lens: Circle | None = None
+    try:
+        rim: Circle | None = find_mirror_rim(image)
+    except ImageError:
+        rim = None
     if centre is None or args.radii is None:
         try:
             lens = find_lens_centre(image)
         except ImageError:
-            if centre is None:
+            if centre is None and rim is None:
                 raise
+        if lens is not None and lens.support < MIN_LENS_CIRCLES:
+            lens = None  # one stray circle is not a lens reflection
     if centre is None:
-        assert lens is not None
-        centre = (lens.cx, lens.cy)
-        found["centre"] = {"method": "lens reflection", "cx": round(lens.cx, 1),
-                           "cy": round(lens.cy, 1), "lens_radius": round(lens.radius, 1),
-                           "circles": lens.support}
+        if lens is not None:
+            centre = (lens.cx, lens.cy)
+            found["centre"] = {"method": "lens reflection", "cx": round(lens.cx, 1),
+                               "cy": round(lens.cy, 1), "lens_radius": round(lens.radius, 1),
+                               "circles": lens.support}
+        elif rim is not None:
+            # No lens reflection: the rim's centre, good only for a mirror on the axis.
+            centre = (rim.cx, rim.cy)
+            found["centre"] = {"method": "mirror rim (no lens reflection found; check the "
+                                         "preview, or give --center CX,CY)",
+                               "cx": round(rim.cx, 1), "cy": round(rim.cy, 1)}
+            print("calibrate: warning: no lens reflection found, the ring centre is the "
+                  "mirror rim's; check the preview or give --center CX,CY", file=sys.stderr)
+        else:
+            raise ImageError("no ring centre found (give --center CX,CY)")
     cx, cy = centre
     radii = args.radii
     if radii is None:
-        try:
-            rim: Circle | None = find_mirror_rim(image)
-        except ImageError:
-            rim = None
         radii = auto_radii((w, h), cx, cy, lens, rim)
         found["radii"] = {"r_inner": round(radii[0], 1), "r_outer": round(radii[1], 1)}
-        if rim is not None:
-            found["mirror_rim"] = {"cx": round(rim.cx, 1), "cy": round(rim.cy, 1),
-                                   "radius": round(rim.radius, 1),
-                                   "off_centre_px": round(math.hypot(rim.cx - cx,
-                                                                     rim.cy - cy), 1)}
+    if rim is not None:
+        found["mirror_rim"] = {"cx": round(rim.cx, 1), "cy": round(rim.cy, 1),
+                               "radius": round(rim.radius, 1),
+                               "off_centre_px": round(math.hypot(rim.cx - cx, rim.cy - cy), 1)}
     r_inner, r_outer = radii
     height = max(8, int(round(r_outer - r_inner)))
     return CatadioptricCamera(cx, cy, r_inner, r_outer, 0.0, direction, image_width=w,

@@ -63,8 +63,9 @@ def find_lens_centre(image: np.ndarray, proposals: int = 20,
                      cluster_px: float = 4.0) -> Circle:
     """Centre of the lens reflection at the mirror apex (see the module docstring).
 
-    ``radius`` is the median radius of the cluster's circles.  Raises ImageError when
-    no circle is found near the image centre.
+    ``radius`` is the cluster's smallest circle (the lens opening; the barrel's outer
+    edge is not always found).  Raises ImageError when no circle is found near the
+    image centre.
     """
     grey = cv2.medianBlur(_grey(image), 5)
     h, w = grey.shape
@@ -87,7 +88,7 @@ def find_lens_centre(image: np.ndarray, proposals: int = 20,
     best = int(members.sum(axis=1).argmax())
     cluster = circles[members[best]]
     return Circle(float(cluster[:, 0].mean()), float(cluster[:, 1].mean()),
-                  float(np.median(cluster[:, 2])), int(cluster.shape[0]))
+                  float(cluster[:, 2].min()), int(cluster.shape[0]))
 
 
 def find_mirror_rim(image: np.ndarray, dark: float = 40.0) -> Circle:
@@ -122,7 +123,7 @@ def auto_radii(image_size: tuple[int, int], cx: float, cy: float,
 
     Outer: inside the rim circle all round (its radius less the centres' distance) and
     inside the image (``image_size`` = (width, height)), less ``margin`` px.  Inner:
-    1.5 lens-reflection radii (the lens barrel and the robot's own body round it), or
+    1.5 lens-opening radii (the lens barrel and the robot's own body round it), or
     a fifth of the outer radius without a lens fit.
     """
     w, h = image_size

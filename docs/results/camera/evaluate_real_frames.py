@@ -10,9 +10,10 @@ For every frame F of the data set (``boxes.json``, ``truth.json``; see its NOTIC
 2 deg of the hand label, *wrong* otherwise (another object); a report of an object
 not in the frame is a *ghost*; a labelled object not reported is *missed*.
 Confidence is scored by the area under the ROC curve of right against wrong-or-ghost
-reports; the ``min_confidence`` keeping the most right reports (a bad one counted
-twice) and the least one dropping every bad report are given.  Writes
-``real_frames.json`` and ``real_frames.md``.
+reports, and of right against reports of another object (ghosts, or over 10 deg
+off); given too are the ``min_confidence`` keeping the most right reports (a bad one
+counted twice) and the least ones dropping every bad report, and every report of
+another object.  Writes ``real_frames.json`` and ``real_frames.md``.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 from anglenav_ros.cli import calibrate, track
 
 RIGHT_DEG = 2.0
+OTHER_OBJECT_DEG = 10.0  # a wrong report this far off is another object
 
 
 def _auc(right: list[float], wrong: list[float]) -> float | None:
@@ -102,12 +104,16 @@ def main(argv: list[str] | None = None) -> int:
         folds.append(fold)
     right = [r["confidence"] for r in reports if r["result"] == "right"]
     bad = [r["confidence"] for r in reports if r["result"] in ("wrong", "ghost")]
+    other = [r["confidence"] for r in reports if r["result"] == "ghost"
+             or (r["result"] == "wrong" and abs(r["error_deg"]) > OTHER_OBJECT_DEG)]
     thresholds = sorted({0.0, *right, *bad})
     def kept(t: float) -> tuple[int, int]:
         return sum(c >= t for c in right), sum(c >= t for c in bad)
 
     best = max(thresholds, key=lambda t: (kept(t)[0] - 2 * kept(t)[1], -t))
     clean = min((t for t in thresholds if kept(t)[1] == 0), default=None)
+    no_other = min((t for t in sorted({0.0, *right, *other})
+                    if not any(c >= t for c in other)), default=None)
     goals = [r for r in reports if r["kind"] == "goal"]
     summary = {
         "reports": len(reports),
@@ -120,11 +126,15 @@ def main(argv: list[str] | None = None) -> int:
         "median_error_deg_right_or_wrong": round(statistics.median(
             abs(r["error_deg"]) for r in reports if "error_deg" in r), 3),
         "confidence_auc": _auc(right, bad),
+        "confidence_auc_against_other_objects": _auc(right, other),
         "suggested_min_confidence": round(best, 3),
         "right_kept_at_suggestion": kept(best)[0],
         "bad_kept_at_suggestion": kept(best)[1],
         "least_min_confidence_dropping_every_bad_report": clean,
         "right_kept_then": kept(clean)[0] if clean is not None else None,
+        "least_min_confidence_dropping_every_other_object": no_other,
+        "right_kept_without_other_objects": kept(no_other)[0] if no_other is not None
+        else None,
     }
     (args.out / "real_frames.json").write_text(
         json.dumps({"summary": summary, "folds": folds}, indent=1) + "\n", encoding="utf-8")
