@@ -33,7 +33,11 @@ sub-pixel bearing, and a per-landmark track chooses among them:
 Confidence in [0, 1] is the product of the blob's colour vote, the fraction of rows
 that gave both edges, the agreement of those rows, its width agreement with the track
 and its closeness to the prediction; halved for a partly hidden blob whose own edge is
-a guess.
+a guess.  A landmark with its own band (``calibrate`` on a ring) has its vote and edge
+support scored against twice the vote its band needs, and, when shapes are checked,
+its aspect against the one learned.  Settings and gains: :class:`TrackerConfig`
+(:mod:`anglenav_ros.vision.tracker_config`), per-landmark limits
+:class:`LandmarkSettings`.
 """
 
 from __future__ import annotations
