@@ -1,4 +1,4 @@
-"""Vision, ROS-free: panoramic cameras, colour models, blobs, the tracker, image decoding."""
+"""Vision, ROS-free: cameras, colours, blobs, the tracker and its config, set-up, drawings."""
 
 from __future__ import annotations
 
