@@ -258,6 +258,15 @@ def _camera(args: argparse.Namespace, image: np.ndarray, base: PanoramicCamera,
         if args.camera is None:  # keep the base's ring, pin the image size
             return replace(base, image_width=w, image_height=h, direction=direction)
         return _ring_camera(args, image, direction, found)
+    if args.camera is None:
+        try:
+            lens = find_lens_centre(image)
+        except ImageError:
+            lens = None
+        if lens is not None and lens.support >= MIN_LENS_CIRCLES:
+            print("calibrate: warning: this looks like a ring image (a lens reflection at "
+                  f"{lens.cx:.0f},{lens.cy:.0f}) but is set up as a cylindrical panorama; "
+                  "give --camera catadioptric for a camera and mirror", file=sys.stderr)
     if isinstance(base, CylindricalCamera) and base.image_shape == (h, w):
         return replace(base, direction=direction)
     offset = base.offset if isinstance(base, CylindricalCamera) else 0.0

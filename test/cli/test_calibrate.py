@@ -45,7 +45,9 @@ def test_calibrate_then_track_other_frames(renderer, tmp_path, capsys) -> None:
     for region in _regions(view, camera):
         args += ["--region", region]
     assert calibrate.main(args) == 0
-    report = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert "ring image" not in captured.err
     assert all(report["landmarks"][i] is not None for i in ("L1", "L2", "L3"))
     config = TrackerConfig.from_yaml(out)
     assert config.landmark_ids == ("L1", "L2", "L3")
@@ -252,6 +254,10 @@ def test_real_ring_preview_annotations_and_size_check(ring_calibration, tmp_path
 def test_real_ring_calibrate_errors(tmp_path, capsys) -> None:
     out = str(tmp_path / "t.yaml")
     frame = str(REAL / "frame05.jpg")
+    # Without --camera a ring frame is taken as the base's panorama, with a warning.
+    panorama = str(tmp_path / "panorama.yaml")
+    assert calibrate.main([frame, "--region", "Y:645,370,735,555", "--out", panorama]) == 0
+    assert "looks like a ring image" in capsys.readouterr().err
     assert calibrate.main([frame, "--camera", "catadioptric", "--region", "Y:645,370,735,555",
                            "--forward", "Q", "--out", out]) == 1
     assert "--forward" in capsys.readouterr().err
