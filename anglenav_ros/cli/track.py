@@ -36,15 +36,16 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="anglenav_ros track",
         description="Track the configured landmarks through image files (PNG/JPEG) or a "
-                    "bag's image topic and write their bearings (rad, DESIGN.md convention) "
-                    "and confidences per frame as JSON.")
+                    "bag's image topic and write their bearings (rad, as in "
+                    "docs/conventions.md) and confidences per frame as JSON.")
     parser.add_argument("inputs", nargs="+", metavar="INPUT",
                         help="image files and/or rosbag2 bags (directory or .mcap)")
     parser.add_argument("--config", default=None,
                         help="tracker YAML (default: the packaged config/tracker.yaml)")
     parser.add_argument("--out", required=True, help="JSON file to write ('-' = stdout)")
     parser.add_argument("--topic", default=None,
-                        help="bag image topic (default: the bag's only image topic)")
+                        help="bag image topic as stored, with or without the leading slash "
+                             "(default: the bag's only image topic)")
     parser.add_argument("--independent", action="store_true",
                         help="forget tracks between frames (unrelated still images)")
     parser.add_argument("--annotate", default=None, metavar="DIR",

@@ -39,6 +39,28 @@ def _bag(path: Path, count: int = 20) -> Path:
     return path
 
 
+def _read_by_every_reader(path: Path) -> int:
+    """Decode every message with rosbags (exact CDR), rclpy and mcap; return the count."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    raws = list(bag.read_serialized(path))
+    for raw in raws:
+        decoded = store.deserialize_cdr(raw.data, raw.msgtype)  # refuses a size mismatch
+        exact = bytes(store.serialize_cdr(decoded, raw.msgtype))
+        # DDS pads a sample to a multiple of 4 bytes, with zeros; nothing else may follow
+        data = bytes(raw.data)
+        assert data[:len(exact)] == exact, raw.topic
+        assert len(data) - len(exact) < 4 and not any(data[len(exact):]), raw.topic
+    assert len(list(bag.read_bag(path))) == len(raws)
+    with (path / f"{path.name}.mcap").open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        assert sum(1 for _ in reader.iter_decoded_messages()) == len(raws)
+    return len(raws)
+
+
 @contextmanager
 def _spinning(context: Any, name: str) -> Iterator[Any]:
     from rclpy.executors import SingleThreadedExecutor
@@ -168,6 +190,7 @@ def test_record_stores_messages_with_offered_qos(tmp_path: Path, ros_context: An
     assert info.custom_data == {"who": "test"}
     data = [m.data for _, m, _ in bag.read_bag(out_path)]
     assert len(data) == 5 and data == sorted(data, key=lambda s: int(s[1:]))
+    assert _read_by_every_reader(out_path) == 5
     meta = yaml.safe_load((out_path / "metadata.yaml").read_text())
     offered = meta["rosbag2_bagfile_information"]["topics_with_message_count"][0][
         "topic_metadata"]["offered_qos_profiles"]
@@ -197,3 +220,129 @@ def test_record_refuses_a_bad_qos_override_file(tmp_path: Path,
     _, err = recorder.communicate(timeout=20)
     assert recorder.returncode == 1 and str(overrides) in err
     assert not (tmp_path / "rec").exists() and not (tmp_path / "rec2").exists()
+
+
+def test_killed_recording_is_recovered_by_reindex(tmp_path: Path, ros_context: Any,
+                                                  ros_env: dict[str, str]) -> None:
+    """SIGKILL record mid-run: reindex keeps every message up to the last chunk, in order."""
+    import signal
+
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import String
+
+    interval = 0.3
+    out_path = tmp_path / "killed"
+    recorder = _run(["record", "/count", "-o", str(out_path), "--chunk-interval",
+                     str(interval), "--duration", "60"], ros_env)
+    sent: list[int] = []  # wall time (ns) each message was published
+    try:
+        with _spinning(ros_context, "counter") as node:
+            pub = node.create_publisher(String, "/count", QoSProfile(depth=100))
+            deadline = time.monotonic() + 20
+            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+                assert recorder.poll() is None, recorder.communicate()[1]
+                time.sleep(0.05)
+            assert pub.get_subscription_count() >= 1, "record never subscribed"
+            time.sleep(0.5)  # the recorder's reader is matched as well
+            for i in range(150):  # 3 s at 50 Hz
+                sent.append(time.time_ns())
+                pub.publish(String(data=str(i)))
+                time.sleep(0.02)
+            recorder.send_signal(signal.SIGKILL)
+            killed = time.time_ns()
+            recorder.wait(timeout=10)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+        recorder.communicate(timeout=10)
+    assert recorder.returncode == -signal.SIGKILL
+    assert not (out_path / "metadata.yaml").exists()
+    with pytest.raises(bag.BagError, match="reindex"):
+        bag.bag_info(out_path)
+
+    tool = subprocess.run([sys.executable, "-m", "anglenav_ros", "reindex", str(out_path)],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert tool.returncode == 0, tool.stderr
+    report = json.loads(tool.stdout)
+    assert report["files"][0]["complete"] is False
+
+    info = bag.check_bag(out_path)
+    items = [(int(m.data), t) for _, m, t in bag.read_bag(out_path)]
+    assert info.message_count == len(items)
+    numbers = [n for n, _ in items]
+    assert numbers == list(range(len(numbers)))  # nothing lost before the end, in order
+    times = [t for _, t in items]
+    assert times == sorted(times)
+    for n, t in items:  # stamped on receipt: after publishing, before the kill
+        assert sent[n] <= t <= killed
+    # lost at most the last chunk: what arrived more than one chunk interval (plus
+    # delivery slack) before the kill is on disk
+    margin_ns = int((interval + 0.5) * 1e9)
+    must_have = sum(1 for s in sent if s < killed - margin_ns)
+    assert len(items) >= must_have > 50, (len(items), must_have)
+    meta = yaml.safe_load((out_path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["ros_distro"] == bag.ros_distro() and meta["message_count"] == len(items)
+    assert meta["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"][0][
+        "depth"] in (0, 100)
+
+
+def test_demo_bag_records_the_offered_qos_and_exact_cdr(tmp_path: Path,
+                                                        ros_context: Any) -> None:
+    """The demo's bag: QoS as the publishers offer it, every message readable by rosbags."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from anglenav_ros.cli.demo_probe import DemoProbe
+    from anglenav_ros.sim.world import load_lab_world
+
+    out_path = tmp_path / "demo_bag"
+    probe = DemoProbe(load_lab_world("lab"), str(out_path), 1.0, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(probe)
+    with _spinning(ros_context, "tracker_like") as node:
+        bearings = node.create_publisher(JointState, "/bearings", QoSProfile(depth=10))
+        errors = node.create_publisher(Float64, "/homing_error", QoSProfile(
+            depth=3, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        deadline = time.monotonic() + 15
+        while (bearings.get_subscription_count() < 1 or errors.get_subscription_count() < 1) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        sent = 0
+        while time.monotonic() < deadline and sent < 20:
+            msg = JointState(name=["L1", "L2", "L3"], position=[0.1 * sent, 1.0, -2.0])
+            msg.header.stamp.sec = 100 + sent
+            bearings.publish(msg)
+            errors.publish(Float64(data=0.5 * sent))
+            sent += 1
+            end = time.monotonic() + 0.05
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    probe.close()
+    executor.shutdown()
+    probe.destroy_node()
+
+    meta = yaml.safe_load((out_path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert topics["/bearings"]["message_count"] >= 15
+    offered = topics["/bearings"]["topic_metadata"]["offered_qos_profiles"]
+    assert [q["reliability"] for q in offered] == ["reliable"]  # as the publisher offers it
+    offered = topics["/homing_error"]["topic_metadata"]["offered_qos_profiles"]
+    assert [q["durability"] for q in offered] == ["transient_local"]
+    assert _read_by_every_reader(out_path) == meta["message_count"]
+
+
+def test_record_refuses_bad_chunk_bounds(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    for flags, expected in ((["--chunk-size", "0"], "chunk size must be in"),
+                            (["--chunk-size", str(2**21)], "chunk size must be in"),
+                            (["--chunk-interval", "0"], "--chunk-interval must be > 0")):
+        out_path = tmp_path / f"rec{len(flags[1])}"
+        recorder = _run(["record", "/x", "-o", str(out_path), "--duration", "1", *flags],
+                        ros_env)
+        _, err = recorder.communicate(timeout=20)
+        assert recorder.returncode == 1 and expected in err, err
+        assert not out_path.exists()
