@@ -58,6 +58,12 @@ from anglenav_ros.common.errors import AnglenavError, ConfigError, ImageError
 from anglenav_ros.vision.annotate import annotate_frame
 from anglenav_ros.vision.camera import CatadioptricCamera, CylindricalCamera, PanoramicCamera
 from anglenav_ros.vision.colour import ColourModel, learn_colour_model, learn_contrasted_model
+from anglenav_ros.vision.frame_calibration import (
+    Box,
+    learned_limits,
+    region_masks,
+    useful_shares,
+)
 from anglenav_ros.vision.ring_calibration import (
     Circle,
     auto_radii,
@@ -66,14 +72,12 @@ from anglenav_ros.vision.ring_calibration import (
     landmark_radii,
     landmark_rows,
 )
-from anglenav_ros.vision.tracker import BlobTracker, Detection
+from anglenav_ros.vision.tracker import BlobTracker
 from anglenav_ros.vision.tracker_config import (
     LandmarkSettings,
     TrackerConfig,
     default_config_path,
 )
-
-Box = tuple[int, int, int, int]
 
 #: Circles of one centre the lens reflection needs (its barrel's edges, the lens rim).
 MIN_LENS_CIRCLES = 3
@@ -273,37 +277,6 @@ def _camera(args: argparse.Namespace, image: np.ndarray, base: PanoramicCamera,
     return CylindricalCamera(w, h, offset, direction)
 
 
-def _masks(image: np.ndarray, regions: list[tuple[str, Box]], backgrounds: list[Box],
-           camera: PanoramicCamera) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-    """Region masks, the mask of unlabelled pixels and of background rectangles (on the ring)."""
-    h, w = image.shape[:2]
-    usable = np.ones((h, w), bool)
-    if isinstance(camera, CatadioptricCamera):
-        v, u = np.mgrid[:h, :w]
-        r = np.hypot(u - camera.cx, v - camera.cy)
-        usable = (r >= camera.r_inner) & (r <= camera.r_outer)
-    masks = {}
-    labelled = np.zeros((h, w), bool)
-    for ident, (x0, y0, x1, y1) in regions:
-        if x1 > w or y1 > h:
-            raise ConfigError(f"--region {ident}:{x0},{y0},{x1},{y1} leaves the {w}x{h} image")
-        m = np.zeros((h, w), bool)
-        m[y0:y1, x0:x1] = True
-        labelled |= m
-        masks[ident] = m & usable
-        if not masks[ident].any():
-            raise ConfigError(f"--region {ident}: lies outside the camera's useful ring")
-    background = np.zeros((h, w), bool)
-    for x0, y0, x1, y1 in backgrounds:
-        if x1 > w or y1 > h:
-            raise ConfigError(f"--background {x0},{y0},{x1},{y1} leaves the {w}x{h} image")
-        background[y0:y1, x0:x1] = True
-    background &= usable
-    for ident in masks:
-        masks[ident] &= ~background
-    return masks, usable & ~labelled & ~background, background
-
-
 def _learn(args: argparse.Namespace, image: np.ndarray, masks: dict[str, np.ndarray],
            unlabelled: np.ndarray, background: np.ndarray
            ) -> tuple[list[ColourModel], dict[str, dict[str, float]], dict[str, np.ndarray]]:
@@ -324,81 +297,6 @@ def _learn(args: argparse.Namespace, image: np.ndarray, masks: dict[str, np.ndar
         report[ident] = {"gate": model.max_distance, "recall": round(fit.recall, 3),
                          "false_claims_per_landmark_pixel": round(fit.false_claims, 3)}
     return models, report, pixels
-
-
-def _region_bearings(camera: PanoramicCamera, mask: np.ndarray) -> np.ndarray:
-    v, u = np.nonzero(mask)
-    if isinstance(camera, CatadioptricCamera):
-        return np.asarray(camera.bearing_at(u, v), dtype=float)
-    return np.asarray(camera.bearing_of_column(u), dtype=float)
-
-
-def _in_region(d: Detection, bearings: np.ndarray) -> bool:
-    if bearings.size == 0:
-        return False
-    offsets = np.remainder(bearings - d.bearing + math.pi, 2 * math.pi) - math.pi
-    return bool(offsets.min() <= 1e-9 <= offsets.max() or np.abs(offsets).min() < 0.02)
-
-
-def _largest_gap(on: np.ndarray, columns: np.ndarray, width: int) -> int:
-    """Longest run of off columns between on ones inside the region's columns."""
-    centre = math.atan2(np.sin(columns * 2 * math.pi / width).mean(),
-                        np.cos(columns * 2 * math.pi / width).mean()) * width / (2 * math.pi)
-    rel = np.remainder(columns - centre + width / 2, width) - width / 2
-    span = np.arange(int(np.floor(rel.min())), int(np.ceil(rel.max())) + 1)
-    inside = on[np.remainder(np.round(centre + span).astype(int), width)]
-    hits = np.flatnonzero(inside)
-    if hits.size < 2:
-        return 0
-    return int(np.diff(hits).max() - 1)
-
-
-def _learned_limits(config: TrackerConfig, image: np.ndarray,
-                    pixels: dict[str, np.ndarray]) -> TrackerConfig:
-    """Gap, width and aspect limits from each landmark's blob in the calibration frame.
-
-    The gap closed inside a run is the widest one inside the labelled landmark (a goal
-    split by something in front of it), plus one column.
-    """
-    panorama, pano_camera = config.camera.to_panorama(image)
-    detector = BlobTracker(config).detector
-    on = detector.columns_on(detector.column_votes(panorama)[1])
-    search = []
-    for k, ident in enumerate(config.landmark_ids, start=1):
-        bearings = _region_bearings(config.camera, pixels[ident])
-        columns = np.asarray(pano_camera.column_of_bearing(bearings), dtype=float)
-        gap = _largest_gap(on[k - 1], columns, pano_camera.width) if columns.size else 0
-        own = config.landmark(ident)
-        if (own.radii is not None or own.rows is not None) and columns.size:
-            # Something in front may split the landmark: close gaps up to a third of it.
-            rel = np.remainder(columns - columns[0] + pano_camera.width / 2,
-                               pano_camera.width)
-            gap = max(gap, int(0.35 * (rel.max() - rel.min())))
-        current = config.landmark(ident)
-        search.append(replace(current, max_gap_px=min(64, max(config.detection.max_gap_px,
-                                                             gap + 1))))
-    config = replace(config, search=tuple(search))
-    tracker = BlobTracker(config)
-    candidates = tracker.detector.detect(panorama)
-    search = []
-    for k, ident in enumerate(config.landmark_ids, start=1):
-        bearings = _region_bearings(config.camera, pixels[ident])
-        own = [c for c in candidates if c.label == k and
-               _in_region(Detection(c.bearing, 1.0, c.width, 0.0), bearings)]
-        current = config.landmark(ident)
-        if not own:
-            search.append(current)
-            continue
-        best = max(own, key=lambda c: c.width)
-        shape = tracker.detector.shape(panorama, best)
-        width = math.degrees(best.width)
-        limits: dict[str, Any] = {"min_width_deg": width / 3.0,
-                                  "max_width_deg": min(360.0, 3.0 * width)}
-        if shape is not None:
-            limits.update(min_aspect=0.4 * shape.aspect, max_aspect=2.5 * shape.aspect,
-                          min_fill=min(config.detection.min_fill, 0.8 * shape.fill))
-        search.append(replace(current, **limits))
-    return replace(config, search=tuple(search))
 
 
 def _forward_offset(args: argparse.Namespace, config: TrackerConfig,
@@ -432,7 +330,7 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
     base = TrackerConfig.from_yaml(args.base or default_config_path())
     found: dict[str, Any] = {}
     camera = _camera(args, image, base.camera, found)
-    masks, unlabelled, background = _masks(image, args.region, args.background, camera)
+    masks, unlabelled, background = region_masks(image, args.region, args.background, camera)
     if args.colour == "auto":
         args.colour = "contrast" if isinstance(camera, CatadioptricCamera) else "plain"
     models, colour_report, pixels = _learn(args, image, masks, unlabelled, background)
@@ -453,7 +351,7 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
         detection = replace(detection, band_rows=max(detection.band_rows, 32))
     config = TrackerConfig(landmark_ids=tuple(ids), models=tuple(models), camera=camera,
                            detection=detection, tracking=base.tracking, search=tuple(search))
-    config = _learned_limits(config, image, pixels)
+    config = learned_limits(config, image, pixels)
     offset = _forward_offset(args, config, image)
     config = replace(config, camera=replace(config.camera, offset=offset))
     config = TrackerConfig.from_dict(config.to_dict(), "calibrated config")
@@ -473,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
         config, report = calibrate(args, image)
         tracker = BlobTracker(config)
         found = tracker.process(image)
-        shares = annotate_shares(tracker, image)
+        shares = useful_shares(tracker, image)
         config.to_yaml(args.out, header="made by: python -m anglenav_ros calibrate "
                        + " ".join(sys.argv[1:] if argv is None else argv))
         if args.preview:
@@ -495,21 +393,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"calibrate: warning: {unseen} not found in the image with the new config; "
               "check their regions", file=sys.stderr)
     return 0
-
-
-def annotate_shares(tracker: BlobTracker, image: np.ndarray) -> list[float]:
-    """Share of the camera's useful image each colour model claims."""
-    camera = tracker.config.camera
-    if isinstance(camera, CatadioptricCamera):
-        h, w = image.shape[:2]
-        v, u = np.mgrid[:h, :w]
-        r = np.hypot(u - camera.cx, v - camera.cy)
-        pixels = image[(r >= camera.r_inner) & (r <= camera.r_outer)]
-    else:
-        pixels = image.reshape(-1, 3)
-    labels = tracker.classifier.classify(np.ascontiguousarray(pixels))
-    counts = np.bincount(labels.ravel(), minlength=len(tracker.config.models) + 1)
-    return [float(c) / max(labels.size, 1) for c in counts[1:]]
 
 
 if __name__ == "__main__":

@@ -30,6 +30,14 @@ from anglenav_ros.vision.colour import (
     learn_colour_model,
     learn_contrasted_model,
 )
+from anglenav_ros.vision.frame_calibration import (
+    largest_gap,
+    learned_limits,
+    region_bearings,
+    region_masks,
+    usable_mask,
+    useful_shares,
+)
 from anglenav_ros.vision.image_codec import (
     SUPPORTED_ENCODINGS,
     decode_compressed,
@@ -113,12 +121,18 @@ __all__ = [
     "image_to_msg_fields",
     "landmark_radii",
     "landmark_rows",
+    "largest_gap",
     "learn_colour_model",
     "learn_contrasted_model",
+    "learned_limits",
     "measure_shape",
     "nest_parameters",
+    "region_bearings",
+    "region_masks",
     "render_bars",
     "ros_parameters",
     "strip_row_indices",
     "subpixel_edges",
+    "usable_mask",
+    "useful_shares",
 ]
