@@ -18,6 +18,10 @@ All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
    blurred step whatever the two colours are.  The candidate's bearing is the circular
    mean (:func:`anglenav_ros.vision.camera.circular_mean`) of the bearings of the row
    midpoints, the outer quarters of the sorted midpoints trimmed (rows an occluder cuts).
+   A landmark with its own band (``label_bands``: a goal or a ball on a ring, seen
+   obliquely, its edges leaning) instead gets the middle of its angular extent over the
+   rows (10th percentile of the left edges to 90th of the right ones), the vote
+   ``label_votes`` of its band and the gap ``label_gaps``.
 3. *Shape* (:func:`measure_shape`, when the tracker must choose between blobs).  A strip
    of rows spanning the image around the candidate is classified, opened with a
    vertical 3x1 kernel and split into 8-connected components; the component on the
@@ -27,6 +31,7 @@ All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -42,6 +47,7 @@ __all__ = [
     "DetectionSettings",
     "Shape",
     "band_row_indices",
+    "band_rows_between",
     "BandDetector",
     "find_runs",
     "measure_shape",
@@ -131,6 +137,13 @@ class Shape:
     aspect: float
 
 
+def band_rows_between(camera: CylindricalCamera, band: tuple[float, float],
+                      settings: DetectionSettings) -> NDArray[np.intp]:
+    """``band_rows`` image rows spread over ``band`` = (top, bottom) rows (unique, inside)."""
+    rows = np.rint(np.linspace(band[0], band[1], settings.band_rows)).astype(np.intp)
+    return np.unique(np.clip(rows, 0, camera.height - 1))
+
+
 def band_row_indices(camera: CylindricalCamera, settings: DetectionSettings) -> NDArray[np.intp]:
     """Image rows of the horizon band (unique, inside the image)."""
     half = settings.band_half_height * camera.height
@@ -151,10 +164,15 @@ def find_runs(on: NDArray[np.bool_], max_gap: int = 0,
     return find_runs_2d(np.asarray(on, dtype=bool).reshape(1, -1), max_gap, min_length)[0]
 
 
-def find_runs_2d(on: NDArray[np.bool_], max_gap: int = 0,
+def find_runs_2d(on: NDArray[np.bool_], max_gap: int | Sequence[int] = 0,
                  min_length: float = 1.0) -> list[list[tuple[int, int]]]:
-    """Apply :func:`find_runs` to each row of a (k, n) boolean array, in one vectorised pass."""
+    """Apply :func:`find_runs` to each row of a (k, n) boolean array, in one vectorised pass.
+
+    ``max_gap`` is one for all rows or one per row.
+    """
     k, n = on.shape
+    gaps = [int(max_gap)] * k if isinstance(max_gap, (int, np.integer)) \
+        else [int(g) for g in max_gap]
     stride = n + 2
     padded = np.zeros((k, stride), np.int8)  # a False column either side of every row
     padded[:, 1:-1] = on
@@ -165,15 +183,15 @@ def find_runs_2d(on: NDArray[np.bool_], max_gap: int = 0,
     for i_start, i_end in zip(flips[::2], flips[1::2]):
         r, s, e = i_start // stride, i_start % stride, i_end % stride - 1
         runs = per_row[r]
-        if runs and s - runs[-1][1] - 1 <= max_gap:
+        if runs and s - runs[-1][1] - 1 <= gaps[r]:
             runs[-1][1] = e
         else:
             runs.append([s, e])
     out: list[list[tuple[int, int]]] = []
-    for runs in per_row:
+    for runs, gap in zip(per_row, gaps):
         if len(runs) == 1 and runs[0] == [0, n - 1]:
             runs = []  # the whole circle: nothing stands out
-        if len(runs) >= 2 and (n - 1 - runs[-1][1]) + runs[0][0] <= max_gap:
+        if len(runs) >= 2 and (n - 1 - runs[-1][1]) + runs[0][0] <= gap:
             # The last run continues across the seam into the first.
             last = runs.pop()
             runs[0] = [last[0], runs[0][1] + n]
@@ -212,13 +230,29 @@ def subpixel_edges(pixels: NDArray[np.uint8], fg: NDArray[np.bool_],
     return out
 
 
-def _midpoint_stats(lefts: list[float], rights: list[float]) -> tuple[list[float], float]:
-    """Trimmed row midpoints (outer quarters dropped) and their median absolute deviation."""
-    mids = sorted(0.5 * (a + b) for a, b in zip(lefts, rights))
+def _midpoint_stats(lefts: list[float], rights: list[float],
+                    rows: list[int]) -> tuple[list[float], float]:
+    """Trimmed row midpoints (outer quarters dropped) and their spread.
+
+    The spread is the median absolute deviation of the midpoints about their median or,
+    when that exceeds half a pixel, about a straight line through them (slope: the
+    median of the pairwise slopes over the band ``rows``), whichever is smaller: a blob
+    whose edges lean in the panorama, as a near goal's do on a ring, is not scored as
+    ragged.
+    """
+    raw = [0.5 * (a + b) for a, b in zip(lefts, rights)]
+    mids = sorted(raw)
     n = len(mids)
     centre = 0.5 * (mids[(n - 1) // 2] + mids[n // 2])
     deviations = sorted(abs(m - centre) for m in mids)
     spread = 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2])
+    if spread > 0.5 and n >= 3:  # ragged about the median: maybe leaning, fit a line
+        slope = _median([(raw[j] - raw[i]) / (rows[j] - rows[i]) for i in range(n)
+                         for j in range(i + 1, n) if rows[j] != rows[i]] or [0.0])
+        row_centre = _median([float(r) for r in rows])
+        deviations = sorted(abs(m - centre - slope * (r - row_centre))
+                            for m, r in zip(raw, rows))
+        spread = min(spread, 0.5 * (deviations[(n - 1) // 2] + deviations[n // 2]))
     quarter = n // 4
     return mids[quarter:n - quarter], spread
 
@@ -227,6 +261,15 @@ def _wrap(angle: float) -> float:
     """Scalar angle to (-pi, pi] (pure Python: no numpy call per value)."""
     r = math.remainder(angle, 2.0 * math.pi)
     return math.pi if r <= -math.pi else r
+
+
+def _quantile(values: list[float], q: float) -> float:
+    """The ``q`` quantile of ``values`` (linear between order statistics)."""
+    ordered = sorted(values)
+    x = q * (len(ordered) - 1)
+    i = int(math.floor(x))
+    j = min(i + 1, len(ordered) - 1)
+    return ordered[i] + (x - i) * (ordered[j] - ordered[i])
 
 
 def _median(values: list[float]) -> float:
@@ -243,38 +286,94 @@ class BandDetector:
     """
 
     def __init__(self, camera: CylindricalCamera, classifier: ColourClassifier,
-                 settings: DetectionSettings) -> None:
+                 settings: DetectionSettings,
+                 label_bands: Sequence[tuple[float, float] | None] | None = None,
+                 label_votes: Sequence[float | None] | None = None,
+                 label_gaps: Sequence[int | None] | None = None) -> None:
         self.camera = camera
         self.classifier = classifier
         self.settings = settings
-        self.rows = band_row_indices(camera, settings)
+        common = band_row_indices(camera, settings)
         self._labels = len(classifier.models)
+        bands = list(label_bands or [])
+        bands += [None] * (self._labels - len(bands))
+        per_label = [common if band is None else band_rows_between(camera, band, settings)
+                     for band in bands]
+        self.rows = np.unique(np.concatenate(per_label))
+        # allowed[i, k]: band row i counts for label k (label 0, background, everywhere).
+        allowed = np.ones((self.rows.size, self._labels + 1), bool)
+        for k, rows in enumerate(per_label, start=1):
+            allowed[:, k] = np.isin(self.rows, rows)
+        self._allowed = None if allowed.all() else allowed
+        self._label_rows = per_label
+        self._own_band = [band is not None for band in bands]
+        self._row_counts = np.array([rows.size for rows in per_label], dtype=float)
+        self._row_count_list = [float(n) for n in self._row_counts]
+        self._allowed_rows = [set(np.flatnonzero(allowed[:, k]).tolist())
+                              for k in range(1, self._labels + 1)]
         stride = self._labels + 1
         self._keys = np.broadcast_to(np.arange(camera.width, dtype=np.intp) * stride,
                                      (self.rows.size, camera.width)).copy()
-        self._need = max(1, int(math.ceil(settings.band_vote * self.rows.size - 1e-9)))
-        reach = settings.edge_window + settings.max_gap_px + 3
+        votes = list(label_votes or [])
+        votes += [None] * (self._labels - len(votes))
+        #: Fraction of its band's rows each label needs on a column (1-based label - 1).
+        self.label_votes = np.array([settings.band_vote if v is None else float(v)
+                                     for v in votes])
+        self._need = np.maximum(1, np.ceil(self.label_votes * self._row_counts - 1e-9))
+        gaps = list(label_gaps or [])
+        gaps += [None] * (self._labels - len(gaps))
+        #: Gap (columns) closed inside a run of each label.
+        self.label_gaps = [settings.max_gap_px if g is None else int(g) for g in gaps]
+        reach = settings.edge_window + max(self.label_gaps) + 3
         self._offsets = np.arange(-reach, reach + 1)
         self._rad_per_px = camera.radians_per_pixel
         self._strip_rows = strip_row_indices(camera, settings)
-        self._strip_horizon = _strip_horizon(camera, settings, self._strip_rows)
+        # Strip rows (first, last index) a blob must cross: the horizon's, or the band's.
+        self._strip_spans: list[tuple[int, int]] = []
+        for band in bands:
+            if band is None:
+                centre = _strip_horizon(camera, settings, self._strip_rows)
+                self._strip_spans.append((max(centre - 1, 0), centre + 1))
+            else:
+                inside = np.flatnonzero((self._strip_rows >= band[0])
+                                        & (self._strip_rows <= band[1]))
+                centre = int(np.argmin(np.abs(self._strip_rows - 0.5 * (band[0] + band[1]))))
+                self._strip_spans.append((int(inside[0]), int(inside[-1])) if inside.size
+                                         else (centre, centre))
+
+    def label_rows(self, label: int) -> NDArray[np.intp]:
+        """Panorama rows searched for colour ``label`` (1-based): its band."""
+        return self._label_rows[label - 1]
 
     def _bearing(self, continuous_column: float) -> float:
         cam = self.camera
         raw = math.pi - continuous_column * self._rad_per_px
         return _wrap(cam.direction * raw + cam.offset)
 
-    def detect(self, panorama: np.ndarray) -> list[Candidate]:
-        """Band scan and sub-pixel bearings: every candidate blob of every colour."""
-        settings, w = self.settings, self.camera.width
-        nr, nl = self.rows.size, self._labels
+    def column_votes(self, panorama: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The band's pixels and the votes per (column, label) (label 0 = background)."""
+        w, nl = self.camera.width, self._labels
         band = panorama[self.rows]
         labels = self.classifier.classify(band)
+        if self._allowed is not None:  # a label outside its own band is background there
+            labels = np.where(np.take_along_axis(self._allowed, labels.astype(np.intp), 1),
+                              labels, np.uint8(0))
         # Votes per (column, label) in one bincount: key = column * (nl + 1) + label.
         votes = np.bincount((labels + self._keys).ravel(),
                             minlength=w * (nl + 1)).reshape(w, nl + 1)
-        runs = find_runs_2d((votes[:, 1:] >= self._need).T, settings.max_gap_px,
-                            settings.min_width_px)
+        return band, votes
+
+    def columns_on(self, votes: np.ndarray) -> NDArray[np.bool_]:
+        """(labels, columns): where a column has its label's vote."""
+        on: NDArray[np.bool_] = (votes[:, 1:] >= self._need[None, :]).T
+        return on
+
+    def detect(self, panorama: np.ndarray) -> list[Candidate]:
+        """Band scan and sub-pixel bearings: every candidate blob of every colour."""
+        settings, w = self.settings, self.camera.width
+        nr = self.rows.size
+        band, votes = self.column_votes(panorama)
+        runs = find_runs_2d(self.columns_on(votes), self.label_gaps, settings.min_width_px)
         found = [(k + 1, s, e) for k, label_runs in enumerate(runs) for s, e in label_runs]
         if not found:
             return []
@@ -290,31 +389,46 @@ class BandDetector:
         edges = subpixel_edges(px.reshape(-1, nw, 3), fg.reshape(-1, nw),
                                settings.edge_window).reshape(nr, 2 * nc).T.tolist()
         out = []
+        allowed = self._allowed
         for i, (k, start, end) in enumerate(found):
             first_left, first_right = start - reach, end + reach + 1.0
-            pairs = [(first_left + a, first_right - b) for a, b in zip(edges[i], edges[nc + i])
-                     if first_left + a < first_right - b]  # NaN fails the comparison
+            rows_k = self._row_count_list[k - 1]
+            if allowed is None:
+                pairs = [(first_left + a, first_right - b, r) for r, (a, b)
+                         in enumerate(zip(edges[i], edges[nc + i]))
+                         if first_left + a < first_right - b]  # NaN fails the comparison
+            else:
+                own = self._allowed_rows[k - 1]
+                pairs = [(first_left + a, first_right - b, r) for r, (a, b)
+                         in enumerate(zip(edges[i], edges[nc + i]))
+                         if r in own and first_left + a < first_right - b]
             if not pairs:
                 continue
-            lefts, rights = [a for a, _ in pairs], [b for _, b in pairs]
-            kept, spread = _midpoint_stats(lefts, rights)
-            left, right = _median(lefts), _median(rights)
+            lefts, rights = [a for a, _, _ in pairs], [b for _, b, _ in pairs]
+            kept, spread = _midpoint_stats(lefts, rights, [r for _, _, r in pairs])
+            if self._own_band[k - 1]:
+                # A landmark seen obliquely on its own band (a near goal on a ring leans
+                # and widens row by row): the middle of its angular extent over the rows.
+                left, right = _quantile(lefts, 0.1), _quantile(rights, 0.9)
+                bearing = self._bearing(0.5 * (left + right))
+            else:
+                left, right = _median(lefts), _median(rights)
+                bearing = circular_mean([self._bearing(c) for c in kept])
             if end < w:
                 total = int(votes[start:end + 1, k].sum())
             else:
                 total = int(votes[start:, k].sum()) + int(votes[:end - w + 1, k].sum())
             out.append(Candidate(
                 label=k, start=start, end=end, left=left, right=right,
-                bearing=circular_mean([self._bearing(c) for c in kept]),
-                width=max(right - left, 0.0) * self._rad_per_px,
-                vote=total / float(nr * (end - start + 1)),
-                edge_support=len(pairs) / nr, edge_spread=spread))
+                bearing=bearing, width=max(right - left, 0.0) * self._rad_per_px,
+                vote=total / float(rows_k * (end - start + 1)),
+                edge_support=len(pairs) / rows_k, edge_spread=spread))
         return out
 
     def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
         """Shape of the blob through ``candidate`` (:func:`measure_shape`)."""
         return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
-                             self._strip_rows, self._strip_horizon)
+                             self._strip_rows, self._strip_spans[candidate.label - 1])
 
 
 def strip_row_indices(camera: CylindricalCamera,
@@ -334,18 +448,20 @@ def _strip_horizon(camera: CylindricalCamera, settings: DetectionSettings,
 def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
                   classifier: ColourClassifier, candidate: Candidate,
                   settings: DetectionSettings, rows: NDArray[np.intp] | None = None,
-                  horizon: int | None = None) -> Shape | None:
+                  horizon: int | tuple[int, int] | None = None) -> Shape | None:
     """Vertical extent, fill and aspect of the connected blob through ``candidate``.
 
     None when no component of its colour lies on the band at its columns.  ``rows``
-    (:func:`strip_row_indices`) and ``horizon`` (the index among them nearest the band)
-    may be passed in precomputed.
+    (:func:`strip_row_indices`) and ``horizon`` (the index among them nearest the band,
+    or the first and last index of a landmark's own band) may be passed in precomputed.
     """
     h, w = camera.height, camera.width
     if rows is None:
         rows = strip_row_indices(camera, settings)
     if horizon is None:
         horizon = _strip_horizon(camera, settings, rows)
+    first_row, last_row = (max(horizon - 1, 0), horizon + 1) if isinstance(horizon, int) \
+        else horizon
     length = candidate.end - candidate.start + 1
     margin = max(3, length // 3)
     step = max(1, (length + 2 * margin) // 48)
@@ -361,7 +477,7 @@ def measure_shape(panorama: np.ndarray, camera: CylindricalCamera,
         return None
     # Strip columns first + k * step inside the run: k from ceil(margin / step) on.
     k0, k1 = -(-margin // step), (candidate.end - first) // step
-    votes = np.bincount(comp[max(horizon - 1, 0):horizon + 2, k0:k1 + 1].ravel(),
+    votes = np.bincount(comp[first_row:last_row + 1, k0:k1 + 1].ravel(),
                         minlength=count)
     votes[0] = 0
     if not votes.any():
