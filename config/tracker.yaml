@@ -73,6 +73,13 @@
       rate_noise: 0.03         # rad/s, bearing-rate error over unseen frames ...
       bearing_acceleration: 0.3  # rad/s^2 ... and half this acceleration
       side_prior: 0.95         # an occluder stays on the side it was on
-    # The node's own parameters.
+    # The node's own parameters (ignored by track and calibrate).
+    autostart: true            # configure and activate at start-up (false: lifecycle manager)
+    transport: raw             # raw: subscribes <image>; compressed: <image>/compressed
+    base_frame: base_link      # frame_id of the bearings (values are base-frame bearings)
     marker_frame: base_link    # frame of the RViz bearing rays
     marker_length: 3.0         # m, length of each ray
+    max_image_pixels: 16777216 # larger images are refused before decoding
+    expected_rate: 0.0         # Hz, camera frame rate for the missing-frame check (0: learnt)
+    diagnostic_updater:
+      period: 1.0              # s between /diagnostics messages

@@ -13,10 +13,12 @@ Publishes ``bearings`` (sensor_msgs/JointState: name = landmark id, position = b
 in rad in the base frame, effort = confidence in [0, 1], velocity = apparent angular
 width in rad; header = the image's stamp and ``base_frame``; unseen landmarks left
 out), ``markers`` (visualization_msgs/MarkerArray: one ray per seen landmark),
-``debug_image`` (sensor_msgs/Image with the detections drawn; computed only while
-someone subscribes) and ``/diagnostics`` (diagnostic_updater's style: ``<node>: image
-input`` with the rate from the node clock and the frames that never arrived, ``<node>:
-landmarks``).  QoS of the image and bearings topics can be overridden with
+``debug_image`` (sensor_msgs/Image: the annotated sheet of
+:func:`anglenav_ros.vision.annotate.annotate_frame`, as wide as the camera image: the
+frame with the searched ring or band, candidates and detections, then the unwrapped
+panorama and the colour models' class maps; computed only while someone subscribes)
+and ``/diagnostics`` (diagnostic_updater's style: ``<node>: image input`` with the rate
+from the node clock and the frames that never arrived, ``<node>: landmarks``).  QoS of the image and bearings topics can be overridden with
 ``qos_overrides.<topic>.<subscription|publisher>.<policy>`` parameters.
 
 Every image is checked before it costs anything: a compressed image's size is read
@@ -40,6 +42,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -53,6 +56,7 @@ from anglenav_ros.common.dds_profile import PROFILE_VARS, apply_large_image_prof
 from anglenav_ros.common.errors import AnglenavError, ConfigError
 from anglenav_ros.nodes.tracker_parameters import (
     _CAMERA_DEFAULTS,
+    _LANDMARK_OPTIONAL_TYPES,
     _MODEL_DEFAULTS,
     _MODEL_TYPES,
     NODE_DEFAULTS,
@@ -61,6 +65,7 @@ from anglenav_ros.nodes.tracker_parameters import (
     descriptor,
     expected_image_size,
 )
+from anglenav_ros.vision.annotate import annotate_frame
 from anglenav_ros.vision.frame_gaps import FrameGaps
 from anglenav_ros.vision.image_codec import (
     decode_compressed,
@@ -71,7 +76,6 @@ from anglenav_ros.vision.tracker import (
     BlobTracker,
     TrackerConfig,
     default_config_path,
-    draw_detections,
     flatten_parameters,
 )
 
@@ -114,16 +118,27 @@ class TrackerNode(LifecycleNode):
         values.update({k: v for k, v in defaults.items() if k.startswith("camera.")})
         values.update(NODE_DEFAULTS)
         for name, value in values.items():
-            self.declare_parameter(name, value, descriptor(name, value))
+            self._declare_one(name, value)
         ids = [str(i) for i in self.get_parameter("landmark_ids").value]
         for ident in ids:
             for key, kind in _MODEL_TYPES.items():
                 name = f"landmarks.{ident}.{key}"
                 value = defaults.get(name, _MODEL_DEFAULTS.get(key))
-                if value is None:  # a landmark the packaged config does not know
-                    self.declare_parameter(name, kind, descriptor(name, 0.0))
-                else:
-                    self.declare_parameter(name, value, descriptor(name, value))
+                # None: a landmark the packaged config does not know (typed, no value)
+                self._declare_one(name, kind if value is None else value)
+            # calibrate's bands, shape limits and one-sided gate: without them a
+            # calibrated ring config would run with the common band and closed gates.
+            for key, kind in _LANDMARK_OPTIONAL_TYPES.items():
+                name = f"landmarks.{ident}.{key}"
+                self._declare_one(name, defaults.get(name, kind))
+
+    def _declare_one(self, name: str, value: Any) -> None:
+        """Declare ``name`` with a default, or a Parameter.Type for one without a value."""
+        shown = 0.0 if isinstance(value, Parameter.Type) else value
+        try:
+            self.declare_parameter(name, value, descriptor(name, shown))
+        except InvalidParameterTypeException as exc:  # a params file's value of another type
+            raise ConfigError(f"parameter {name}: {exc}") from None
 
     def _values(self, changes: Mapping[str, Any] | None = None) -> dict[str, Any]:
         values = {name: p.value for name, p in self._parameters.items()}
@@ -390,7 +405,7 @@ class TrackerNode(LifecycleNode):
         self._bearings.publish(out)
         self._markers.publish(self._marker_array(found, header))
         if self._debug.get_subscription_count() > 0:
-            drawn = draw_detections(image, found, self._config)
+            drawn = annotate_frame(self._tracker, image, found)
             encoding, width, height, step, data = image_to_msg_fields(drawn)
             debug = Image(header=header, height=height, width=width, encoding=encoding,
                           is_bigendian=0, step=step, data=data)

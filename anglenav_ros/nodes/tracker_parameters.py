@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.vision.image_codec import MAX_PIXELS
 from anglenav_ros.vision.tracker import TrackerConfig, nest_parameters
+from anglenav_ros.vision.tracker_config import LANDMARK_PARAMETER_KINDS
 
 __all__ = ["NODE_DEFAULTS", "TRANSPORTS", "check_node_values", "config_from_parameters",
            "descriptor", "expected_image_size", "plain"]
@@ -72,6 +73,21 @@ _DESCRIPTIONS = {
     "max_distance": "Mahalanobis gate of the colour model",
     "min_brightness": "darkest usable pixel (brightest channel, 0-255)",
     "display_bgr": "colour (B, G, R) of the landmark in debug images and markers",
+    "open_saturation": "gate one-sided along saturation: a more saturated colour of the "
+                       "same hue counts as the mean (unset: false)",
+    "radii": "catadioptric: the landmark's own band [low, high] (px from the ring centre; "
+             "unset: the common band)",
+    "rows": "cylindrical: the landmark's own band [top, bottom] (image rows; unset: the "
+            "common band)",
+    "band_vote": "fraction of its band's rows that must show its colour (unset: "
+                 "detection.band_vote)",
+    "max_gap_px": "gap (panorama columns) closed inside its runs (unset: "
+                  "detection.max_gap_px)",
+    "min_aspect": "least height / width of its blob (unset: detection.min_aspect)",
+    "max_aspect": "largest height / width of its blob (unset: no limit)",
+    "min_fill": "least fill of its blob's bounding box (unset: detection.min_fill)",
+    "min_width_deg": "least apparent width (deg) (unset: no limit)",
+    "max_width_deg": "largest apparent width (deg) (unset: no limit)",
     "autostart": "configure and activate at start-up (false: wait for a lifecycle manager)",
     "transport": "image transport: raw (subscribes <image>) or compressed "
                  "(<image>/compressed); <image> is the remapped name of 'image'",
@@ -101,6 +117,12 @@ _MODEL_TYPES = {"chromaticity": Parameter.Type.DOUBLE_ARRAY,
                 "covariance": Parameter.Type.DOUBLE_ARRAY,
                 "max_distance": Parameter.Type.DOUBLE, "min_brightness": Parameter.Type.DOUBLE,
                 "display_bgr": Parameter.Type.INTEGER_ARRAY}
+_KINDS = {"bool": Parameter.Type.BOOL, "double": Parameter.Type.DOUBLE,
+          "double_array": Parameter.Type.DOUBLE_ARRAY, "integer": Parameter.Type.INTEGER}
+#: Optional per-landmark keys (calibrate's bands, shape limits, one-sided gate) and their
+#: ROS types: declared without a value, so unset ones load as the common settings.
+_LANDMARK_OPTIONAL_TYPES = {key: _KINDS[kind]
+                            for key, kind in LANDMARK_PARAMETER_KINDS.items()}
 
 
 def descriptor(name: str, value: Any) -> ParameterDescriptor:

@@ -1,8 +1,9 @@
 """Debug drawings of what the tracker sees: detections, the searched ring or band, class maps.
 
 * :func:`draw_detections`: the camera image with a ray per detection (id, bearing in
-  degrees, confidence) — the node's ``debug_image`` when nothing else is wanted;
-* :func:`annotate_frame`: a sheet for a person setting a camera up: the camera image
+  degrees, confidence);
+* :func:`annotate_frame`: a sheet for a person setting a camera up (and the tracker
+  node's ``debug_image``): the camera image
   with the useful ring (catadioptric) or the searched band (cylindrical) and each
   landmark's own band drawn, the detections with ids, bearings and confidences, every
   candidate blob the detector found (thin, grey when not chosen), and under it the

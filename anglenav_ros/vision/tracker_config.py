@@ -242,8 +242,10 @@ def default_config_path() -> Path:
         return Path(__file__).resolve().parents[2] / "config" / "tracker.yaml"
 
 
-#: Parameters of the ``tracker`` node itself that may share tracker.yaml (ignored here).
-NODE_KEYS = ("marker_frame", "marker_length", "diagnostic_period", "use_sim_time")
+#: Top-level parameters of the ``tracker`` node itself that share tracker.yaml (ignored
+#: here; ``diagnostic_updater`` holds ``diagnostic_updater.period``).
+NODE_KEYS = ("autostart", "transport", "base_frame", "marker_frame", "marker_length",
+             "max_image_pixels", "expected_rate", "diagnostic_updater", "use_sim_time")
 
 
 def _sub(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
@@ -372,15 +374,44 @@ class TrackerConfig:
         path = Path(path)
         lines = ["Landmark tracker configuration (python -m anglenav_ros calibrate writes it)."]
         lines += [line for line in header.splitlines() if line.strip()]
-        text = "".join(f"# {line}\n" for line in lines) + yaml.safe_dump(
+        text = "".join(f"# {line}\n" for line in lines) + yaml.dump(
             {f"/{node_name}": {"ros__parameters": self.to_dict()}},
-            sort_keys=False, default_flow_style=None)
+            Dumper=_ParamsDumper, sort_keys=False, default_flow_style=None)
         tmp = path.with_name(path.name + ".tmp")
         try:
             tmp.write_text(text, encoding="utf-8")
             tmp.replace(path)
         except OSError as exc:
             raise ConfigError(f"{path}: cannot write tracker config: {exc.strerror}") from None
+
+
+#: Plain words ROS 2's params-file parser (rcl_yaml_param_parser) reads as booleans.
+_RCL_BOOL_WORDS = frozenset({"y", "yes", "true", "on", "n", "no", "false", "off"})
+
+
+def _rcl_reads_as_non_string(text: str) -> bool:
+    if text.lower() in _RCL_BOOL_WORDS:
+        return True
+    for parse in (float, lambda t: int(t, 0)):
+        try:
+            parse(text)
+            return True
+        except ValueError:
+            pass
+    return False
+
+
+class _ParamsDumper(yaml.SafeDumper):
+    """Quotes strings a params file must not leave plain: landmark ``Y`` or ``N`` is a
+    string to PyYAML but a boolean to rcl, which then refuses ``landmark_ids: [Y, B]``."""
+
+    def represent_str(self, data: str) -> yaml.ScalarNode:
+        if _rcl_reads_as_non_string(data):
+            return self.represent_scalar("tag:yaml.org,2002:str", data, style="'")
+        return super().represent_str(data)
+
+
+_ParamsDumper.add_representer(str, _ParamsDumper.represent_str)
 
 
 def ros_parameters(data: object, node_name: str, source: str) -> Mapping[str, Any]:
@@ -405,10 +436,12 @@ def ros_parameters(data: object, node_name: str, source: str) -> Mapping[str, An
 def camera_to_dict(camera: PanoramicCamera) -> dict[str, Any]:
     """Config mapping of a camera model (inverse of :func:`camera_from_config`)."""
     if isinstance(camera, CylindricalCamera):
+        # The middle row is written as -1 ("middle row"), so that it stays the middle
+        # when the height changes (a node's camera.height parameter).
+        row = camera.horizon
         return {"model": "cylindrical", "width": camera.width, "height": camera.height,
                 "offset": camera.offset, "direction": camera.direction,
-                "horizon_row": float(camera.horizon_row if camera.horizon_row is not None
-                                     else -1.0)}
+                "horizon_row": -1.0 if row == (camera.height - 1) / 2.0 else float(row)}
     out: dict[str, Any] = {"model": "catadioptric", "cx": camera.cx, "cy": camera.cy,
                            "r_inner": camera.r_inner, "r_outer": camera.r_outer,
                            "offset": camera.offset, "direction": camera.direction,
