@@ -18,7 +18,8 @@ out), ``markers`` (visualization_msgs/MarkerArray: one ray per seen landmark),
 frame with the searched ring or band, candidates and detections, then the unwrapped
 panorama and the colour models' class maps; computed only while someone subscribes)
 and ``/diagnostics`` (diagnostic_updater's style: ``<node>: image input`` with the rate
-from the node clock and the frames that never arrived, ``<node>: landmarks``).  QoS of the image and bearings topics can be overridden with
+from the node clock and the frames that never arrived, ``<node>: landmarks``).  QoS of
+the image and bearings topics can be overridden with
 ``qos_overrides.<topic>.<subscription|publisher>.<policy>`` parameters.
 
 Every image is checked before it costs anything: a compressed image's size is read

@@ -402,8 +402,11 @@ def _rcl_reads_as_non_string(text: str) -> bool:
 
 
 class _ParamsDumper(yaml.SafeDumper):
-    """Quotes strings a params file must not leave plain: landmark ``Y`` or ``N`` is a
-    string to PyYAML but a boolean to rcl, which then refuses ``landmark_ids: [Y, B]``."""
+    """YAML dumper that quotes strings a params file must not leave plain.
+
+    A landmark ``Y`` or ``N`` is a string to PyYAML but a boolean to rcl, which then
+    refuses ``landmark_ids: [Y, B]``.
+    """
 
     def represent_str(self, data: str) -> yaml.ScalarNode:
         if _rcl_reads_as_non_string(data):

@@ -288,8 +288,21 @@ def test_debug_image_only_while_subscribed(harness, lab_frame) -> None:
     assert harness.spin_until(lambda: harness.node._debug.get_subscription_count() > 0)
     second = harness.image_msg(lab_frame.image, 6, 0)
     assert harness.publish_until(harness.raw, [second], lambda: len(debug) >= 1)
-    assert (debug[0].width, debug[0].height, debug[0].encoding) == (1024, 256, "bgr8")
     assert debug[0].header.stamp.sec == 6
+    # What the tracker sees: annotate_frame's sheet, the frame with its band and
+    # detections drawn over the unwrapped panorama and the colour models' class maps.
+    from anglenav_ros.vision.annotate import annotate_frame
+    from anglenav_ros.vision.tracker import BlobTracker
+
+    tracker = BlobTracker(harness.node._config)
+    sheet = annotate_frame(tracker, lab_frame.image, tracker.process(lab_frame.image, 6.0))
+    assert sheet.shape[0] > 256
+    assert (debug[0].width, debug[0].height, debug[0].encoding) == \
+        (1024, sheet.shape[0], "bgr8")
+    got = np.frombuffer(bytes(debug[0].data), np.uint8).reshape(sheet.shape)
+    top = got[:256]
+    assert not np.array_equal(top, lab_frame.image)  # band and rays drawn on the frame
+    assert np.array_equal(got[256:], sheet[256:])  # panorama and class maps
 
 
 def test_parameters_are_validated(harness) -> None:
@@ -670,17 +683,112 @@ def test_qos_overridden_from_parameters(ros_context) -> None:
         h.close()
 
 
+def _packaged_parameters() -> dict:
+    from anglenav_ros.common.config_files import read_yaml
+    from anglenav_ros.vision.tracker import default_config_path, flatten_parameters
+
+    data = read_yaml(default_config_path(), "tracker config")
+    return flatten_parameters(data["/tracker"]["ros__parameters"])
+
+
 def test_packaged_config_lists_the_code_defaults() -> None:
     """One set of defaults: what config/tracker.yaml says of the node, the code says too."""
-    from anglenav_ros.common.config_files import read_yaml
     from anglenav_ros.nodes.tracker_parameters import NODE_DEFAULTS
-    from anglenav_ros.vision.tracker import default_config_path
+    from anglenav_ros.vision.tracker import NODE_KEYS, TrackerConfig, default_config_path
 
-    packaged = read_yaml(default_config_path(), "tracker config")["/tracker"]["ros__parameters"]
-    listed = {k: v for k, v in packaged.items() if k in NODE_DEFAULTS}
-    assert listed, "tracker.yaml lists none of the node's own parameters"
-    assert listed == {k: NODE_DEFAULTS[k] for k in listed}
+    packaged = _packaged_parameters()
+    assert {k: packaged.get(k) for k in NODE_DEFAULTS} == NODE_DEFAULTS
     assert "diagnostic_period" not in packaged  # replaced by diagnostic_updater.period
+    # track and calibrate read the same file and skip exactly the node's own keys.
+    assert {k.split(".")[0] for k in NODE_DEFAULTS} <= set(NODE_KEYS)
+    assert not {k.split(".")[0] for k in NODE_KEYS} & set(TrackerConfig.KEYS)
+    TrackerConfig.from_yaml(default_config_path())
+
+
+def test_packaged_config_and_the_node_declarations_agree(ros_context) -> None:
+    """Every key of config/tracker.yaml is declared by the node with that default.
+
+    And every parameter the node declares with a value is in the file (except the
+    other camera model's keys, and rclpy's own).
+    """
+    from anglenav_ros.cli.node_docs import RCLPY_PARAMETERS
+    from anglenav_ros.nodes.tracker_node import TrackerNode
+    from anglenav_ros.nodes.tracker_parameters import _CAMERA_KEYS, plain
+
+    packaged = _packaged_parameters()
+    node = TrackerNode(context=ros_context)
+    try:
+        declared = {name: plain(p.value) for name, p in node._parameters.items()
+                    if name not in RCLPY_PARAMETERS and not name.startswith("qos_overrides.")}
+    finally:
+        node.destroy_node()
+    for name, value in packaged.items():
+        assert name in declared, f"{name} in tracker.yaml, not declared by the node"
+        assert declared[name] == pytest.approx(value), name
+        assert type(declared[name]) is type(value), name  # float stays float, int int
+    model = packaged["camera.model"]
+    other = {f"camera.{k}" for m, keys in _CAMERA_KEYS.items() if m != model for k in keys}
+    other -= {f"camera.{k}" for k in _CAMERA_KEYS[model]}
+    unlisted = sorted(n for n, v in declared.items()
+                      if v is not None and n not in packaged and n not in other)
+    assert unlisted == [], f"declared by the node with a default, not in tracker.yaml: {unlisted}"
+    # The per-landmark search keys are declared, unset (the common settings).
+    assert declared["landmarks.L1.radii"] is None
+    assert declared["landmarks.L3.open_saturation"] is None
+
+
+def test_a_params_value_of_the_wrong_type_is_a_clear_error(ros_context) -> None:
+    from rclpy.parameter import Parameter
+
+    from anglenav_ros.common.errors import ConfigError
+    from anglenav_ros.nodes.tracker_node import TrackerNode
+
+    with pytest.raises(ConfigError, match="landmarks.L1.max_gap_px"):
+        TrackerNode(context=ros_context,
+                    parameter_overrides=[Parameter("landmarks.L1.max_gap_px", value=2.5)])
+
+
+def test_calibrated_ring_config_gives_the_bearings_track_gives(ros_context, tmp_path,
+                                                               capsys) -> None:
+    """A real ring frame's config run by the node gives the bearings ``track`` gives.
+
+    The config is calibrated with docs/camera_setup.md's command and loaded from a
+    params file; the frame is published as an Image.
+    """
+    import json
+    from pathlib import Path
+
+    from anglenav_ros.cli import calibrate, track
+
+    real = Path(__file__).resolve().parents[1] / "data" / "real" / "omicron"
+    config = tmp_path / "ring.yaml"
+    assert calibrate.main([
+        str(real / "frame07.jpg"), "--camera", "catadioptric", "--center", "auto",
+        "--radii", "auto", "--mirrored", "--forward", "Y",
+        "--region", "Y:60,255,110,400", "--region", "B:525,70,695,295",
+        "--region", "O:222,547,275,598", "--out", str(config)]) == 0
+    capsys.readouterr()
+    frame = real / "frame05.jpg"
+    out = tmp_path / "bearings.json"
+    assert track.main([str(frame), "--config", str(config), "--out", str(out),
+                       "--independent", "--quiet"]) == 0
+    expected = json.loads(out.read_text())[0]["landmarks"]
+    assert set(expected) == {"Y", "B", "O"}  # the own bands and open gates find all three
+
+    h = Harness(ros_context, cli_args=["--ros-args", "--params-file", str(config)])
+    try:
+        search = {s.ident: s for s in h.node._config.search}
+        assert search["Y"].radii is not None and h.node._config.models[0].open_saturation
+        image = cv2.imread(str(frame))
+        msg = h.image_msg(image, 30, 0)
+        assert h.publish_until(h.raw, [msg], lambda: len(h.received) >= 1, timeout=15.0)
+        got = h.received[0]
+        assert sorted(got.name) == sorted(expected)
+        for name, bearing, confidence in zip(got.name, got.position, got.effort):
+            assert bearing == pytest.approx(expected[name]["bearing"], abs=1e-6), name
+            assert confidence == pytest.approx(expected[name]["confidence"], abs=1e-3), name
+    finally:
+        h.close()
 
 
 def test_node_process_with_a_bad_config_exits_with_the_reason(ros_env) -> None:

@@ -171,3 +171,19 @@ def test_runs_close_gaps_per_row() -> None:
     on[:, 5:10] = True
     on[:, 14:20] = True  # a 4-column gap
     assert find_runs_2d(on, [3, 4]) == [[(5, 9), (14, 19)], [(5, 19)]]
+
+
+def test_ids_a_params_file_would_misread_are_quoted(tmp_path) -> None:
+    """rcl reads plain Y, N, on, 7 as booleans / numbers: calibrate's file quotes them."""
+    base = TrackerConfig.from_yaml(default_config_path()).to_dict()
+    model = base["landmarks"]["L1"]
+    ids = ["Y", "N", "on", "7", "B"]
+    base["landmark_ids"] = ids
+    base["landmarks"] = {i: dict(model) for i in ids}
+    config = TrackerConfig.from_dict(base)
+    config.to_yaml(tmp_path / "t.yaml")
+    text = (tmp_path / "t.yaml").read_text()
+    for ident in ("Y", "N", "on", "7"):
+        assert f"- '{ident}'" in text and f"'{ident}':" in text
+    assert "- B\n" in text  # a plain id stays plain
+    assert TrackerConfig.from_yaml(tmp_path / "t.yaml") == config
