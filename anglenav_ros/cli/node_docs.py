@@ -78,16 +78,21 @@ def _range_text(descriptor: Any) -> str:
 
 def node_parameters(node: Any) -> list[NodeParameter]:
     """The parameters ``node`` declared (declaration order), without rclpy's own."""
+    from rclpy.exceptions import ParameterUninitializedException
     from rclpy.parameter import Parameter
 
     names = [n for n in node.list_parameters([], 0).names if n not in RCLPY_PARAMETERS]
     descriptors = node.describe_parameters(names)
     out = []
     for name, descriptor in zip(names, descriptors):
-        parameter = node.get_parameter(name)
+        try:
+            parameter = node.get_parameter(name)
+            value, kind = parameter.value, parameter.type_
+        except ParameterUninitializedException:  # declared with a type and no value
+            value, kind = None, descriptor.type
         out.append(NodeParameter(
-            name=name, type=Parameter.Type(parameter.type_).name.lower(),
-            default=parameter.value, description=" ".join(descriptor.description.split()),
+            name=name, type=Parameter.Type(kind).name.lower(),
+            default=value, description=" ".join(descriptor.description.split()),
             read_only=bool(descriptor.read_only), range=_range_text(descriptor)))
     return out
 
@@ -164,7 +169,8 @@ def node_table(tool: str, summary: str, node_name: str, params: list[NodeParamet
     header += ["range", "description"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for p in params:
-        row = [f"`{p.name}`", p.type, f"`{_cell(_value(p.default))}`"]
+        default = "unset" if p.default is None else f"`{_cell(_value(p.default))}`"
+        row = [f"`{p.name}`", p.type, default]
         if packaged is not None:
             value = packaged[1].get(p.name)
             row.append("" if value is None or _same(p.default, value)

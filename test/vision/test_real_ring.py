@@ -174,7 +174,7 @@ def test_runs_close_gaps_per_row() -> None:
 
 
 def test_ids_a_params_file_would_misread_are_quoted(tmp_path) -> None:
-    """rcl reads plain Y, N, on, 7 as booleans / numbers: calibrate's file quotes them."""
+    """Ids a params file reads as booleans / numbers (Y, N, on, 7) are written quoted."""
     base = TrackerConfig.from_yaml(default_config_path()).to_dict()
     model = base["landmarks"]["L1"]
     ids = ["Y", "N", "on", "7", "B"]
