@@ -7,6 +7,8 @@ __all__ = [
     "BagError",
     "ConfigError",
     "ImageError",
+    "RouteError",
+    "RouteFileError",
     "SnapshotError",
     "SnapshotFileError",
     "TrackerError",
@@ -39,3 +41,11 @@ class ImageError(AnglenavError, ValueError):
 
 class BagError(AnglenavError, OSError):
     """A rosbag2 directory or MCAP file is missing, corrupt or truncated."""
+
+
+class RouteError(AnglenavError, ValueError):
+    """A route (milestones and legs) is invalid, or teaching/repeating it cannot go on."""
+
+
+class RouteFileError(AnglenavError, OSError):
+    """A stored route file is missing, corrupt, truncated or of another version."""
