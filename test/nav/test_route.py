@@ -304,5 +304,5 @@ def test_a_milestone_is_not_passed_while_the_next_leg_is_out_of_view():
     assert follower.automaton is not None and follower.automaton.config is FINE
     # in view again: the full test holds here after reached_count views, then on to k - 1
     decisions = [follower.step(b, w) for _ in range(FINE.reached_count)]
-    assert decisions[-1].target == k - 1 and decisions[-1].passed
-    assert all(d.target == k for d in decisions if not d.passed)
+    turn = next(n for n, d in enumerate(decisions) if d.passed)
+    assert [d.target for d in decisions] == [k] * turn + [k - 1] * (len(decisions) - turn)
