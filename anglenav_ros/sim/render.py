@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
-from anglenav_ros.sim.world import Cylinder, Room, World
+from anglenav_ros.sim.world import Cylinder, Room, World, walls_hit
 
 __all__ = [
     "Effects",
@@ -310,6 +310,9 @@ class Renderer:
         self.width = self.geometry.bearings.size
         self.height = self.geometry.tan_elevation.size
         self._atlas = _build_atlas(world.room)
+        perimeter = 2.0 * (world.room.x_max - world.room.x_min + world.room.y_max
+                           - world.room.y_min)
+        self._wall_offsets = np.mod(np.arange(len(world.walls)) * 7.3 + 1.1, perimeter)
         self._cos_b = np.cos(self.geometry.bearings)
         self._sin_b = np.sin(self.geometry.bearings)
         scale = int(background_scale)
@@ -413,6 +416,15 @@ class Renderer:
         s = np.where(tx < ty,
                      np.where(cos_p > 0, w + (hy - room.y_min), 2 * w + 2 * h - (hy - room.y_min)),
                      np.where(sin_p > 0, 2 * w + h - (hx - room.x_min), hx - room.x_min))
+        if self.world.walls:
+            # interior walls wear the outer walls' texture, each from its own place on it
+            inner, index, along = walls_hit(self.world.walls, x, y, cos_p.astype(float),
+                                            sin_p.astype(float))
+            nearer = inner < dist
+            perimeter = 2.0 * (w + h)
+            offset = self._wall_offsets[np.maximum(index, 0)]
+            s = np.where(nearer, np.mod(offset + along, perimeter - 1.0), s)
+            dist = np.where(nearer, np.maximum(inner, 1e-3), dist).astype(np.float32)
         atlas = self._atlas
         cos_p = cos_p.astype(np.float32)
         sin_p = sin_p.astype(np.float32)
@@ -465,6 +477,10 @@ class Renderer:
             items.append((d, c, math.atan2(dy, dx)))
         items.sort(key=lambda item: -item[0])  # painter's order: far to near
         phi = np.arctan2(sin_p, cos_p).astype(float)
+        if world.walls:
+            wall_dist = walls_hit(world.walls, x, y, cos_p.astype(float), sin_p.astype(float))[0]
+        else:
+            wall_dist = np.full(phi.shape, np.inf)
         # Per column, the product over nearer objects of (1 - their coverage): built near
         # to far for the visibility of landmarks.
         geometry = []
@@ -483,13 +499,17 @@ class Renderer:
             bottom = c.base - hc
             hi = top / np.where(top >= 0, near, far)
             lo = bottom / np.where(bottom <= 0, near, far)
-            geometry.append((d, c, centre, half, cols, cover[cols], lo, hi, perp, delta[cols]))
+            cov = cover[cols]
+            full_total = float((cov * (np.arctan(hi) - np.arctan(lo))).sum())
+            keep = near < wall_dist[cols]  # an interior wall hides the other columns wholly
+            if not keep.all():
+                cols, cov, lo, hi, perp = cols[keep], cov[keep], lo[keep], hi[keep], perp[keep]
+            geometry.append((d, c, centre, half, cols, cov, lo, hi, perp, full_total))
         # visibility of each landmark: occlusion by nearer objects and vertical clipping
         truth: dict[str, LandmarkTruth] = {}
-        for i, (d, c, centre, half, cols, cov, lo, hi, _, _) in enumerate(geometry):
+        for i, (d, c, centre, half, cols, cov, lo, hi, _, total) in enumerate(geometry):
             if c.ident not in landmark_ids:
                 continue
-            full = cov * np.arctan(hi) - cov * np.arctan(lo)
             seen_lo = np.maximum(lo, t_view_min)
             seen_hi = np.minimum(hi, t_view_max)
             seen = cov * np.maximum(np.arctan(seen_hi) - np.arctan(seen_lo), 0.0)
@@ -503,7 +523,6 @@ class Renderer:
                 span = np.maximum(np.arctan(seen_hi[ia]) - np.arctan(seen_lo[ia]), 1e-12)
                 blocked = np.maximum(np.arctan(a_hi) - np.arctan(a_lo), 0.0) / span
                 seen[ia] *= 1.0 - np.clip(cov2[ib] * blocked, 0.0, 1.0)
-            total = float(full.sum())
             fraction = float(seen.sum()) / total if total > 0 else 0.0
             truth[c.ident] = LandmarkTruth(float(wrap_to_pi(centre - yaw)),
                                            float(min(max(fraction, 0.0), 1.0)), d, half)

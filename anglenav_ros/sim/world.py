@@ -2,8 +2,10 @@
 
 The default scene (``config/lab.yaml``) is the paper's laboratory (Sec. V, Fig. 8) made
 concrete: a 12 m x 8 m room, three coloured cylinders L1/L2/L3 and the six marked goals
-A-F.  Everything is plain data (frozen dataclasses) read from YAML; the renderer in
-:mod:`anglenav_ros.sim.render` draws it.
+A-F.  A scene may also hold interior walls (floor-to-ceiling segments with doorways left
+as gaps, ``config/building.yaml``): they hide what is behind them from the camera and
+the range sensor and stop the robot.  Everything is plain data (frozen dataclasses) read
+from YAML; the renderer in :mod:`anglenav_ros.sim.render` draws it.
 """
 
 from __future__ import annotations
@@ -21,10 +23,12 @@ from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.common.share_paths import share_path
 
 __all__ = [
+    "walls_hit",
     "COLOURS",
     "Cylinder",
     "Occluder",
     "Room",
+    "Wall",
     "World",
     "load_lab_world",
     "parse_colour",
@@ -280,8 +284,87 @@ class Room:
 
 
 @dataclass(frozen=True)
+class Wall:
+    """An interior wall: a floor-to-ceiling segment (x0, y0)-(x1, y1), ``thickness`` m thick.
+
+    The camera and range sensor see its centre line; the robot keeps ``thickness / 2``
+    off it.  Doorways are the gaps between walls.
+    """
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    thickness: float = 0.1
+
+    @classmethod
+    def from_dict(cls, data: object, where: str) -> Wall:
+        """Build from ``{from: [x, y], to: [x, y], thickness: m}``."""
+        item = _mapping(data, where)
+        ends = []
+        for key in ("from", "to"):
+            p = item.get(key)
+            if (not isinstance(p, Sequence) or isinstance(p, str) or len(p) != 2
+                    or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                               and math.isfinite(c) for c in p)):
+                raise ConfigError(f"{where}.{key}: expected [x, y], got {p!r}")
+            ends.append((float(p[0]), float(p[1])))
+        wall = cls(ends[0][0], ends[0][1], ends[1][0], ends[1][1],
+                   _number(item, "thickness", where, 0.1, positive=True))
+        if wall.length < 0.05:
+            raise ConfigError(f"{where}: wall shorter than 5 cm ({ends})")
+        return wall
+
+    @property
+    def length(self) -> float:
+        """Length of the centre line (m)."""
+        return math.hypot(self.x1 - self.x0, self.y1 - self.y0)
+
+    def distance(self, x: float, y: float) -> float:
+        """Distance (m) from (x, y) to the centre line."""
+        dx, dy = self.x1 - self.x0, self.y1 - self.y0
+        f = ((x - self.x0) * dx + (y - self.y0) * dy) / (dx * dx + dy * dy)
+        f = min(max(f, 0.0), 1.0)
+        return math.hypot(x - (self.x0 + f * dx), y - (self.y0 + f * dy))
+
+    def ray_hits(self, x: float, y: float, cos_p: np.ndarray, sin_p: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Distance along each ray to the centre line (inf: missed) and where (m from x0, y0).
+
+        ``cos_p``, ``sin_p``: ray directions in the world frame.
+        """
+        dx, dy = self.x1 - self.x0, self.y1 - self.y0
+        ox, oy = self.x0 - x, self.y0 - y
+        den = cos_p * dy - sin_p * dx
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (ox * dy - oy * dx) / den
+            u = (ox * sin_p - oy * cos_p) / den
+        ok = (np.abs(den) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
+        return np.where(ok, t, np.inf), np.where(ok, u, 0.0) * self.length
+
+
+def walls_hit(walls: Sequence[Wall], x: float, y: float, cos_p: np.ndarray,
+              sin_p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest interior wall along each ray: distance (inf: none), its index, where on it."""
+    dist = np.full(np.shape(cos_p), np.inf)
+    index = np.full(np.shape(cos_p), -1, dtype=np.int32)
+    along = np.zeros(np.shape(cos_p))
+    for k, wall in enumerate(walls):
+        t, u = wall.ray_hits(x, y, cos_p, sin_p)
+        nearer = t < dist
+        dist = np.where(nearer, t, dist)
+        index = np.where(nearer, k, index)
+        along = np.where(nearer, u, along)
+    return dist, index, along
+
+
+@dataclass(frozen=True)
 class World:
-    """The whole scene: room, landmarks (in configured order), distractors, occluders."""
+    """The whole scene: room, landmarks (in configured order), distractors, occluders.
+
+    ``walls`` are interior walls; ``teach_path`` an optional scripted path (x, y) through
+    the scene that the route experiment teaches by driving it.
+    """
 
     room: Room
     landmarks: tuple[Cylinder, ...]
@@ -291,6 +374,17 @@ class World:
     robot_radius: float = 0.26
     goals: dict[str, tuple[float, float]] = field(default_factory=dict)
     source: str = "<dict>"
+    walls: tuple[Wall, ...] = ()
+    teach_path: tuple[tuple[float, float], ...] = ()
+
+    def line_of_sight(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """Whether no interior wall crosses the segment (x0, y0)-(x1, y1)."""
+        d = math.hypot(x1 - x0, y1 - y0)
+        if d <= 0.0 or not self.walls:
+            return True
+        c, s = np.array([(x1 - x0) / d]), np.array([(y1 - y0) / d])
+        dist = walls_hit(self.walls, x0, y0, c, s)[0]
+        return bool(dist[0] >= d)
 
     @property
     def landmark_ids(self) -> tuple[str, ...]:
@@ -331,6 +425,9 @@ class World:
         r = self.robot_radius if radius is None else radius
         if not self.room.contains(x, y, margin=r):
             return "wall"
+        for wall in self.walls:
+            if wall.distance(x, y) < r + 0.5 * wall.thickness:
+                return "wall"
         for c in (*self.landmarks, *self.distractors):
             if math.hypot(c.x - x, c.y - y) < c.radius + r:
                 return c.ident
@@ -342,7 +439,8 @@ class World:
 
         ``angles`` are beam directions in the robot frame (rad, CCW, 0 = ahead).  Walls,
         landmarks and distractors are hit (what :meth:`collides` treats as obstacles);
-        beams with nothing within ``max_range`` read ``inf``.
+        beams with nothing within ``max_range`` read ``inf``.  Interior walls are hit at
+        their centre line.
         """
         phi = yaw + np.asarray(angles, dtype=float)
         c, s = np.cos(phi), np.sin(phi)
@@ -353,6 +451,8 @@ class World:
             ty = np.where(s > 0, (room.y_max - y) / s, np.where(s < 0, (room.y_min - y) / s,
                                                                np.inf))
         hit = np.maximum(np.minimum(tx, ty), 0.0)
+        if self.walls:
+            hit = np.minimum(hit, walls_hit(self.walls, x, y, c, s)[0])
         for cyl in (*self.landmarks, *self.distractors):
             ox, oy = cyl.x - x, cyl.y - y
             along = ox * c + oy * s
@@ -400,6 +500,22 @@ class World:
             if not room.contains(c.x, c.y, margin=c.radius):
                 raise ConfigError(f"{source}: {c.ident} at ({c.x}, {c.y}) is not inside the "
                                   "room")
+        walls = tuple(Wall.from_dict(item, f"{source}: walls[{i}]")
+                      for i, item in enumerate(_list(top.get("walls"), f"{source}: walls")))
+        for c in (*landmarks, *distractors):
+            for i, wall in enumerate(walls):
+                if wall.distance(c.x, c.y) < c.radius + 0.5 * wall.thickness:
+                    raise ConfigError(f"{source}: {c.ident} at ({c.x}, {c.y}) stands in "
+                                      f"walls[{i}]")
+        teach_path = []
+        for i, p in enumerate(_list(top.get("teach_path"), f"{source}: teach_path")):
+            px, py, _ = parse_pose(p, f"{source}: teach_path[{i}]")
+            if not room.contains(px, py):
+                raise ConfigError(f"{source}: teach_path[{i}] ({px}, {py}) is not inside the "
+                                  "room")
+            teach_path.append((px, py))
+        if len(teach_path) == 1:
+            raise ConfigError(f"{source}: teach_path needs at least two points")
         goals: dict[str, tuple[float, float]] = {}
         for name, xy in _mapping(top.get("goals", {}), f"{source}: goals").items():
             x, y, _ = parse_pose(xy, f"{source}: goals.{name}")
@@ -411,7 +527,7 @@ class World:
         return cls(room=room, landmarks=landmarks, distractors=distractors,
                    occluders=occluders, camera_height=camera_height,
                    robot_radius=_number(top, "robot_radius", source, 0.26, minimum=0.0),
-                   goals=goals, source=source)
+                   goals=goals, source=source, walls=walls, teach_path=tuple(teach_path))
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> World:
@@ -425,7 +541,8 @@ class World:
     def without_clutter(self) -> World:
         """Return the same world with no distractors and no occluders."""
         return World(room=self.room, landmarks=self.landmarks, camera_height=self.camera_height,
-                     robot_radius=self.robot_radius, goals=dict(self.goals), source=self.source)
+                     robot_radius=self.robot_radius, goals=dict(self.goals), source=self.source,
+                     walls=self.walls, teach_path=self.teach_path)
 
 
 def scene_path(name: str = "lab") -> Path:
