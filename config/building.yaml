@@ -1,8 +1,8 @@
 # A building for teach-and-repeat routes (docs/routes.md): three rooms in a row,
-# 14 m x 9 m each, joined by 1.4 m doorways in the interior walls.  Ten landmarks,
+# 14 m x 9 m each, joined by 1.4 m doorways in the interior walls.  Eleven landmarks,
 # each its own colour (the tracker tells them apart by colour alone; see
-# config/tracker_building.yaml), three or four per room: from inside a room the walls
-# hide every other room's landmarks but the few seen through a doorway.
+# config/tracker_building.yaml and docs/routes.md), three or four per room: from inside
+# a room the walls hide every other room's landmarks but the few seen through a doorway.
 # Units: metres, colours BGR [b, g, r] or a name.  Read by
 # anglenav_ros.sim.world.World.from_yaml.
 world:
@@ -18,19 +18,21 @@ world:
     - {from: [28.0, 0.0], to: [28.0, 2.8], thickness: 0.1}   # room B | room C
     - {from: [28.0, 4.2], to: [28.0, 9.0], thickness: 0.1}
   landmarks:
-    # room A
-    - {id: L1, colour: [11, 14, 217],  x: 2.5,  y: 7.5, radius: 0.15, height: 1.5}
-    - {id: L2, colour: [11, 217, 217], x: 8.0,  y: 7.8, radius: 0.15, height: 1.5}
-    - {id: L3, colour: [217, 11, 11],  x: 5.0,  y: 1.2, radius: 0.15, height: 1.5}
+    # room A: four at the corners of the stretch the path crosses, so the path is inside
+    # a triangle of them (the basic law is certain there, rule 1)
+    - {id: L1, colour: [25, 11, 217],   x: 1.5,  y: 7.5, radius: 0.15, height: 1.5}
+    - {id: L2, colour: [11, 217, 145],  x: 12.5, y: 7.5, radius: 0.15, height: 1.5}
+    - {id: L3, colour: [217, 11, 11],   x: 1.5,  y: 1.5, radius: 0.15, height: 1.5}
+    - {id: L4, colour: [148, 217, 11],  x: 12.5, y: 1.5, radius: 0.15, height: 1.5}
     # room B
-    - {id: L4, colour: [11, 86, 217],  x: 17.5, y: 2.0, radius: 0.15, height: 1.5}
-    - {id: L5, colour: [11, 217, 14],  x: 19.0, y: 7.5, radius: 0.15, height: 1.5}
-    - {id: L6, colour: [217, 11, 117], x: 22.5, y: 5.5, radius: 0.15, height: 1.5}
-    - {id: L7, colour: [217, 117, 11], x: 23.0, y: 1.5, radius: 0.15, height: 1.5}
+    - {id: L5, colour: [11, 148, 217],  x: 15.5, y: 1.5, radius: 0.15, height: 1.5}
+    - {id: L6, colour: [28, 217, 11],   x: 16.0, y: 7.5, radius: 0.15, height: 1.5}
+    - {id: L7, colour: [217, 11, 107],  x: 26.5, y: 7.5, radius: 0.15, height: 1.5}
+    - {id: L8, colour: [217, 100, 11],  x: 26.2, y: 1.5, radius: 0.15, height: 1.5}
     # room C
-    - {id: L8, colour: [11, 217, 86],  x: 31.5, y: 6.5, radius: 0.15, height: 1.5}
-    - {id: L9, colour: [114, 11, 217], x: 37.0, y: 7.0, radius: 0.15, height: 1.5}
-    - {id: L10, colour: [114, 217, 11], x: 35.0, y: 1.2, radius: 0.15, height: 1.5}
+    - {id: L9, colour: [11, 55, 217],   x: 29.5, y: 7.0, radius: 0.15, height: 1.5}
+    - {id: L10, colour: [11, 217, 55],  x: 29.8, y: 1.5, radius: 0.15, height: 1.5}
+    - {id: L11, colour: [141, 11, 217], x: 37.0, y: 4.5, radius: 0.15, height: 1.5}
   # The path the route experiment teaches by driving it (30.8 m): from inside room A's
   # landmark triangle, through both doorways, to inside room C's.
   teach_path:

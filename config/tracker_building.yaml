@@ -1,22 +1,23 @@
-# Landmark tracker configuration (python -m anglenav_ros calibrate writes it).
+# Colour models of the landmarks of building.yaml, learned from rendered views by
+#   python -m anglenav_ros.sim.scene_colours --scene config/building.yaml --out config/tracker_building.yaml
 /tracker:
   ros__parameters:
-    landmark_ids: [L1, L2, L3, L4, L5, L6, L7, L8, L9, L10]
+    landmark_ids: [L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11]
     camera: {model: cylindrical, width: 1024, height: 256, offset: 0.0, direction: 1,
       horizon_row: 127.5}
     landmarks:
       L1:
-        chromaticity: [0.897336, 0.056502]
-        covariance: [0.00104057, -6.75698e-05, 0.000975872]
+        chromaticity: [0.85801, 0.043782]
+        covariance: [0.00103095, -6.60225e-05, 0.000978897]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [10, 13, 195]
+        display_bgr: [22, 10, 183]
       L2:
-        chromaticity: [0.48773, 0.487906]
-        covariance: [0.000919781, -7.06911e-06, 0.000919843]
+        chromaticity: [0.389041, 0.582125]
+        covariance: [0.000929526, -1.32842e-05, 0.0009361]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [10, 187, 187]
+        display_bgr: [9, 183, 122]
       L3:
         chromaticity: [0.046205, 0.046032]
         covariance: [0.000968105, -4.22773e-06, 0.000966965]
@@ -24,47 +25,53 @@
         min_brightness: 25.0
         display_bgr: [221, 11, 11]
       L4:
-        chromaticity: [0.690116, 0.274034]
-        covariance: [0.00094521, -1.68216e-05, 0.000928155]
+        chromaticity: [0.030323, 0.576623]
+        covariance: [0.000930682, -1.78647e-05, 0.00092686]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [11, 87, 219]
+        display_bgr: [145, 213, 11]
       L5:
-        chromaticity: [0.056637, 0.897781]
-        covariance: [0.000970568, -6.42874e-05, 0.00103679]
+        chromaticity: [0.576899, 0.393559]
+        covariance: [0.000924547, -8.30272e-06, 0.000920209]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [10, 195, 13]
+        display_bgr: [11, 149, 219]
       L6:
-        chromaticity: [0.338901, 0.032124]
-        covariance: [0.000922882, -1.22485e-05, 0.000934609]
+        chromaticity: [0.043234, 0.846913]
+        covariance: [0.000974103, -6.61178e-05, 0.00101772]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [220, 11, 119]
+        display_bgr: [26, 193, 10]
       L7:
-        chromaticity: [0.03247, 0.338754]
-        covariance: [0.000932783, -1.13343e-05, 0.000923556]
+        chromaticity: [0.319013, 0.033174]
+        covariance: [0.000936251, -1.68764e-05, 0.000947843]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [219, 118, 11]
+        display_bgr: [182, 9, 90]
       L8:
-        chromaticity: [0.273413, 0.690623]
-        covariance: [0.000928552, -1.57481e-05, 0.000941749]
+        chromaticity: [0.034511, 0.304607]
+        covariance: [0.000935192, -1.21551e-05, 0.00092718]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [11, 220, 87]
+        display_bgr: [219, 101, 11]
       L9:
-        chromaticity: [0.634411, 0.032425]
-        covariance: [0.000935775, -2.3759e-05, 0.000936643]
+        chromaticity: [0.766293, 0.194691]
+        covariance: [0.000969188, -3.02394e-05, 0.000940708]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [113, 11, 216]
+        display_bgr: [11, 54, 216]
       L10:
-        chromaticity: [0.032365, 0.634542]
-        covariance: [0.000933891, -2.14053e-05, 0.000932974]
+        chromaticity: [0.194287, 0.766581]
+        covariance: [0.000938057, -2.74509e-05, 0.000962445]
         max_distance: 3.0
         min_brightness: 25.0
-        display_bgr: [115, 219, 11]
+        display_bgr: [11, 219, 55]
+      L11:
+        chromaticity: [0.588049, 0.030038]
+        covariance: [0.000925179, -1.69488e-05, 0.000928297]
+        max_distance: 3.0
+        min_brightness: 25.0
+        display_bgr: [143, 11, 220]
     detection: {band_half_height: 0.03, band_offset: 0.0, band_rows: 10, band_vote: 0.5,
       max_gap_px: 1, min_width_px: 2.0, edge_window: 2, strip_rows: 48, min_aspect: 1.0,
       min_fill: 0.45}

@@ -2,6 +2,7 @@
 
 python -m anglenav_ros experiment --runs 30 --json table2.json --md table2.md
 python -m anglenav_ros experiment --sweep 0,0.1,0.3,1 --sweep-runs 10 --sweep-plot n.png
+python -m anglenav_ros experiment --route --runs 20 --json route.json --plot route.png
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from anglenav_ros.sim.experiment import (
 from anglenav_ros.sim.render import Effects
 from anglenav_ros.sim.world import World, load_lab_world, scene_path
 
+ROUTE_MAX_TIME = 1500.0  # s per route repeat: 30 m at 0.1-0.3 m/s plus turns in place
 _SUMMARY_KEYS = ("mean_error_cm", "std_error_cm", "success_rate", "mean_time_s", "path_ratio")
 
 
@@ -73,7 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--bearing-noise", type=float, default=0.0, metavar="DEG",
                    help="extra Gaussian noise on every bearing, degrees")
     p.add_argument("--camera-rate", type=float, default=10.0, help="frames (and steps) per s")
-    p.add_argument("--max-time", type=float, default=600.0, help="simulated s per run")
+    p.add_argument("--max-time", type=float, default=None,
+                   help="simulated s per run (default 600; --route: 1500)")
     p.add_argument("--k-linear", type=float, default=None, help="override shaper k_linear")
     p.add_argument("--k-angular", type=float, default=None, help="override shaper k_angular")
     p.add_argument("--goal-tolerance", type=float, default=None, metavar="DEG",
@@ -102,6 +105,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="also sweep bearing noise over these levels, e.g. 0,0.1,0.3,1")
     p.add_argument("--sweep-runs", type=int, default=10, help="runs per goal per noise level")
     p.add_argument("--sweep-plot", default=None, metavar="OUT", help="PNG of the sweep")
+    p.add_argument("--route", action="store_true",
+                   help="teach a route along the scene's teach_path and repeat it in "
+                        "reverse from the far end (default scene: config/building.yaml, "
+                        "tracker: config/tracker_<scene name>.yaml beside it)")
+    p.add_argument("--slip", type=float, default=0.02,
+                   help="--route: relative wheel slip (standard deviation)")
+    p.add_argument("--start-offset", type=float, default=0.3,
+                   help="--route: repeats start within this distance (m) of the far end")
+    p.add_argument("--pass-tolerance", type=float, default=3.0, metavar="DEG",
+                   help="--route: goal test of intermediate milestones, degrees")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -135,7 +148,7 @@ def settings_from_args(args: argparse.Namespace) -> ExperimentSettings:
         runs=args.runs, seed=args.seed, sensing=args.sensing,
         bearing_noise_deg=args.bearing_noise, success_radius=args.success_radius,
         effects=Effects.none() if args.ideal_camera else Effects(),
-        episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time,
+        episode=EpisodeConfig(camera_rate=args.camera_rate, max_time=args.max_time or 600.0,
                               check_collisions=not args.point_robot,
                               solid_landmarks=solid, range_beams=args.range_beams,
                               clearance=clearance),
@@ -247,12 +260,72 @@ def plot_sweep(path: str, sweep: dict[str, Any]) -> None:
     plt.close(fig)
 
 
+def route_main(args: argparse.Namespace) -> int:
+    """``--route``: teach once, repeat ``--runs`` times in reverse; JSON and figure."""
+    from anglenav_ros.sim.route_experiment import (
+        RouteSettings,
+        plot_route_experiment,
+        run_route_experiment,
+    )
+
+    try:
+        scene = Path(args.scene) if args.scene else scene_path("building")
+        world = World.from_yaml(scene)
+        tracker = args.tracker_config or str(scene.with_name(f"tracker_{scene.stem}.yaml"))
+        if args.sensing == "tracker" and not Path(tracker).exists():
+            raise ConfigError(f"no tracker config {tracker} for {scene} (give "
+                              "--tracker-config, or learn one with python -m "
+                              "anglenav_ros.sim.scene_colours)")
+        base = settings_from_args(args)
+        settings = RouteSettings(
+            runs=args.runs, seed=args.seed, sensing=args.sensing,
+            bearing_noise_deg=args.bearing_noise, slip=args.slip,
+            start_offset=args.start_offset, pass_tolerance_deg=args.pass_tolerance,
+            success_radius=args.success_radius, effects=base.effects,
+            episode=replace(base.episode, max_time=args.max_time or ROUTE_MAX_TIME),
+            automaton=base.automaton, gains=base.gains, limits=base.limits,
+            tracker_config=tracker)
+        started = time.perf_counter()
+        with Progress(args.runs, "route repeats", enabled=not args.quiet) as bar:
+            result = run_route_experiment(world, settings, jobs=args.jobs,
+                                          on_run=lambda run: bar.advance())
+    except (AnglenavError, ValueError) as exc:
+        print(f"experiment: {exc}", file=sys.stderr)
+        return 2
+    summary = result["summary"]
+    out: dict[str, Any] = {
+        "scene": str(scene), "tracker_config": tracker, **summary,
+        "speed": result["speed"],
+        "settings": {"runs": args.runs, "seed": args.seed, "sensing": args.sensing,
+                     "bearing_noise_deg": args.bearing_noise, "slip": args.slip,
+                     "start_offset_m": args.start_offset,
+                     "pass_tolerance_deg": args.pass_tolerance,
+                     "goal_tolerance_deg": math.degrees(settings.automaton.goal_tolerance),
+                     "k_linear": settings.gains.k_linear,
+                     "solid_landmarks": settings.episode.solid_landmarks,
+                     "range_beams": settings.episode.range_beams, "jobs": args.jobs,
+                     "wall_time_s": time.perf_counter() - started},
+        "runs": [r.summary() for r in result["runs"]],
+    }
+    keys = ("success_rate", "mean_error_cm", "std_error_cm", "max_error_cm", "collisions",
+            "mean_time_s", "path_ratio_mean", "path_ratio_max", "route_length_m",
+            "milestones", "landmark_sets", "failures")
+    print(json.dumps({k: summary[k] for k in keys}, indent=1))
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1, allow_nan=True) + "\n")
+    if args.plot:
+        plot_route_experiment(args.plot, world, result)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the experiment; print the tables; write JSON/Markdown/PNG on request."""
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
     import cv2
 
     cv2.setNumThreads(1)  # one run at a time: OpenCV's thread pool only adds contention
+    if args.route:
+        return route_main(args)
     try:
         world = World.from_yaml(args.scene) if args.scene else load_lab_world()
         settings = settings_from_args(args)

@@ -14,8 +14,12 @@ on them.  A milestone where the leg's landmarks change is a *view change*.
   landmark about to be lost: the milestone is put ``backoff_frames`` back, inside the
   region where they were all seen), when a new set of three comes into view, when the
   bearings have turned by more than ``max_bearing_change`` since the last milestone,
-  or where the precision factor (:mod:`anglenav_ros.nav.precision`) of the landmarks in
-  view grows past ``max_precision``; or by hand (:meth:`RouteTeacher.add_milestone`).
+  where the precision factor (:mod:`anglenav_ros.nav.precision`) of the landmarks in
+  view grows past ``max_precision``, or where the robot leaves the last triangle of
+  landmarks that also holds the last milestone (legs whose ends are inside their
+  triangle are homed on by the basic law, rule 1, on direct paths); or by hand
+  (:meth:`RouteTeacher.add_milestone`).  Each leg takes the three landmarks kept in
+  view that hold most of its ends in their triangle, then the most precise ones.
 * :func:`localise` finds the milestone whose landmarks are seen and whose bearings match
   the current view best, so a repeat can start anywhere along the route.
 * :class:`RouteFollower` repeats it, ``reverse`` (back to where teaching started) or
@@ -50,6 +54,7 @@ __all__ = [
     "RouteTeacher",
     "TeachConfig",
     "best_triple",
+    "in_triangle",
     "localise",
     "view_precision",
 ]
@@ -149,32 +154,43 @@ def view_precision(bearings: Mapping[str, float], widths: Mapping[str, float],
     return float(position_error_per_noise(np.array(points), np.zeros(2)))
 
 
-def _spread(bearings: Mapping[str, float], ids: Sequence[str]) -> float:
-    """Smallest angular separation among ``ids`` (rad): a fallback quality without widths."""
+def _spread(bearings: Mapping[str, float], ids: Sequence[str], largest: bool = False
+            ) -> float:
+    """Smallest (or largest) angular gap between ``ids`` seen around the observer (rad)."""
     b = sorted(float(bearings[i]) % (2.0 * math.pi) for i in ids)
     gaps = [b[k + 1] - b[k] for k in range(len(b) - 1)] + [b[0] + 2.0 * math.pi - b[-1]]
-    return min(gaps)
+    return max(gaps) if largest else min(gaps)
+
+
+def in_triangle(bearings: Mapping[str, float], ids: Sequence[str]) -> bool:
+    """Whether the observer is inside the landmarks' convex hull: every gap < pi (rule 1)."""
+    return _spread(bearings, ids, largest=True) < math.pi
 
 
 def best_triple(candidates: Sequence[str], ends: Sequence[Milestone],
                 landmark_radius: float) -> tuple[str, ...]:
-    """The three of ``candidates`` homed on most precisely at every milestone in ``ends``.
+    """The three of ``candidates`` best to home on at every milestone in ``ends``.
 
-    Scored by the worst :func:`view_precision` over the ends; where widths are unknown,
-    by the widest smallest separation.  Ties keep the configured (candidate) order.
+    First, the most ends inside the triple's triangle: there the basic law is certain
+    (rule 1) and reaches the goal from anywhere on a direct path, where outside it the
+    complementary law's wide detours meet walls.  Then the worst :func:`view_precision`
+    over the ends; where widths are unknown, the widest smallest separation.  Ties keep
+    the configured (candidate) order.
     """
     if len(candidates) < MIN_LANDMARKS:
         raise RouteError(f"need {MIN_LANDMARKS} landmarks for a leg, have {list(candidates)}")
-    best: tuple[float, float, tuple[str, ...]] | None = None
+    best: tuple[int, float, float, tuple[str, ...]] | None = None
     for triple in combinations(candidates, MIN_LANDMARKS):
-        worst = max(view_precision(m.snapshot.as_dict(), m.widths, triple, landmark_radius)
-                    for m in ends)
-        spread = min(_spread(m.snapshot.as_dict(), triple) for m in ends)
-        key = (worst if math.isfinite(worst) else math.inf, -spread, triple)
-        if best is None or key[:2] < best[:2]:
+        views = [m.snapshot.as_dict() for m in ends]
+        outside = sum(not in_triangle(b, triple) for b in views)
+        worst = max(view_precision(b, m.widths, triple, landmark_radius)
+                    for b, m in zip(views, ends))
+        spread = min(_spread(b, triple) for b in views)
+        key = (outside, worst if math.isfinite(worst) else math.inf, -spread, triple)
+        if best is None or key[:3] < best[:3]:
             best = key
     assert best is not None
-    return best[2]
+    return best[3]
 
 
 # --------------------------------------------------------------------------- teaching
@@ -271,7 +287,10 @@ class RouteTeacher:
         self.milestones: list[Milestone] = []
         self.legs: list[tuple[str, ...]] = []
         self.reasons: list[str] = []
+        #: observation number (0-based, in :meth:`observe` order) each milestone was seen at
+        self.milestone_observations: list[int] = []
         self._frames: list[_Frame] = []  # since the last milestone, [0] = its frame
+        self._inside = False  # a triangle held the last milestone and the last view
         self.observations = 0
 
     def _ordered(self, bearings: Mapping[str, float]) -> dict[str, float]:
@@ -298,6 +317,7 @@ class RouteTeacher:
                 return None
             self.milestones.append(first)
             self.reasons.append("start")
+            self.milestone_observations.append(self.observations - 1)
             self._frames = [_Frame(first.snapshot.as_dict(), dict(first.widths))]
             return first
         return self._check()
@@ -383,6 +403,11 @@ class RouteTeacher:
             if (precise_then <= PRECISION_HYSTERESIS * cfg.max_precision < cfg.max_precision
                     < precise_now and math.isfinite(precise_now)):
                 return self._close(now - 1, "precision")
+            inside = any(in_triangle(start.bearings, t) and in_triangle(current.bearings, t)
+                         for t in combinations(seen, MIN_LANDMARKS))
+            if self._inside and not inside:
+                return self._close(now - 1, "left the triangle")
+            self._inside = inside
         # new landmarks count once seen for backoff_frames: the milestone is then that far
         # inside their view, not on its edge
         recent = frames[-cfg.backoff_frames:]
@@ -420,8 +445,10 @@ class RouteTeacher:
         self.milestones.append(milestone)
         self.legs.append(leg)
         self.reasons.append(reason)
+        self.milestone_observations.append(self.observations - len(self._frames) + end)
         self._frames = [_Frame(milestone.snapshot.as_dict(), dict(milestone.widths)),
                         *self._frames[end + 1:]]
+        self._inside = False
         return milestone
 
 

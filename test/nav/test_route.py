@@ -70,12 +70,12 @@ def taught_path(step: float = 0.03) -> np.ndarray:
 
 
 def teach(config: TeachConfig | None = None) -> tuple[Route, RouteTeacher, list[int]]:
+    """Teach along :func:`taught_path`; also return each milestone's path index."""
     teacher = RouteTeacher("corridor", config)
-    frames = []  # path index of each milestone
-    for k, p in enumerate(taught_path()):
-        if teacher.observe(*view(p)) is not None:
-            frames.append(k)
-    return teacher.finish(), teacher, frames
+    for p in taught_path():
+        teacher.observe(*view(p))
+    route = teacher.finish()
+    return route, teacher, teacher.milestone_observations
 
 
 def test_route_checks_its_legs():
@@ -98,7 +98,9 @@ def test_teaching_makes_legs_that_stay_in_view_across_three_rooms():
     assert teacher.reasons[0] == "start" and teacher.reasons[-1] == "end"
     assert "landmark lost" in teacher.reasons or "new landmarks" in teacher.reasons
     # every leg's three landmarks were seen at every taught pose between its milestones
-    ends = [4, *frames[1:], len(path) - 1]
+    ends = frames
+    for k in range(1, len(route) - 1):  # each milestone is the view where it was taken
+        assert route.milestones[k].snapshot.as_dict() == pytest.approx(view(path[ends[k]])[0])
     for k, leg in enumerate(route.legs):
         for p in path[ends[k]:ends[k + 1] + 1]:
             assert set(leg) <= set(visible(p)), (k, leg, p)
@@ -128,27 +130,27 @@ def test_bearing_change_and_hand_milestones():
 
 
 def test_precision_triggers_a_milestone():
-    # walking away from a room's landmarks makes the position error per noise grow
-    t = RouteTeacher("away", TeachConfig(max_precision=8.0, max_bearing_change=3.0))
-    p0 = np.array([3.0, 2.5])
+    # walking away from a room's landmarks (outside their triangle) makes the position
+    # error per unit of bearing noise grow
+    ids = ["A1", "A2", "A4"]
+    t = RouteTeacher("away", TeachConfig(max_precision=60.0, max_bearing_change=3.0))
+    p0 = np.array([3.0, -1.5])
+
+    def at(k: int) -> np.ndarray:
+        return p0 + np.array([0.0, -0.02 * k])
+
     for _ in range(5):
-        t.observe(*view(p0, ids=["A1", "A2", "A3"]))
+        t.observe(*view(p0, ids=ids))
     made = None
-    for k in range(1, 400):
-        p = p0 + np.array([-0.02 * k, 0.0])  # out of the triangle, towards -x
-        if t.observe(*view(p, ids=["A1", "A2", "A3"])) is not None:
+    for k in range(1, 800):
+        if t.observe(*view(at(k), ids=ids)) is not None:
             made = k
             break
     assert made is not None and t.reasons[-1] == "precision"
-
-    def precision(k: int) -> float:
-        return view_precision(*view(p0 + np.array([-0.02 * k, 0.0]), ids=["A1", "A2", "A3"]),
-                              ["A1", "A2", "A3"], RADIUS)
-
     # the milestone is the last view under the limit (captured before it was exceeded)
-    assert precision(made - 1) <= 8.0 < precision(made)
-    assert t.milestones[-1].snapshot.as_dict() == pytest.approx(
-        view(p0 + np.array([-0.02 * (made - 1), 0.0]), ids=["A1", "A2", "A3"])[0])
+    assert view_precision(*view(at(made - 1), ids=ids), ids, RADIUS) <= 60.0
+    assert view_precision(*view(at(made), ids=ids), ids, RADIUS) > 60.0
+    assert t.milestones[-1].snapshot.as_dict() == pytest.approx(view(at(made - 1), ids=ids)[0])
 
 
 def test_teaching_refuses_a_view_with_no_landmarks_in_common():
@@ -182,7 +184,7 @@ def test_best_triple_prefers_precise_geometry():
 def test_localise_finds_the_milestone_of_the_view():
     route, _, frames = teach()
     path = taught_path()
-    ends = [4, *frames[1:], len(path) - 1]
+    ends = frames
     for k, index in enumerate(ends):
         b, _ = view(path[index], heading=2.0)  # any heading
         assert localise(route, b).index == k
@@ -292,7 +294,7 @@ def test_route_file_round_trip_and_refusals(tmp_path):
 def test_a_milestone_is_not_passed_while_the_next_leg_is_out_of_view():
     route, _, frames = teach()
     path = taught_path()
-    ends = [4, *frames[1:], len(path) - 1]
+    ends = frames
     k = next(k for k in range(1, len(route) - 1)
              if set(route.legs[k - 1]) != set(route.legs[k]))  # a view change
     b, w = view(path[ends[k]])

@@ -76,16 +76,16 @@ def test_walls_hide_landmarks_from_the_camera_and_the_tracker(building: World) -
     # through the doorway some of room B is seen, and nothing of room C
     frame = renderer.render(13.3, 4.5, 0.0)
     seen = set(BlobTracker(config).process(frame.image))
-    assert {"L4", "L5", "L6"} <= seen and not seen & {"L8", "L9", "L10"}
+    assert {"L7", "L8"} <= seen and not seen & {"L5", "L6", "L9", "L10", "L11"}
 
 
 def test_a_landmark_half_behind_a_door_frame_is_partly_visible(building: World) -> None:
     renderer = Renderer(building, effects=Effects.none())
-    lm = building.landmark("L4")  # (17.5, 2.0); the door frame edge is (14, 3.8)
+    lm = building.landmark("L5")  # (15.5, 1.5); the door frame edge is (14, 3.8)
     # on the line through the frame edge and L4, half of L4 is hidden
     d = np.array([lm.x - 14.0, lm.y - 3.8])
     p = np.array([14.0, 3.8]) - 2.0 * d / np.hypot(*d)
-    fraction = renderer.render(float(p[0]), float(p[1]), 0.0).truth["L4"].visible_fraction
+    fraction = renderer.render(float(p[0]), float(p[1]), 0.0).truth["L5"].visible_fraction
     assert 0.3 < fraction < 0.7
 
 
