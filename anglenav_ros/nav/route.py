@@ -33,7 +33,7 @@ Everything here is ROS-free; files are in :mod:`anglenav_ros.nav.route_store`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from itertools import combinations
 
@@ -49,6 +49,7 @@ __all__ = [
     "Localisation",
     "Milestone",
     "Route",
+    "RouteAutomaton",
     "RouteDecision",
     "RouteFollower",
     "RouteTeacher",
@@ -579,6 +580,18 @@ class RouteFollower:
         """Route index of the milestone being homed to (None before the first step)."""
         return self.plan[self.position][0] if self.plan else None
 
+    def begin(self, bearings: Mapping[str, float]) -> None:
+        """Plan the repeat from this view: localise (unless ``start`` was given), choose legs.
+
+        Called by the first :meth:`step` if not before; RouteError when no milestone
+        shares three landmarks with the view.
+        """
+        start = self._start if self._start is not None \
+            else localise(self.route, bearings).index
+        self._make_plan(start, bearings)
+        self.position = 0
+        self.automaton = self._automaton()
+
     def step(self, bearings: Mapping[str, float],
              widths: Mapping[str, float] | None = None) -> RouteDecision:
         """Process one observation ``{id: bearing}`` of the landmarks seen (others absent).
@@ -587,10 +600,7 @@ class RouteFollower:
         LOST (zero motion) unless the automaton config bridges occlusions.
         """
         if not self.plan:
-            start = self._start if self._start is not None \
-                else localise(self.route, bearings).index
-            self._make_plan(start, bearings)
-            self.automaton = self._automaton()
+            self.begin(bearings)
         assert self.automaton is not None
         passed = False
         decision = self.automaton.step_partial(bearings, widths)
@@ -616,3 +626,64 @@ class RouteFollower:
         target, leg = self.plan[self.position]
         return RouteDecision(decision, target, self.position + 1, len(self.plan), leg,
                              self.done, passed)
+
+
+class RouteAutomaton:
+    """A :class:`RouteFollower` behind the interface of :class:`HybridAutomaton`.
+
+    What drives one automaton drives a whole route with it: ``goal`` is the leg snapshot
+    of the milestone homed to now, ``step(None)`` stops (LOST) like the automaton's,
+    ``state`` is REACHED only once the last milestone passed its full test, and
+    ``history`` runs over every milestone.  ``on_progress`` is called with each
+    :class:`RouteDecision`.  :meth:`RouteFollower.begin` must have planned the repeat.
+    """
+
+    def __init__(self, follower: RouteFollower,
+                 on_progress: Callable[[RouteDecision], None] | None = None) -> None:
+        if follower.automaton is None:
+            raise RouteError("RouteAutomaton: the follower has no plan (call begin first)")
+        self.follower = follower
+        self.on_progress = on_progress
+        self.history: list[State] = [State.IDLE]
+        self.last: RouteDecision | None = None
+
+    @property
+    def goal(self) -> Snapshot:
+        """Snapshot (leg landmarks) of the milestone being homed to."""
+        assert self.follower.automaton is not None
+        return self.follower.automaton.goal
+
+    @property
+    def state(self) -> State:
+        """REACHED once the route is done, else the current milestone automaton's state."""
+        if self.follower.done:
+            return State.REACHED
+        assert self.follower.automaton is not None
+        return self.follower.automaton.state
+
+    def _record(self, step: RouteDecision) -> Decision:
+        state = State.REACHED if step.done else step.decision.state
+        if self.history[-1] != state:
+            self.history.append(state)
+        self.last = step
+        if self.on_progress is not None:
+            self.on_progress(step)
+        d = step.decision
+        return Decision(state, d.motion, d.error, d.law, d.rule,
+                        {**d.extras, "milestone": float(step.target)})
+
+    def step_partial(self, bearings: Mapping[str, float],
+                     widths: Mapping[str, float] | None = None) -> Decision:
+        """One observation of whatever landmarks were seen (see :meth:`RouteFollower.step`)."""
+        return self._record(self.follower.step(bearings, widths))
+
+    def step(self, current: Snapshot | None,
+             widths: Mapping[str, float] | None = None) -> Decision:
+        """One snapshot (or None: no fresh bearings, stop)."""
+        if current is None:
+            assert self.follower.automaton is not None
+            d = self.follower.automaton.step(None)
+            if self.history[-1] != d.state:
+                self.history.append(d.state)
+            return d
+        return self.step_partial(current.as_dict(), widths)

@@ -324,6 +324,27 @@ class HomingNode(Node):
         self._command_timer = self.create_timer(1.0 / float(self._p["rate"]), self._on_tick)
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog)
         self._publish_state()
+        # ---- routes: teach and repeat (anglenav_ros/nodes/route_services.py) ----------
+        from anglenav_ros.nodes.route_services import RouteServices
+
+        def start_route(automaton: Any) -> None:  # start_homing's path, with a route
+            self._automaton = automaton
+            self._solid = bool(self._p["solid_landmarks"])
+            self._goal_path, self._decision, self._lost_reason = None, None, ""
+            self.shaper.reset()
+            self._homing_started_ns = self._now_ns()
+            self._set_state(automaton.state.value)
+
+        self.routes = RouteServices(
+            self, start=start_route, busy=lambda: self._automaton is not None,
+            fresh=lambda: self._fresh(self._now_ns()),
+            parse=lambda n, p, e, w: parse_joint_state(n, p, e, float(
+                self._p["min_confidence"]), w),
+            automaton_config=lambda: self._automaton_config(self._p),
+            snapshot_dir=lambda: self.snapshot_dir,
+            landmark_order=lambda: list(self._p["landmark_ids"]),
+            overwrite=lambda: bool(self._p["overwrite_snapshots"]))
+        # ---- end routes ---------------------------------------------------------------
         self.get_logger().info(
             f"homing ready: cmd_vel {'TwistStamped' if self._stamped else 'Twist'} at "
             f"{self._p['rate']:g} Hz, limits {self._p['max_linear']:g} m/s "
