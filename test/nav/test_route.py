@@ -13,10 +13,12 @@ from anglenav_ros.nav.automaton import AutomatonConfig, State
 from anglenav_ros.nav.route import (
     Milestone,
     Route,
+    RouteAutomaton,
     RouteFollower,
     RouteTeacher,
     TeachConfig,
     best_triple,
+    in_triangle,
     localise,
     view_precision,
 )
@@ -308,3 +310,31 @@ def test_a_milestone_is_not_passed_while_the_next_leg_is_out_of_view():
     decisions = [follower.step(b, w) for _ in range(FINE.reached_count)]
     turn = next(n for n, d in enumerate(decisions) if d.passed)
     assert [d.target for d in decisions] == [k] * turn + [k - 1] * (len(decisions) - turn)
+
+
+def test_best_triple_prefers_a_triangle_holding_both_ends():
+    ids = ["A1", "A2", "A3", "A4"]
+    ends = []
+    for p in (np.array([3.0, 2.2]), np.array([3.6, 2.6])):
+        b, w = view(p, ids=ids)
+        ends.append(Milestone(Snapshot(tuple(b), np.array(list(b.values()))), w))
+    triple = best_triple(ids, ends, RADIUS)
+    assert all(in_triangle(m.snapshot.as_dict(), triple) for m in ends)
+
+
+def test_route_automaton_drives_like_a_single_goal_automaton():
+    route, _, _ = teach()
+    follower = RouteFollower(route, "reverse", config=FINE)
+    b, w = view(taught_path()[-1])
+    follower.begin(b)
+    seen = []
+    auto = RouteAutomaton(follower, seen.append)
+    assert auto.goal.ids == follower.plan[0][1]
+    d = auto.step_partial(b, w)
+    assert seen and seen[-1].target == d.extras["milestone"]
+    assert auto.state != State.REACHED
+    stop = auto.step(None)  # no fresh bearings: stop
+    assert stop.state == State.LOST and not np.any(stop.motion)
+    assert State.LOST in auto.history
+    with pytest.raises(RouteError, match="no plan"):
+        RouteAutomaton(RouteFollower(route, "reverse"))
