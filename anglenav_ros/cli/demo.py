@@ -9,6 +9,7 @@ final position error, time, path length and the automaton states; writes a PNG o
 run and an MCAP bag of it.
 
     python -m anglenav_ros demo --goal A --start E --json demo.json
+    python -m anglenav_ros demo --route --json route_demo.json   # cli/demo_route.py
 """
 
 from __future__ import annotations
@@ -60,6 +61,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, metavar="OUT", help="write the result as JSON")
     p.add_argument("--homing-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra parameter for the homing node (repeatable)")
+    p.add_argument("--route", action="store_true",
+                   help="teach a route along the scene's teach_path and repeat it in reverse "
+                        "(default scene: config/building.yaml; tracker: tracker_<scene>.yaml "
+                        "beside it)")
     p.add_argument("--quiet", action="store_true", help="no node logs")
     return p
 
@@ -164,6 +169,8 @@ def run_demo(args: argparse.Namespace, world: World) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; print the result; 0 when the goal was reached, 1 when not, 2 on error."""
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
+    if args.route:
+        return _route_main(args)
     try:
         world = World.from_yaml(args.scene) if args.scene else load_lab_world()
         if args.bag and Path(args.bag).exists():
@@ -194,6 +201,39 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bag: {result['bag']}")
     if args.png:
         print(f"figure: {args.png}")
+    if args.json:
+        out = {k: v for k, v in result.items() if k != "path"}
+        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+    return 0 if result["reached"] else 1
+
+
+def _route_main(args: argparse.Namespace) -> int:
+    """``--route``: teach and repeat over DDS; 0 when the start was reached, 1 when not."""
+    from anglenav_ros.cli.demo_route import default_tracker_config, run_route_demo
+
+    try:
+        scene = args.scene or str(scene_path("building"))
+        world = World.from_yaml(scene)
+        tracker = default_tracker_config(scene)
+        if args.bag and Path(args.bag).exists():
+            shutil.rmtree(args.bag)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        with _domain() as domain:
+            os.environ["ROS_DOMAIN_ID"] = domain
+            children = _Children(dict(os.environ), args.quiet)
+            result = run_route_demo(args, world, children, scene, tracker)
+        result["ros_domain_id"] = int(domain)
+    except (AnglenavError, ValueError, RuntimeError, OSError) as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 2
+    err = result["final_error_m"]
+    print(f"route: {result['stop_teaching']}")
+    print(f"reached: {result['reached']}   final error to the start: {100 * err:.2f} cm")
+    print(f"taught {result['taught_length_m']:.2f} m in {result['teach_time_s']:.1f} s; "
+          f"repeated {result['repeat_length_m']:.2f} m in {result['repeat_time_s']:.1f} s "
+          f"(simulated; {result['wall_time_s']:.1f} s wall)")
+    if result.get("bag"):
+        print(f"bag: {result['bag']}")
     if args.json:
         out = {k: v for k, v in result.items() if k != "path"}
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")

@@ -18,8 +18,9 @@ on them.  A milestone where the leg's landmarks change is a *view change*.
   view grows past ``max_precision``, or where the robot leaves the last triangle of
   landmarks that also holds the last milestone (legs whose ends are inside their
   triangle are homed on by the basic law, rule 1, on direct paths); or by hand
-  (:meth:`RouteTeacher.add_milestone`).  Each leg takes the three landmarks kept in
-  view that hold most of its ends in their triangle, then the most precise ones.
+  (:meth:`RouteTeacher.add_milestone`).  Each leg takes, of the landmarks kept in view,
+  three within ``max_range`` of its ends, then those whose triangle holds most of its
+  ends, then the most precise ones (:func:`best_triple`).
 * :func:`localise` finds the milestone whose landmarks are seen and whose bearings match
   the current view best, so a repeat can start anywhere along the route.
 * :class:`RouteFollower` repeats it, ``reverse`` (back to where teaching started) or
@@ -169,29 +170,34 @@ def in_triangle(bearings: Mapping[str, float], ids: Sequence[str]) -> bool:
 
 
 def best_triple(candidates: Sequence[str], ends: Sequence[Milestone],
-                landmark_radius: float) -> tuple[str, ...]:
+                landmark_radius: float, max_range: float = math.inf) -> tuple[str, ...]:
     """The three of ``candidates`` best to home on at every milestone in ``ends``.
 
-    First, the most ends inside the triple's triangle: there the basic law is certain
-    (rule 1) and reaches the goal from anywhere on a direct path, where outside it the
-    complementary law's wide detours meet walls.  Then the worst :func:`view_precision`
-    over the ends; where widths are unknown, the widest smallest separation.  Ties keep
-    the configured (candidate) order.
+    First, the fewest landmarks farther than ``max_range`` from an end (by apparent
+    width): a far landmark is a few pixels wide and, seen through a doorway, hidden by
+    the door frame a step off the taught path.  Then the most ends inside the triple's
+    triangle: there the basic law is certain (rule 1) and reaches the goal from anywhere
+    on a direct path, where outside it the complementary law's wide detours meet walls.
+    Then the worst :func:`view_precision` over the ends; where widths are unknown, the
+    widest smallest separation.  Ties keep the configured (candidate) order.
     """
     if len(candidates) < MIN_LANDMARKS:
         raise RouteError(f"need {MIN_LANDMARKS} landmarks for a leg, have {list(candidates)}")
-    best: tuple[int, float, float, tuple[str, ...]] | None = None
+    limit = 2.0 * math.asin(min(landmark_radius / max_range, 1.0)) \
+        if math.isfinite(max_range) else 0.0
+    best: tuple[int, int, float, float, tuple[str, ...]] | None = None
     for triple in combinations(candidates, MIN_LANDMARKS):
         views = [m.snapshot.as_dict() for m in ends]
+        far = sum(any(float(m.widths.get(i, math.inf)) < limit for m in ends) for i in triple)
         outside = sum(not in_triangle(b, triple) for b in views)
         worst = max(view_precision(b, m.widths, triple, landmark_radius)
                     for b, m in zip(views, ends))
         spread = min(_spread(b, triple) for b in views)
-        key = (outside, worst if math.isfinite(worst) else math.inf, -spread, triple)
-        if best is None or key[:3] < best[:3]:
+        key = (far, outside, worst if math.isfinite(worst) else math.inf, -spread, triple)
+        if best is None or key[:4] < best[:4]:
             best = key
     assert best is not None
-    return best[3]
+    return best[4]
 
 
 # --------------------------------------------------------------------------- teaching
@@ -217,6 +223,9 @@ class TeachConfig:
     still_frames: observations averaged into the first and last milestone (the robot
         stands still there; these are the goals of the two repeat directions).
     landmark_radius: m, to turn apparent widths into ranges for the precision factor.
+    max_range: m; a leg avoids landmarks farther than this from its milestones (at 12 m
+        a 0.3 m cylinder is 5 pixels of a 1024-pixel panorama; seen through a doorway it
+        is hidden by the frame a step off the taught path).
     """
 
     lost_frames: int = 3
@@ -227,6 +236,7 @@ class TeachConfig:
     new_set_size: int = 3
     still_frames: int = 5
     landmark_radius: float = 0.15
+    max_range: float = 12.0
 
     def __post_init__(self) -> None:
         for name in ("lost_frames", "backoff_frames", "min_spacing_frames", "new_set_size",
@@ -235,7 +245,7 @@ class TeachConfig:
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ConfigError(f"route teaching {name} must be an integer >= 1, "
                                   f"got {value!r}")
-        for name in ("max_bearing_change", "max_precision", "landmark_radius"):
+        for name in ("max_bearing_change", "max_precision", "landmark_radius", "max_range"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"route teaching {name} must be finite and > 0, "
@@ -442,7 +452,8 @@ class RouteTeacher:
             raise RouteError(
                 f"route {self.name!r}: only {kept} stayed in view since milestone "
                 f"{len(self.milestones) - 1}; a leg needs {MIN_LANDMARKS}")
-        leg = best_triple(kept, (self.milestones[-1], milestone), self.config.landmark_radius)
+        leg = best_triple(kept, (self.milestones[-1], milestone), self.config.landmark_radius,
+                          self.config.max_range)
         self.milestones.append(milestone)
         self.legs.append(leg)
         self.reasons.append(reason)
