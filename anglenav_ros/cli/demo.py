@@ -51,8 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=None, help="scene YAML (default: config/lab.yaml)")
     p.add_argument("--real-time-factor", type=float, default=3.0,
                    help="simulated seconds per wall second (the sim slows if it must)")
-    p.add_argument("--timeout", type=float, default=110.0,
-                   help="wall seconds before giving up")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="wall seconds before giving up (default 110; --route: 900)")
     p.add_argument("--png", default="anglenav_demo.png", help="figure of the run")
     p.add_argument("--bag", default="anglenav_demo_bag",
                    help="rosbag2 MCAP directory of the run ('' = none)")
@@ -170,7 +170,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run the demo; print the result; 0 when the goal was reached, 1 when not, 2 on error."""
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
     if args.route:
+        args.timeout = args.timeout or 900.0
         return _route_main(args)
+    args.timeout = args.timeout or 110.0
     try:
         world = World.from_yaml(args.scene) if args.scene else load_lab_world()
         if args.bag and Path(args.bag).exists():

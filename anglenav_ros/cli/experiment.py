@@ -294,7 +294,7 @@ def route_main(args: argparse.Namespace) -> int:
         return 2
     summary = result["summary"]
     out: dict[str, Any] = {
-        "scene": str(scene), "tracker_config": tracker, **summary,
+        "scene": scene.name, "tracker_config": Path(tracker).name, **summary,
         "speed": result["speed"],
         "settings": {"runs": args.runs, "seed": args.seed, "sensing": args.sensing,
                      "bearing_noise_deg": args.bearing_noise, "slip": args.slip,
