@@ -425,7 +425,9 @@ def plot_route_experiment(path: str, world: World, result: dict[str, Any]) -> No
 
     taught: TaughtRoute = result["taught"]
     room = world.room
-    fig, ax = plt.subplots(figsize=(14, 4.2))
+    aspect = (room.y_max - room.y_min) / (room.x_max - room.x_min)
+    width = 14.0 if aspect < 0.5 else 8.0
+    fig, ax = plt.subplots(figsize=(width, min(1.2 + width * aspect, 10.0)))
     ax.plot([room.x_min, room.x_max, room.x_max, room.x_min, room.x_min],
             [room.y_min, room.y_min, room.y_max, room.y_max, room.y_min], "k-", lw=2)
     for wall in world.walls:
