@@ -262,11 +262,8 @@ def plot_sweep(path: str, sweep: dict[str, Any]) -> None:
 
 def route_main(args: argparse.Namespace) -> int:
     """``--route``: teach once, repeat ``--runs`` times in reverse; JSON and figure."""
-    from anglenav_ros.sim.route_experiment import (
-        RouteSettings,
-        plot_route_experiment,
-        run_route_experiment,
-    )
+    from anglenav_ros.cli.route_plot import plot_route_experiment
+    from anglenav_ros.sim.route_experiment import RouteSettings, run_route_experiment
 
     try:
         scene = Path(args.scene) if args.scene else scene_path("building")
