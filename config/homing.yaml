@@ -46,3 +46,10 @@
     goal: ""                   # start_homing target; "" = last captured (or newest stored)
     capture_window: 0.5        # capture averages the bearings of the last 0.5 s
     capture_max_spread: 0.2    # refuse a capture whose bearings varied more (rad)
+    # Routes (anglenav_ros/nodes/route_services.py, docs/routes.md): services
+    # start_teaching, add_milestone, stop_teaching, start_route; topic route_progress.
+    # Routes are stored in <snapshot_dir>/routes/<route_name>.yaml (landmark_ids: give
+    # every landmark of the building, or ['*'])
+    route_name: route
+    route_direction: reverse   # reverse: back to where teaching started; forward
+    route_pass_tolerance: 0.05235987755982989   # 3 deg: intermediate milestones pass

@@ -20,6 +20,7 @@ import yaml
 from homing_harness import GOALS, Harness, bearings_from, is_zero
 
 from anglenav_ros.nodes.homing_node import PARAMETERS
+from anglenav_ros.nodes.route_services import ROUTE_PARAMETERS
 
 pytestmark = pytest.mark.ros
 
@@ -36,9 +37,10 @@ CONFIG_DEVIATIONS = {"goal_tolerance": math.radians(0.03), "k_linear": 3.0}
 def test_packaged_config_holds_every_parameter_at_its_b21r_default() -> None:
     doc = yaml.safe_load(CONFIG.read_text())
     params = doc["/homing"]["ros__parameters"]
-    assert set(params) == set(PARAMETERS)
+    defaults = {name: spec[0] for name, spec in {**PARAMETERS, **ROUTE_PARAMETERS}.items()}
+    assert set(params) == set(defaults)
     for name, value in params.items():
-        default = CONFIG_DEVIATIONS.get(name, PARAMETERS[name][0])
+        default = CONFIG_DEVIATIONS.get(name, defaults[name])
         if isinstance(default, float):
             assert math.isclose(value, default), name
         else:
