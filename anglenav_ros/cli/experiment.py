@@ -115,6 +115,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="--route: repeats start within this distance (m) of the far end")
     p.add_argument("--pass-tolerance", type=float, default=3.0, metavar="DEG",
                    help="--route: goal test of intermediate milestones, degrees")
+    p.add_argument("--direction", choices=("reverse", "forward"), default="reverse",
+                   help="--route: repeat from the far end back to the start, or forward "
+                        "from the start")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -278,7 +281,8 @@ def route_main(args: argparse.Namespace) -> int:
             runs=args.runs, seed=args.seed, sensing=args.sensing,
             bearing_noise_deg=args.bearing_noise, slip=args.slip,
             start_offset=args.start_offset, pass_tolerance_deg=args.pass_tolerance,
-            success_radius=args.success_radius, effects=base.effects,
+            success_radius=args.success_radius, direction=args.direction,
+            effects=base.effects,
             episode=replace(base.episode, max_time=args.max_time or ROUTE_MAX_TIME),
             automaton=base.automaton, gains=base.gains, limits=base.limits,
             tracker_config=tracker)
@@ -297,6 +301,7 @@ def route_main(args: argparse.Namespace) -> int:
                      "bearing_noise_deg": args.bearing_noise, "slip": args.slip,
                      "start_offset_m": args.start_offset,
                      "pass_tolerance_deg": args.pass_tolerance,
+                     "direction": args.direction,
                      "goal_tolerance_deg": math.degrees(settings.automaton.goal_tolerance),
                      "k_linear": settings.gains.k_linear,
                      "solid_landmarks": settings.episode.solid_landmarks,

@@ -41,7 +41,8 @@ def plot_route_experiment(path: str, world: World, result: dict[str, Any]) -> No
         ax.add_patch(plt.Circle((lm.x, lm.y), 0.25, color=(r / 255, g / 255, b / 255)))
         ax.annotate(lm.ident, (lm.x, lm.y), textcoords="offset points", xytext=(6, -3),
                     fontsize=7)
-    ax.plot([], [], "-", color="tab:blue", label="repeats (reverse)")
+    ax.plot([], [], "-", color="tab:blue",
+            label=f"repeats ({result['summary'].get('direction', 'reverse')})")
     s = result["summary"]
     ax.set_title(f"route of {s['route_length_m']:.1f} m, {s['milestones']} milestones, "
                  f"{len(s['landmark_sets'])} landmark sets; {s['runs']} repeats: "

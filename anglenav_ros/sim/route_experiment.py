@@ -5,7 +5,8 @@ shaper steering at each waypoint in turn, within the base's limits), every rende
 panorama goes through the real tracker, and :class:`~anglenav_ros.nav.route.RouteTeacher`
 makes the milestones; it stands still at both ends for the first and last one.
 Repeating: each run starts near the far end (a random offset and heading) and follows
-the route in reverse with :class:`~anglenav_ros.nav.route.RouteFollower` (tracker, the
+the route in reverse (or, ``direction="forward"``, starts near where teaching started
+and follows it forward) with :class:`~anglenav_ros.nav.route.RouteFollower` (tracker, the
 hybrid automaton per milestone, the range guard, the command shaper, wheel slip), the
 same loop as :func:`anglenav_ros.sim.episode.run_episode`; the final error is measured
 to where teaching started.
@@ -24,7 +25,13 @@ import numpy as np
 from anglenav_ros.common.errors import ConfigError, RouteError
 from anglenav_ros.nav.automaton import AutomatonConfig, State
 from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains
-from anglenav_ros.nav.route import Route, RouteFollower, RouteTeacher, TeachConfig
+from anglenav_ros.nav.route import (
+    DIRECTIONS,
+    Route,
+    RouteFollower,
+    RouteTeacher,
+    TeachConfig,
+)
 from anglenav_ros.sim.episode import (
     EpisodeConfig,
     Sensor,
@@ -58,7 +65,9 @@ class RouteSettings:
     start_offset : a repeat starts at a random place within this distance of the far end,
         with a random heading.
     pass_tolerance_deg : the looser goal test of intermediate milestones.
-    success_radius : a repeat succeeds when it reports done within this of the start.
+    success_radius : a repeat succeeds when it reports done within this of its goal.
+    direction : "reverse" (from the far end back to where teaching started) or
+        "forward" (from the start to the far end).
     waypoint_radius : teaching moves on to the next waypoint within this distance.
     """
 
@@ -71,6 +80,7 @@ class RouteSettings:
     pass_tolerance_deg: float = 3.0
     success_radius: float = 0.10
     waypoint_radius: float = 0.25
+    direction: str = "reverse"
     effects: Effects = field(default_factory=Effects)
     episode: EpisodeConfig = field(default_factory=lambda: EpisodeConfig(max_time=1500.0))
     automaton: AutomatonConfig = field(default_factory=AutomatonConfig)
@@ -84,6 +94,8 @@ class RouteSettings:
             raise ConfigError(f"runs must be an integer >= 1, got {self.runs!r}")
         if self.sensing not in ("tracker", "truth"):
             raise ConfigError(f"sensing must be 'tracker' or 'truth', got {self.sensing!r}")
+        if self.direction not in DIRECTIONS:
+            raise ConfigError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
         for name in ("bearing_noise_deg", "slip", "start_offset"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -330,7 +342,7 @@ def _worker_run(job: _Job) -> tuple[int, RouteRun]:
     assert _WORKER is not None
     world, taught, settings, sensor = _WORKER
     return job.index, repeat_route(world, taught, job.start, settings, sensor, job.seed,
-                                   job.render_seed)
+                                   job.render_seed, settings.direction)
 
 
 def _stats(values: Sequence[float]) -> tuple[float, float]:
@@ -342,7 +354,7 @@ def _stats(values: Sequence[float]) -> tuple[float, float]:
 
 def run_route_experiment(world: World, settings: RouteSettings, jobs: int = 1,
                          on_run: Callable[[RouteRun], None] | None = None) -> dict[str, Any]:
-    """Teach once, repeat ``settings.runs`` times in reverse; return the summary and runs.
+    """Teach once, repeat ``settings.runs`` times; return the summary and runs.
 
     Every start and seed is drawn before any repeat runs, so the results do not depend
     on ``jobs`` (worker processes).
@@ -352,7 +364,7 @@ def run_route_experiment(world: World, settings: RouteSettings, jobs: int = 1,
     rng = np.random.default_rng(settings.seed)
     sensor = _sensor(settings)
     taught = teach_route(world, settings, sensor, seed=int(rng.integers(2**31)))
-    far = taught.milestone_poses[-1]
+    far = taught.milestone_poses[-1 if settings.direction == "reverse" else 0]
     starts = _starts(world, far, settings.runs, settings.start_offset, rng)
     planned = [_Job(k, s, int(rng.integers(2**31)), int(rng.integers(2**31)))
                for k, s in enumerate(starts)]
@@ -361,7 +373,7 @@ def run_route_experiment(world: World, settings: RouteSettings, jobs: int = 1,
     if jobs == 1:
         for job in planned:
             results[job.index] = repeat_route(world, taught, job.start, settings, sensor,
-                                              job.seed, job.render_seed)
+                                              job.seed, job.render_seed, settings.direction)
             if on_run is not None:
                 on_run(results[job.index])  # type: ignore[arg-type]
     else:
@@ -391,7 +403,7 @@ def run_route_experiment(world: World, settings: RouteSettings, jobs: int = 1,
             key = "reached too far" if r.done else r.failure.split(" (")[0]
             failures[key] = failures.get(key, 0) + 1
     summary = {
-        "runs": len(runs), "successes": len(ok),
+        "direction": settings.direction, "runs": len(runs), "successes": len(ok),
         "success_rate": len(ok) / len(runs) if runs else 0.0,
         "mean_error_cm": err_mean, "std_error_cm": err_std,
         "max_error_cm": max((100.0 * r.final_error_m for r in ok), default=float("nan")),

@@ -27,9 +27,10 @@ def settings(**kwargs) -> RouteSettings:
     return replace(s, episode=replace(s.episode, solid_landmarks=True))
 
 
-def test_an_l_shaped_building_is_taught_and_repeated_back_to_the_start() -> None:
+@pytest.mark.parametrize("direction", ["reverse", "forward"])
+def test_an_l_shaped_building_is_taught_and_repeated_either_way(direction: str) -> None:
     world = World.from_yaml(ROOT / "config" / "building_l.yaml")
-    result = run_route_experiment(world, settings())
+    result = run_route_experiment(world, settings(direction=direction))
     s = result["summary"]
     assert s["success_rate"] == 1.0 and s["collisions"] == 0
     assert s["mean_error_cm"] < 1.0
@@ -41,7 +42,9 @@ def test_an_l_shaped_building_is_taught_and_repeated_back_to_the_start() -> None
     run = result["runs"][0]
     assert run.milestones_passed == s["milestones"] - 1
     taught = result["taught"]
-    assert math.dist(run.final_pose[:2], taught.milestone_poses[0][:2]) < 0.01
+    goal = taught.milestone_poses[0 if direction == "reverse" else -1]
+    assert math.dist(run.final_pose[:2], goal[:2]) < 0.01
+    assert s["direction"] == direction
 
 
 def test_a_scene_without_a_teach_path_is_refused() -> None:
