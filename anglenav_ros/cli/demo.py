@@ -220,6 +220,7 @@ def _route_main(args: argparse.Namespace) -> int:
         if args.bag and Path(args.bag).exists():
             shutil.rmtree(args.bag)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        apply_large_image_profile()  # every raw frame delivered, here and in the nodes
         with _domain() as domain:
             os.environ["ROS_DOMAIN_ID"] = domain
             children = _Children(dict(os.environ), args.quiet)
