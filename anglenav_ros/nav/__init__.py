@@ -7,16 +7,22 @@ from anglenav_ros.nav.angles import (
     ccw_separation,
     cyclic_separations,
     largest_gap,
+    mean_direction,
     smallest_angle,
+    wrap_pi_array,
     wrap_to_2pi,
     wrap_to_pi,
 )
 from anglenav_ros.nav.automaton import (
+    RULE_NAMES,
     AutomatonConfig,
     BatchAutomaton,
     BatchTripleAutomaton,
     Decision,
     HybridAutomaton,
+    KeepOut,
+    OcclusionBridge,
+    RuleId,
     State,
     inside_landmark_goal_circle,
     keep_out_widths,
@@ -40,6 +46,7 @@ from anglenav_ros.nav.command_shaping import (
     Velocity,
     rate_limit,
 )
+from anglenav_ros.nav.geometry import circumcircle
 from anglenav_ros.nav.laws import (
     angular_errors,
     basic_law,
@@ -69,7 +76,6 @@ from anglenav_ros.nav.reachability import (
     PathRecord,
     ReachabilityResult,
     SimConfig,
-    circumcircle,
     classify_regions,
     goal_grid,
     region_summary,
@@ -100,6 +106,7 @@ from anglenav_ros.nav.snapshot_store import (
     snapshot_path,
     validate_snapshot_name,
 )
+from anglenav_ros.nav.solid_landmarks import apparent_widths
 
 __all__ = [
     "AutomatonConfig",
@@ -113,13 +120,17 @@ __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "HybridAutomaton",
+    "KeepOut",
     "LAB_EXTENT",
     "LAB_LANDMARKS",
     "LAB_START",
     "MIN_LANDMARKS",
+    "OcclusionBridge",
     "PathRecord",
     "REGIONS",
+    "RULE_NAMES",
     "ReachabilityResult",
+    "RuleId",
     "SUFFIX",
     "ShaperGains",
     "SimConfig",
@@ -129,6 +140,7 @@ __all__ = [
     "TWO_PI",
     "Velocity",
     "angular_errors",
+    "apparent_widths",
     "basic_law",
     "basic_motion",
     "bearing_jacobian",
@@ -155,6 +167,7 @@ __all__ = [
     "largest_gap",
     "latest_snapshot",
     "load_snapshot",
+    "mean_direction",
     "nearest_landmark_pair",
     "nearest_pair_index",
     "nearest_per_sector",
@@ -180,6 +193,7 @@ __all__ = [
     "snapshot_at",
     "snapshot_path",
     "validate_snapshot_name",
+    "wrap_pi_array",
     "wrap_to_2pi",
     "wrap_to_pi",
 ]

@@ -1,7 +1,14 @@
-"""Angle intervals and angular separations (paper, Sec. II-A); array-friendly."""
+"""Angle intervals, angular separations (paper, Sec. II-A) and circular means; array-friendly.
+
+The one home of the angle helpers: wrap to (-pi, pi] (:func:`wrap_to_pi`, scalar or
+array; :func:`wrap_pi_array` is its unchecked kernel for hot array paths), wrap to
+[0, 2*pi), and the circular mean (:func:`mean_direction`, :func:`circular_mean`).
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from typing import overload
 
 import numpy as np
@@ -10,9 +17,12 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "TWO_PI",
     "ccw_separation",
+    "circular_mean",
     "cyclic_separations",
     "largest_gap",
+    "mean_direction",
     "smallest_angle",
+    "wrap_pi_array",
     "wrap_to_2pi",
     "wrap_to_pi",
 ]
@@ -33,11 +43,21 @@ def wrap_to_pi(angle: ArrayLike) -> FloatArray | float:
     gives an array of the same shape.
     """
     a = np.asarray(angle, dtype=float)
-    out = np.pi - np.mod(np.pi - a, TWO_PI)
+    out = wrap_pi_array(a)
     # np.mod may round a tiny negative argument up to exactly 2*pi.
     out = np.where(out <= -np.pi, out + TWO_PI, out)
     out = np.where((a > -np.pi) & (a <= np.pi), a, out)  # in range: returned exactly
     return float(out) if out.ndim == 0 else out
+
+
+def wrap_pi_array(angle: FloatArray) -> FloatArray:
+    """Kernel of :func:`wrap_to_pi` for hot array paths: ``pi - mod(pi - a, 2 pi)``.
+
+    Unlike :func:`wrap_to_pi` an angle already in range may come back an ulp off, and
+    a tiny negative rounding can give exactly ``-pi``; the automaton's filters and
+    the reachability study, which run it on (G, n) arrays every step, tolerate both.
+    """
+    return np.pi - np.mod(np.pi - angle, TWO_PI)
 
 
 @overload
@@ -101,3 +121,34 @@ def largest_gap(bearings: ArrayLike) -> FloatArray | float:
     wrap_gap = b[..., 0] + TWO_PI - b[..., -1]
     out = np.maximum(np.max(gaps, axis=-1, initial=0.0), wrap_gap)
     return float(out) if np.ndim(out) == 0 else out
+
+
+def mean_direction(angles: ArrayLike | Sequence[float], weights: ArrayLike | None = None,
+                   min_resultant: float = 1e-12) -> tuple[float, float]:
+    """Circular mean (rad, in (-pi, pi]) and mean resultant length (in [0, 1]) of ``angles``.
+
+    The mean is atan2 of the (weighted) mean unit vector, right across the +-pi seam.
+    Raises ValueError when there is no angle, the weights do not match, or the mean
+    resultant length is below ``min_resultant`` (angles spread evenly round the circle:
+    no mean direction).  The circular standard deviation is ``sqrt(-2 ln length)``.
+    """
+    values = [float(a) for a in np.asarray(angles, dtype=float).reshape(-1)] \
+        if not isinstance(angles, list) else angles
+    w = [1.0] * len(values) if weights is None else \
+        [float(x) for x in np.asarray(weights, dtype=float).reshape(-1)]
+    if not values or len(w) != len(values):
+        raise ValueError(f"circular mean: need matching non-empty angles and weights, "
+                         f"got {len(values)} angles and {len(w)} weights")
+    s = sum(wi * math.sin(a) for wi, a in zip(w, values))
+    c = sum(wi * math.cos(a) for wi, a in zip(w, values))
+    total = max(sum(abs(x) for x in w), 1e-300)
+    length = math.hypot(s, c) / total
+    if not length >= min_resultant:
+        raise ValueError("circular mean: the angles cancel out; no mean direction")
+    mean = math.atan2(s, c)
+    return (math.pi if mean <= -math.pi else mean), min(length, 1.0)
+
+
+def circular_mean(angles: ArrayLike | Sequence[float], weights: ArrayLike | None = None) -> float:
+    """Circular mean (rad, in (-pi, pi]) of ``angles``: :func:`mean_direction`'s mean."""
+    return mean_direction(angles, weights)[0]

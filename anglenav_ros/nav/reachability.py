@@ -37,6 +37,7 @@ from anglenav_ros.nav.automaton import (
     BatchAutomaton,
     BatchTripleAutomaton,
 )
+from anglenav_ros.nav.geometry import circumcircle
 from anglenav_ros.nav.snapshot import bearings_at
 
 __all__ = [
@@ -150,20 +151,6 @@ class ReachabilityResult:
         """How many goals each rule decided (hybrid), '' = undecided."""
         names = [name or "undecided" for name in RULE_NAMES]
         return {names[k]: int(np.sum(self.decided_by == k)) for k in range(len(RULE_NAMES))}
-
-
-def circumcircle(landmarks: ArrayLike) -> tuple[FloatArray, float]:
-    """Centre (2,) and radius of the circle through the first three landmarks."""
-    p = np.asarray(landmarks, dtype=float)[:3]
-    (ax, ay), (bx, by), (cx, cy) = p
-    d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
-    if abs(d) < 1e-12 * max(1.0, float(np.abs(p).max()) ** 2):
-        raise ConfigError(f"landmarks {p.tolist()} are collinear: no circumscribed circle")
-    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-    ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
-    uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
-    centre = np.array([ux, uy])
-    return centre, float(np.hypot(ax - ux, ay - uy))
 
 
 def _cross(o: FloatArray, a: FloatArray, p: FloatArray) -> FloatArray:

@@ -28,6 +28,7 @@ import yaml
 
 from anglenav_ros.common.errors import ConfigError, SnapshotError, SnapshotFileError
 from anglenav_ros.common.share_paths import ros_home
+from anglenav_ros.nav.angles import mean_direction, wrap_to_pi
 from anglenav_ros.nav.snapshot import Snapshot
 
 __all__ = [
@@ -120,12 +121,11 @@ def circular_mean(samples: Sequence[Mapping[str, float]], ids: Sequence[str]) ->
         v = np.asarray(values, dtype=float)
         if not np.all(np.isfinite(v)):
             raise SnapshotError(f"non-finite bearing of landmark {landmark!r}")
-        s, c = float(np.mean(np.sin(v))), float(np.mean(np.cos(v)))
-        resultant = math.hypot(s, c)
-        if resultant < 1e-9:
-            raise SnapshotError(f"bearings of landmark {landmark!r} have no mean direction")
-        mean = math.atan2(s, c)
-        means[landmark] = math.pi if mean == -math.pi else mean
+        try:
+            means[landmark], resultant = mean_direction(values, min_resultant=1e-9)
+        except ValueError:
+            raise SnapshotError(
+                f"bearings of landmark {landmark!r} have no mean direction") from None
         spread[landmark] = math.sqrt(max(-2.0 * math.log(min(resultant, 1.0)), 0.0))
     return CircularMean(means, spread, len(samples))
 
@@ -310,7 +310,7 @@ def read_snapshot_file(path: str | os.PathLike[str],
         stored = separations.get(key)
         _require(isinstance(stored, int | float) and not isinstance(stored, bool), p,
                  f"separation {key!r} missing or not a number")
-        diff = abs((float(stored) - float(computed[i]) + math.pi) % (2 * math.pi) - math.pi)
+        diff = abs(wrap_to_pi(float(stored) - float(computed[i])))
         _require(diff <= SEPARATION_TOLERANCE, p,
                  f"separation {key!r} = {stored!r} does not match the bearings "
                  f"({float(computed[i])!r}): the file is damaged or was edited")

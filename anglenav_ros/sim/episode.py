@@ -21,6 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.angles import circular_mean
 from anglenav_ros.nav.automaton import AutomatonConfig, Decision, HybridAutomaton, State
 from anglenav_ros.nav.clearance import ClearanceConfig, keep_clear_motion
 from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains
@@ -196,10 +197,6 @@ class EpisodeResult:
         }
 
 
-def _circular_mean(values: Sequence[float]) -> float:
-    return math.atan2(sum(math.sin(v) for v in values), sum(math.cos(v) for v in values))
-
-
 class _Loop:
     """The simulated robot: world, camera, sensor and base, stepped in sim time."""
 
@@ -290,7 +287,7 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     if len(samples) < cfg.goal_frames:
         return result(False, "goal snapshot incomplete", None, [], [], [])
     goal_snapshot = Snapshot(world.landmark_ids, np.array(
-        [_circular_mean([s.bearings[k] for s in samples]) for k in range(len(samples[0].ids))]))
+        [circular_mean([s.bearings[k] for s in samples]) for k in range(len(samples[0].ids))]))
     # 2. start: teleport, forget tracking, home
     base.teleport(sx, sy, float(start[2]))
     base.distance = 0.0

@@ -15,6 +15,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.angles import wrap_to_pi
 
 __all__ = ["BaseVelocity", "LimitsLike", "Pose2D", "UnicycleBase", "integrate"]
 
@@ -48,22 +49,18 @@ class BaseVelocity(NamedTuple):
     wz: float = 0.0
 
 
-def _wrap(a: float) -> float:
-    return math.pi - ((math.pi - a) % (2.0 * math.pi))
-
-
 def integrate(pose: Pose2D, vx: float, vy: float, wz: float, dt: float) -> Pose2D:
     """Return the pose after moving ``dt`` s at constant robot-frame velocity (exact arc)."""
     x, y, yaw = pose
     if abs(wz) < 1e-9:
         c, s = math.cos(yaw), math.sin(yaw)
-        return Pose2D(x + (vx * c - vy * s) * dt, y + (vx * s + vy * c) * dt, _wrap(yaw))
+        return Pose2D(x + (vx * c - vy * s) * dt, y + (vx * s + vy * c) * dt, wrap_to_pi(yaw))
     yaw1 = yaw + wz * dt
     s0, c0, s1, c1 = math.sin(yaw), math.cos(yaw), math.sin(yaw1), math.cos(yaw1)
     # integral of R(yaw(t)) [vx, vy] dt with yaw(t) = yaw + wz t
     dx = (vx * (s1 - s0) + vy * (c1 - c0)) / wz
     dy = (-vx * (c1 - c0) + vy * (s1 - s0)) / wz
-    return Pose2D(x + dx, y + dy, _wrap(yaw1))
+    return Pose2D(x + dx, y + dy, wrap_to_pi(yaw1))
 
 
 def _default_limits() -> LimitsLike:
@@ -103,7 +100,7 @@ class UnicycleBase:
         for name, value in (("x", x), ("y", y), ("yaw", yaw)):
             if not math.isfinite(value):
                 raise ValueError(f"teleport: {name} must be finite, got {value!r}")
-        self.pose = Pose2D(float(x), float(y), _wrap(float(yaw)))
+        self.pose = Pose2D(float(x), float(y), wrap_to_pi(float(yaw)))
         self.odom_pose = self.pose
         self.velocity = BaseVelocity()
         self.distance = 0.0

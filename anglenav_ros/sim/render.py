@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.angles import wrap_to_pi
 from anglenav_ros.sim.world import Cylinder, Room, World
 
 __all__ = [
@@ -39,12 +40,6 @@ _TWO_PI = 2.0 * math.pi
 _ATLAS_PPM = 50.0  # texture atlas resolution, pixels per metre
 _PAD = 4  # atlas padding between regions (pixels)
 _NOISE_ZERO = 128  # grey level that stands for zero in the uint8 noise bank
-
-
-def wrap_to_pi(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles (rad) to (-pi, pi]."""
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), _TWO_PI) \
-        if isinstance(a, np.ndarray) else math.pi - ((math.pi - float(a)) % _TWO_PI)
 
 
 class LandmarkTruth(NamedTuple):

@@ -19,6 +19,8 @@ import numpy as np
 from anglenav_ros.common.config_files import read_yaml
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.common.share_paths import share_path
+from anglenav_ros.nav.angles import wrap_to_pi
+from anglenav_ros.nav.geometry import circumcircle
 
 __all__ = [
     "COLOURS",
@@ -320,7 +322,7 @@ class World:
         out = {}
         for lm in self.landmarks:
             b = math.atan2(lm.y - y, lm.x - x) - yaw
-            out[lm.ident] = math.pi - ((math.pi - b) % (2.0 * math.pi))
+            out[lm.ident] = wrap_to_pi(b)
         return out
 
     def collides(self, x: float, y: float, radius: float | None = None) -> str | None:
@@ -367,15 +369,11 @@ class World:
         """Return (cx, cy, r) of the circle through the first three landmarks (Sec. II-C)."""
         if len(self.landmarks) < 3:
             raise ConfigError(f"{self.source}: need three landmarks for the circumcircle")
-        (ax, ay), (bx, by), (cx, cy) = self.landmark_xy()[:3]
-        d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
-        if abs(d) < 1e-12:
-            raise ConfigError(f"{self.source}: the first three landmarks are collinear")
-        ux = ((ax**2 + ay**2) * (by - cy) + (bx**2 + by**2) * (cy - ay)
-              + (cx**2 + cy**2) * (ay - by)) / d
-        uy = ((ax**2 + ay**2) * (cx - bx) + (bx**2 + by**2) * (ax - cx)
-              + (cx**2 + cy**2) * (bx - ax)) / d
-        return (ux, uy, math.hypot(ax - ux, ay - uy))
+        try:
+            centre, radius = circumcircle(self.landmark_xy())
+        except ConfigError as exc:
+            raise ConfigError(f"{self.source}: {exc}") from None
+        return (float(centre[0]), float(centre[1]), radius)
 
     @classmethod
     def from_dict(cls, data: object, source: str = "<dict>") -> World:

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from anglenav_ros.common.errors import ConfigError, ImageError
-from anglenav_ros.nav.angles import TWO_PI, wrap_to_pi
+from anglenav_ros.nav.angles import TWO_PI, circular_mean, wrap_to_pi
 
 __all__ = [
     "CatadioptricCamera",
@@ -41,27 +41,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-def circular_mean(angles: ArrayLike, weights: ArrayLike | None = None) -> float:
-    """Return the circular mean (rad, in (-pi, pi]) of ``angles``: atan2 of the mean unit vector.
-
-    Unlike an arithmetic mean it is right across the +-pi seam.  Raises ValueError when
-    the mean vector vanishes (no angles, or angles spread evenly round the circle).
-    """
-    values = [float(a) for a in np.asarray(angles, dtype=float).reshape(-1)] \
-        if not isinstance(angles, list) else angles
-    w = [1.0] * len(values) if weights is None else \
-        [float(x) for x in np.asarray(weights, dtype=float).reshape(-1)]
-    if not values or len(w) != len(values):
-        raise ValueError(f"circular_mean: need matching non-empty angles and weights, "
-                         f"got {len(values)} angles and {len(w)} weights")
-    s = sum(wi * math.sin(a) for wi, a in zip(w, values))
-    c = sum(wi * math.cos(a) for wi, a in zip(w, values))
-    if math.hypot(s, c) < 1e-12 * max(sum(abs(x) for x in w), 1e-300):
-        raise ValueError("circular_mean: the angles cancel out; no mean direction")
-    mean = math.atan2(s, c)
-    return math.pi if mean <= -math.pi else mean
 
 
 def _check_direction(direction: object, where: str) -> int:

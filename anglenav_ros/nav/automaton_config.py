@@ -1,0 +1,126 @@
+"""Thresholds of the hybrid automaton (:class:`AutomatonConfig`) and the keep-out widths."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from anglenav_ros.common.errors import ConfigError
+
+__all__ = ["AutomatonConfig", "keep_out_widths"]
+
+
+@dataclass
+class AutomatonConfig:
+    """Thresholds of the automaton (angles in rad).
+
+    goal_tolerance: goal test, every |Delta theta_ij| under it (Sec. II-B).
+    reached_count: consecutive observations under ``goal_tolerance`` to reach.
+    filter_alpha: weight of a new observation in the rule filter (1 = no filter).
+    confirm_count: consecutive observations a rule on A must hold before it fires.
+    hull_margin: A is in the triangle when its widest gap is < pi - margin and
+        leaves it when the gap is > pi + margin (hysteresis for rules 2-3).
+    circle_margin: hysteresis of "A inside a landmark-goal circle" (rule 3).
+    nlp_threshold: rule 4 starts watching when |Delta theta_nlp| is under it.
+    rise_margin, rise_ratio: rule 4 fires when the non-NLP error sum exceeds its
+        running minimum by max(rise_margin, rise_ratio * minimum).
+    progress_margin, progress_ratio: the no-progress check (our addition to rule 4)
+        fires when the total error sum exceeds its running minimum by
+        max(progress_margin, progress_ratio * minimum).
+    loop_count: passes through the same landmark (basic uncertain) that mean the
+        basic law's trajectory ends on that landmark (rule4_landmark_loop).
+    rule3_commits_basic: let rule 3's "T in the circle" outcome make the basic law
+        certain (off: the robot is already on the basic law, and the study shows
+        that outcome is wrong for goals just outside the circle; only its
+        "T outside the circle" outcome switches, to the complementary law).
+    use_rule1 ... use_rule4, use_progress, use_loop: switch rules off for studies.
+    keepout_start_width, keepout_full_width: apparent landmark widths (rad) between
+        which the motion vector is bent around the landmark (laws.keep_out_motion);
+        acts only when the caller passes widths to :meth:`HybridAutomaton.step`.
+        Defaults: 0.3 m cylinders seen from 1.2 m and 0.65 m centre distance (a
+        0.26 m robot touches one at 0.41 m); see :func:`keep_out_widths`.
+    bridge_occlusion: (off by default) in :meth:`HybridAutomaton.step_partial`, a
+        single missing landmark whose last bearing lay within the apparent width of
+        a nearer visible landmark is taken as hidden behind it, at
+        the occluder's bearing, for at most ``bridge_max_frames`` observations
+        (900: 90 s at 10 Hz; a B21R alone needs pi / 0.1 rad/s = 31 s to turn round
+        before it can drive out of a shadow, and 300 observations ran out on it).
+    bridge_first_frames: the same limit before the first complete observation, when
+        nothing says the missing landmark is behind another rather than unseen for
+        another reason.  Default 900 as well: a start exactly in a shadow (the robot
+        on the line through two landmarks, about 9 % of the lab room) can need a
+        B21R's half turn plus a slow drive along the strip, and 300 ran out on one
+        such start in the noise sweep; lower it for a stricter start rule.
+    """
+
+    goal_tolerance: float = float(np.deg2rad(0.3))
+    reached_count: int = 3
+    filter_alpha: float = 0.5
+    confirm_count: int = 3
+    hull_margin: float = float(np.deg2rad(0.5))
+    circle_margin: float = float(np.deg2rad(0.2))
+    nlp_threshold: float = float(np.deg2rad(2.0))
+    rise_margin: float = float(np.deg2rad(3.0))
+    rise_ratio: float = 0.5
+    progress_margin: float = float(np.deg2rad(60.0))
+    progress_ratio: float = 0.5
+    use_rule1: bool = True
+    use_rule2: bool = True
+    use_rule3: bool = True
+    use_rule4: bool = True
+    use_progress: bool = False
+    rule3_commits_basic: bool = False
+    loop_count: int = 4
+    use_loop: bool = True
+    keepout_start_width: float = float(2.0 * np.arcsin(0.15 / 1.2))
+    keepout_full_width: float = float(2.0 * np.arcsin(0.15 / 0.65))
+    bridge_occlusion: bool = False
+    bridge_max_frames: int = 900
+    bridge_first_frames: int = 900
+
+    def __post_init__(self) -> None:
+        positive = ("goal_tolerance", "nlp_threshold")
+        non_negative = ("hull_margin", "circle_margin", "rise_margin", "rise_ratio",
+                        "progress_margin", "progress_ratio")
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"automaton {name} must be finite and > 0, got {value!r}")
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ConfigError(f"automaton {name} must be finite and >= 0, got {value!r}")
+        if not 0.0 < self.filter_alpha <= 1.0:
+            raise ConfigError(
+                f"automaton filter_alpha must be in (0, 1], got {self.filter_alpha!r}")
+        if not (np.isfinite(self.keepout_start_width) and np.isfinite(self.keepout_full_width)
+                and 0.0 < self.keepout_start_width < self.keepout_full_width < np.pi):
+            raise ConfigError(
+                "automaton keepout widths need 0 < keepout_start_width < "
+                f"keepout_full_width < pi, got {self.keepout_start_width!r}, "
+                f"{self.keepout_full_width!r}")
+        for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames",
+                     "bridge_first_frames"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")
+
+
+def keep_out_widths(landmark_radius: float, robot_radius: float, start_clearance: float,
+                    full_clearance: float) -> tuple[float, float]:
+    """Apparent widths (rad) of a cylinder of ``landmark_radius`` when keep-out starts/is full.
+
+    The clearances (m) are between the robot's edge and the landmark's surface; the
+    width of a cylinder at centre distance d is 2 asin(r / d).  Use the result for
+    ``AutomatonConfig.keepout_start_width`` / ``keepout_full_width``.
+    """
+    r = float(landmark_radius)
+    d_start = r + float(robot_radius) + float(start_clearance)
+    d_full = r + float(robot_radius) + float(full_clearance)
+    if not (r > 0 and 0 < d_full < d_start and r < d_full):
+        raise ConfigError(f"keep-out: need landmark radius > 0 and 0 <= full clearance < "
+                          f"start clearance, got r={landmark_radius!r}, robot "
+                          f"{robot_radius!r}, clearances {start_clearance!r}, "
+                          f"{full_clearance!r}")
+    return float(2.0 * np.arcsin(r / d_start)), float(2.0 * np.arcsin(r / d_full))

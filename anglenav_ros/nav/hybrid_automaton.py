@@ -1,0 +1,184 @@
+"""The per-robot hybrid automaton (Fig. 6): one goal snapshot, history, lost and solid landmarks.
+
+A batch of one of :class:`anglenav_ros.nav.batch_automaton.BatchAutomaton` (three
+landmarks) or :class:`anglenav_ros.nav.triple_automaton.BatchTripleAutomaton`
+(n >= 4), with the keep-out and occlusion bridging of
+:mod:`anglenav_ros.nav.solid_landmarks` around it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from anglenav_ros.nav.automaton_config import AutomatonConfig
+from anglenav_ros.nav.batch_automaton import IDLE, STATES, BatchAutomaton, State
+from anglenav_ros.nav.rules import RuleId
+from anglenav_ros.nav.snapshot import Snapshot, check_compatible
+from anglenav_ros.nav.solid_landmarks import KeepOut, OcclusionBridge
+from anglenav_ros.nav.triple_automaton import BatchTripleAutomaton
+
+__all__ = ["Decision", "HybridAutomaton"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Result of one automaton step: state, motion (2,) robot frame, error, law, rule."""
+
+    state: State
+    motion: FloatArray
+    error: float
+    law: str
+    rule: str = ""
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+class HybridAutomaton:
+    """Per-robot hybrid automaton (Fig. 6) for one goal snapshot.
+
+    ``step(current)`` takes the current snapshot (or ``None`` when the caller
+    has no complete, fresh snapshot: the state becomes LOST, the motion is zero
+    and the next full snapshot resumes where it left off).  No clock inside:
+    the caller handles time and staleness.  Raises SnapshotError when the
+    current snapshot holds other landmarks than the goal.
+    """
+
+    def __init__(self, goal: Snapshot, config: AutomatonConfig | None = None,
+                 law: str = "hybrid") -> None:
+        self.goal = goal
+        self.config = config or AutomatonConfig()
+        self.law = law
+        self._goal_separations = goal.separations()
+        self._zero = np.zeros(2)
+        self._zero.flags.writeable = False
+        self.reset()
+
+    @property
+    def nlp(self) -> int:
+        """Index k of the goal's nearest landmark pair (k, k+1 mod n) of the active triple."""
+        batch = self._batch
+        if isinstance(batch, BatchTripleAutomaton):
+            return int(batch.autos[int(batch.stage[0])].nlp[0])
+        return int(batch.nlp[0])
+
+    def reset(self) -> None:
+        """Forget everything but the goal: back to IDLE."""
+        self._batch: BatchAutomaton | BatchTripleAutomaton
+        if self.goal.n == 3:
+            self._batch = BatchAutomaton(self._goal_separations[None, :], self.config, self.law)
+        else:
+            self._batch = BatchTripleAutomaton(self.goal.bearings[None, :], self.config,
+                                               self.law)
+        self._resume = State.IDLE
+        self.state = State.IDLE
+        self.history: list[State] = [State.IDLE]
+        self.last_error = float("nan")
+        cfg = self.config
+        self._keep_out = KeepOut(1, self.goal.n, cfg.keepout_start_width,
+                                 cfg.keepout_full_width)
+        self._bridge = OcclusionBridge()
+
+    def _enter(self, state: State) -> None:
+        self.state = state
+        if self.history[-1] != state:
+            self.history.append(state)
+
+    def step(self, current: Snapshot | None,
+             widths: Mapping[str, float] | None = None, goal_test: bool = True) -> Decision:
+        """Process one observation; return the state, motion vector and error.
+
+        ``widths`` (optional): apparent angular width (rad) of each landmark, e.g. the
+        tracker's ``Detection.width``.  When given, the law's motion vector is bent
+        around landmarks wider than ``config.keepout_start_width``
+        (:class:`anglenav_ros.nav.solid_landmarks.KeepOut`); a missing id counts as
+        unknown.  ``goal_test`` False: this observation cannot count toward the goal test.
+        """
+        if current is None:
+            if self.state not in (State.LOST, State.IDLE, State.REACHED):
+                self._resume = self.state
+                self._batch.mark_stale()
+            if self.state != State.REACHED:
+                self._enter(State.LOST)
+            return Decision(self.state, self._zero.copy(), self.last_error, "none")
+        current = check_compatible(current, self.goal)
+        batch = self._batch
+        before = int(batch.state[0])
+        if before == IDLE and self.law == "hybrid":
+            self._enter(State.BASIC_UNCERTAIN)
+        elif self.state == State.LOST:
+            self._enter(self._resume)
+        motion = batch.step(current.bearings[None, :], goal_test)[0]
+        self.last_error = float(batch.error[0])
+        state = STATES[int(batch.state[0])]
+        self._enter(state)
+        extras: dict[str, float] = {}
+        if state == State.REACHED:
+            motion = self._zero.copy()
+        elif widths is not None:
+            w = np.array([float(widths.get(i, np.nan)) for i in current.ids])
+            bent, acted = self._keep_out.apply(motion[None, :], current.bearings[None, :],
+                                               w[None, :])
+            if acted[0]:
+                extras["keep_out"] = 1.0
+            motion = bent[0]
+        law = {State.BASIC_UNCERTAIN: "basic", State.BASIC_CERTAIN: "basic",
+               State.COMPLEMENTARY: "complementary"}.get(state, "none")
+        rule = RuleId(int(batch.decided_by[0])).label
+        return Decision(state, motion, self.last_error, law, rule, extras)
+
+    def step_partial(self, bearings: Mapping[str, float],
+                     widths: Mapping[str, float] | None = None) -> Decision:
+        """Step on whatever landmarks were seen: ``{id: bearing}`` (missing ids absent).
+
+        Every goal landmark seen: :meth:`step` on that snapshot (with ``widths``).
+        Otherwise LOST (zero motion, as :meth:`step` with ``None``), unless
+        ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and a
+        visible landmark i hides it: at the last complete observation j's bearing lay
+        within the apparent width of i, which looked wider than j (their silhouettes
+        touched or nearly so), plus how far i has moved since against the other
+        visible landmark (a turn of the robot does not count); of several such i, the
+        one whose bearing lay closest to j's.  i is nearer, so j is hidden behind it:
+        the robot is on the line through both, Sec. II-A's collinear case.  With no
+        complete observation yet, i is the widest landmark seen (an occluder is nearer
+        than what it hides), for at most ``bridge_first_frames`` observations.
+
+        Then j is taken at i's current bearing: its true bearing is within i's
+        half-width of it, on a side the robot cannot see, so the centre is the
+        estimate with the least worst-case error.  (Eq. 1-2 are continuous across the
+        landmark line, where theta_ij jumps between 0 and 2 pi, so no side has to be
+        chosen.  Keeping the side j was last seen on was tried first: once the robot
+        had crossed the line inside the shadow, that estimate was off by a whole width
+        and turned the motion back, and the robot shuttled in and out of the shadow.)
+        ``extras["occluded"]`` is 1, the goal test cannot pass on such an observation,
+        and after ``bridge_max_frames`` bridged observations in a row the robot is
+        LOST after all.  Without bridging a robot stopped in a landmark's shadow sees
+        the same thing for ever; with it, the law keeps moving it, and the shadow (a
+        strip about one landmark wide) is left within a few observations.  Only for
+        three landmarks.
+        """
+        ids = self.goal.ids
+        seen = {i: float(bearings[i]) for i in ids if i in bearings}
+        missing = [i for i in ids if i not in seen]
+        bridge = self._bridge
+        if not missing:
+            snap = Snapshot.from_mapping(seen, ids)
+            bridge.complete(seen, widths)
+            return self.step(snap, widths)
+        occluder = bridge.occluder(missing, seen, widths, self.goal.n) \
+            if self.config.bridge_occlusion else None
+        limit = (self.config.bridge_max_frames if bridge.last_full is not None
+                 else self.config.bridge_first_frames)
+        if occluder is None or bridge.frames >= limit:
+            return self.step(None)
+        bridge.frames += 1
+        filled = dict(seen)
+        filled[missing[0]] = seen[occluder]
+        # A bridged observation never counts for the goal test.
+        decision = self.step(Snapshot.from_mapping(filled, ids), widths, goal_test=False)
+        return Decision(decision.state, decision.motion, decision.error, decision.law,
+                        decision.rule, {**decision.extras, "occluded": 1.0})
