@@ -11,6 +11,7 @@ import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.common.progress import Progress
+from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
     LAB_EXTENT,
     LAB_LANDMARKS,
@@ -51,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     lab = ",".join(f"{v:g}" for v in LAB_LANDMARKS.ravel())
     p = argparse.ArgumentParser(
         prog="anglenav_ros reachability",
-        description="Simulate a point robot following a control law (basic: Eq. 1-2, "
+        description="Simulate a robot (a point, or a body with --robot-radius / "
+                    "--landmark-radius) following a control law (basic: Eq. 1-2, "
                     "complementary: Algorithm 1, hybrid: the Fig. 6 automaton) from one "
                     "start to every goal of a grid; write map.npy, map.png, summary.json.")
     p.add_argument("--landmarks", default=lab,
@@ -79,6 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", type=float, default=0.0,
                    help="Gaussian bearing noise (deg) seen by the automaton (default 0)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--robot-radius", type=float, default=0.0,
+                   help="robot radius R (m); with --landmark-radius > 0 or R > 0 the robot "
+                        "is a body: contact within R + r of a landmark ends the run as a "
+                        "collision, no carry-through, the law sees apparent widths, "
+                        "occlusion and keep-out (default 0: the paper's point robot)")
+    p.add_argument("--landmark-radius", type=float, default=0.0,
+                   help="landmark cylinder radius r (m) for the body mode (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -94,10 +103,17 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     extent = tuple(args.extent)
     if not (np.isfinite(args.noise) and args.noise >= 0):
         raise ConfigError(f"--noise must be >= 0 degrees, got {args.noise}")
+    for name in ("robot_radius", "landmark_radius"):
+        value = getattr(args, name)
+        if not (np.isfinite(value) and value >= 0):
+            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0 m, got {value}")
+    body = None
+    if args.robot_radius + args.landmark_radius > 0:
+        body = BodyConfig(args.robot_radius, args.landmark_radius)
     cfg = SimConfig(goal_tolerance=args.goal_tolerance,
                     position_tolerance=args.position_tolerance,
                     max_iterations=args.max_iterations,
-                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed)
+                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed, body=body)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     goals = goal_grid(extent, args.grid)
@@ -110,6 +126,9 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     summary: dict[str, object] = {
         "law": args.law, "grid": args.grid, "extent": list(extent),
         "landmarks": landmarks.tolist(), "start": start.tolist(),
+        "robot_radius_m": args.robot_radius, "landmark_radius_m": args.landmark_radius,
+        "model": "point robot, landmarks carried through" if body is None else
+                 "body: contact ends the run, widths, occlusion and keep-out",
         **region_summary(result, landmarks),
         "bearing_noise_deg": args.noise,
         "reach_tolerance": {"goal_tolerance_rad": cfg.automaton_config().goal_tolerance,
@@ -123,9 +142,13 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     if args.law == "hybrid":
         summary["decided_by"] = result.rule_counts()
     frac = summary["outside_circle_band_fraction"]
-    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start,
-                       title=f"{args.law} law: reached {frac:.1%} of goals off the circle band"
-                       if frac is not None else f"{args.law} law")
+    title = f"{args.law} law: reached {frac:.1%} of goals off the circle band" \
+        if frac is not None else f"{args.law} law"
+    if body is not None:
+        clear = summary["outside_circle_band_and_clearance_fraction"]
+        title = (f"{args.law} law, body R={args.robot_radius:g} m, r={args.landmark_radius:g} m:"
+                 f" {clear:.1%} off band and clearance" if clear is not None else title)
+    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start, title=title)
     if args.precision:
         from anglenav_ros.nav.precision import position_error_per_noise
 
@@ -146,7 +169,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         summary["paths"] = {
             n: {"goal": list(map(float, r.goal)), "reached": r.reached,
                 "states": [states[k].value for k in dict.fromkeys(r.states.tolist())],
-                "decided_by": RULE_NAMES[r.decided_by]}
+                "decided_by": RULE_NAMES[r.decided_by],
+                **({"collided": r.collided} if body is not None else {})}
             for n, r in zip(names, records)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
@@ -172,8 +196,10 @@ def main(argv: list[str] | None = None) -> int:
     except argparse.ArgumentTypeError as exc:
         print(f"reachability: {exc}", file=sys.stderr)
         return 2
-    print(json.dumps({k: summary[k] for k in ("law", "grid", "reached_fraction",
-                                              "outside_circle_band_fraction", "seconds")}))
+    keys = ["law", "grid", "reached_fraction", "outside_circle_band_fraction", "seconds"]
+    if "collision_fraction" in summary:
+        keys[4:4] = ["outside_circle_band_and_clearance_fraction", "collision_fraction"]
+    print(json.dumps({k: summary[k] for k in keys}))
     return 0
 
 

@@ -81,7 +81,8 @@ class HybridAutomaton:
         cfg = self.config
         self._keep_out = KeepOut(1, self.goal.n, cfg.keepout_start_width,
                                  cfg.keepout_full_width)
-        self._bridge = OcclusionBridge()
+        self._bridge = OcclusionBridge(self.goal.ids, cfg.bridge_max_frames,
+                                       cfg.bridge_first_frames)
 
     def _enter(self, state: State) -> None:
         self.state = state
@@ -122,7 +123,7 @@ class HybridAutomaton:
         elif widths is not None:
             w = np.array([float(widths.get(i, np.nan)) for i in current.ids])
             bent, acted = self._keep_out.apply(motion[None, :], current.bearings[None, :],
-                                               w[None, :])
+                                               w[None, :], [state == State.BASIC_UNCERTAIN])
             if acted[0]:
                 extras["keep_out"] = 1.0
             motion = bent[0]
@@ -164,20 +165,12 @@ class HybridAutomaton:
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
         missing = [i for i in ids if i not in seen]
-        bridge = self._bridge
         if not missing:
-            snap = Snapshot.from_mapping(seen, ids)
-            bridge.complete(seen, widths)
-            return self.step(snap, widths)
-        occluder = bridge.occluder(missing, seen, widths, self.goal.n) \
-            if self.config.bridge_occlusion else None
-        limit = (self.config.bridge_max_frames if bridge.last_full is not None
-                 else self.config.bridge_first_frames)
-        if occluder is None or bridge.frames >= limit:
+            self._bridge.fill(seen, widths)  # remembered as the last complete view
+            return self.step(Snapshot.from_mapping(seen, ids), widths)
+        filled = self._bridge.fill(seen, widths) if self.config.bridge_occlusion else None
+        if filled is None:
             return self.step(None)
-        bridge.frames += 1
-        filled = dict(seen)
-        filled[missing[0]] = seen[occluder]
         # A bridged observation never counts for the goal test.
         decision = self.step(Snapshot.from_mapping(filled, ids), widths, goal_test=False)
         return Decision(decision.state, decision.motion, decision.error, decision.law,

@@ -17,6 +17,14 @@ Goals whose robot has finished (goal test passed, hit a landmark, escaped) are
 dropped from the arrays.  "Reached" is judged by the final position (within
 ``position_tolerance * circumradius`` of the goal), never by the angles alone:
 on the circle every point has the goal's separations.
+
+Body mode (``SimConfig.body``, :mod:`anglenav_ros.nav.body`): the robot is a disc of
+radius R among cylinders of radius r.  Contact (centre distance under R + r) ends the
+run as a collision, nothing is carried through a landmark, and the law sees what the
+body's camera would (apparent widths, a hidden landmark bridged at its occluder's
+bearing, the keep-out bending M around near landmarks: the homing node's
+solid-landmark mode).  A robot whose hidden landmark cannot be bridged stops (lost).
+Step lengths then scale with the gap to the nearest landmark's surface.
 """
 
 from __future__ import annotations
@@ -31,14 +39,17 @@ from numpy.typing import ArrayLike, NDArray
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.nav.angles import cyclic_separations
 from anglenav_ros.nav.automaton import (
+    BASIC_UNCERTAIN,
     REACHED,
     RULE_NAMES,
     AutomatonConfig,
     BatchAutomaton,
     BatchTripleAutomaton,
 )
+from anglenav_ros.nav.body import BodyConfig, BodyView
 from anglenav_ros.nav.geometry import circumcircle
 from anglenav_ros.nav.snapshot import bearings_at
+from anglenav_ros.nav.solid_landmarks import silhouettes
 
 __all__ = [
     "LAB_EXTENT",
@@ -64,7 +75,8 @@ LAB_START = np.array([2.0, 2.0])
 LAB_EXTENT = (0.0, 12.0, 0.0, 8.0)
 REGIONS = ("triangle", "circle_minus_triangle", "h", "rest")
 
-EXIT_NAMES = ("running", "goal_test", "hit_landmark", "escaped", "budget")
+EXIT_NAMES = ("running", "goal_test", "hit_landmark", "escaped", "budget", "collision", "lost")
+COLLISION, LOST_VIEW = 5, 6
 
 
 @dataclass
@@ -85,6 +97,8 @@ class SimConfig:
     escape_radius: a robot this far (* R) from the circle centre has escaped.
     automaton: rule thresholds (goal_tolerance and reached_count are overridden).
     bearing_noise, seed: Gaussian noise (rad) on every bearing the automaton sees.
+    body: None for the paper's point robot; a :class:`~anglenav_ros.nav.body.BodyConfig`
+        for a robot of real size among solid landmarks (no carry-through).
     """
 
     goal_tolerance: float = 1e-6
@@ -99,6 +113,7 @@ class SimConfig:
     automaton: AutomatonConfig = field(default_factory=AutomatonConfig)
     bearing_noise: float = 0.0
     seed: int = 0
+    body: BodyConfig | None = None
     _rng: np.random.Generator | None = field(default=None, init=False, repr=False,
                                              compare=False)
 
@@ -109,7 +124,7 @@ class SimConfig:
         noise: the larger of ``goal_tolerance`` and ``4 * bearing_noise``, held for the
         automaton's own ``reached_count`` observations (as on the robot).
         """
-        cfg = self.automaton
+        cfg = self.automaton if self.body is None else self.body.automaton_config(self.automaton)
         if self.bearing_noise > 0:
             tol = max(self.goal_tolerance, 4.0 * self.bearing_noise)
             return AutomatonConfig(**{**cfg.__dict__, "goal_tolerance": tol})
@@ -141,6 +156,7 @@ class ReachabilityResult:
     seconds: float
     total_iterations: int
     final_law: NDArray[np.int8] | None = None
+    contact: float = 0.0  # body mode: robot + landmark radius (m); 0 for a point robot
 
     def exit_counts(self) -> dict[str, int]:
         """How many goals ended for each reason."""
@@ -202,7 +218,8 @@ def goal_grid(extent: tuple[float, float, float, float], n: int) -> FloatArray:
     return np.stack((gx.ravel(), gy.ravel()), axis=-1)
 
 
-def _validate(landmarks: FloatArray, start: FloatArray, law: str) -> float:
+def _validate(landmarks: FloatArray, start: FloatArray, law: str,
+              cfg: SimConfig | None = None) -> float:
     if landmarks.ndim != 2 or landmarks.shape[1] != 2 or landmarks.shape[0] < 3:
         raise ConfigError(f"need at least three (x, y) landmarks, got {landmarks.tolist()}")
     if not np.all(np.isfinite(landmarks)) or not np.all(np.isfinite(start)):
@@ -213,7 +230,14 @@ def _validate(landmarks: FloatArray, start: FloatArray, law: str) -> float:
     d = np.linalg.norm(landmarks - start, axis=1)
     if np.any(d < 1e-9):
         raise ConfigError(f"start {start.tolist()} is on a landmark")
+    if cfg is not None and cfg.body is not None and np.any(d < cfg.body.contact):
+        raise ConfigError(f"start {start.tolist()} is closer to a landmark than contact "
+                          f"({cfg.body.contact:g} m)")
     return radius
+
+
+BODY_MIN_GAP = 0.02  # m: body mode's shortest step reference (see _Stepper.step)
+BODY_MIN_H = 0.02  # body mode's smallest step, as a fraction of the gap to a landmark
 
 
 class _Stepper:
@@ -260,7 +284,10 @@ class _Stepper:
         cos = (direction * self.prev).sum(axis=-1)
         h = np.where(cos > self.cos_small, self.h * self.grow,
                      np.where(cos < self.cos_large, self.h * self.shrink, self.h))
-        h = np.clip(h, self.h_min, self.cfg.max_step)
+        # Body mode: M may chatter along a shadow's edge (bridged and seen bearings
+        # alternate) while the robot slides on; a real base keeps its speed, so the
+        # step does not shrink to nothing there (the error cap still slows at the goal).
+        h = np.clip(h, self.h_min if self.cfg.body is None else BODY_MIN_H, self.cfg.max_step)
         h = np.where(norm > 0, h, self.h)
         if self.cfg.bearing_noise > 0:
             # noisy bearings turn M at random near the goal: no curvature control,
@@ -268,6 +295,15 @@ class _Stepper:
             h = np.full_like(h, 0.5 * self.cfg.max_step)
         self.h = h
         self.prev = direction
+        body = self.cfg.body
+        if body is not None:
+            # Steps scale with the gap to the nearest surface (at least BODY_MIN_GAP, so
+            # a robot heading into a landmark meets it); contact ends the run.
+            gap = np.maximum(r - body.contact, BODY_MIN_GAP)
+            length = np.minimum(h * gap, self.cfg.error_gain * error * r)
+            new = positions + length[:, None] * direction
+            d = landmarks[None, :, :] - new[:, None, :]
+            return new, np.sqrt((d * d).sum(axis=-1)).min(axis=-1) < body.contact
         length = np.minimum(h, self.cfg.error_gain * error) * r
         new = positions + length[:, None] * direction
         close = r < self.hit
@@ -285,10 +321,72 @@ class _Stepper:
         return new, close & (self.transits > self.cfg.max_transits)
 
 
+def goal_view(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig
+              ) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Goal snapshots (G, n) as recorded at the goals, and which goals can be recorded.
+
+    Point robot: the landmarks' bearings.  Body mode: what the camera sees of the
+    cylinders (a partly hidden landmark at the centre of its visible part); a goal where
+    a landmark is wholly hidden cannot be recorded (the homing node needs every
+    landmark in the goal snapshot), NaN there.
+    """
+    b = bearings_at(landmarks, goals)
+    body = cfg.body
+    if body is None or body.landmark_radius <= 0 or goals.shape[0] == 0:
+        return b, np.ones(goals.shape[0], dtype=bool)
+    d = np.linalg.norm(goals[:, None, :] - landmarks[None], axis=-1)
+    seen = silhouettes(b, d, body.landmark_radius, body.min_visible_width)[0]
+    return seen, np.all(np.isfinite(seen), axis=-1)
+
+
+class _Robots:
+    """The automaton of the goals still running and, in body mode, their bodies' view."""
+
+    def __init__(self, landmarks: FloatArray, goals: FloatArray, cfg: SimConfig,
+                 law: str) -> None:
+        self.cfg = cfg
+        self.landmarks = landmarks
+        self.auto = make_automaton(landmarks, goals, cfg, law)
+        self.view = None if cfg.body is None else \
+            BodyView(cfg.body, landmarks, goals, cfg.automaton_config())
+
+    def select(self, keep: NDArray[np.bool_]) -> None:
+        self.auto.select(keep)
+        if self.view is not None:
+            self.view.select(keep)
+
+    def step(self, positions: FloatArray) -> tuple[FloatArray, NDArray[np.bool_] | None]:
+        """Motion vectors (G, 2) for the robots at ``positions``; rows lost (body mode)."""
+        observed = self.cfg.observe(self.landmarks, positions)
+        if self.view is None:
+            return self.auto.step(observed), None
+        bearings, widths, bridged, lost = self.view.observe(
+            observed, self.view.distances(positions))
+        motion = self.auto.step(bearings, goal_test=~bridged)
+        uncertain = self.auto.state == BASIC_UNCERTAIN
+        return self.view.bend(motion, bearings, widths, uncertain), lost
+
+
+def _excluded(cfg: SimConfig, landmarks: FloatArray, goals: FloatArray,
+              radius: float) -> NDArray[np.bool_]:
+    """Goals on a landmark; in body mode also nearer one than contact, or unrecordable.
+
+    Unrecordable: a landmark wholly hidden at the goal (:func:`goal_view`).
+    """
+    gd = np.sqrt(((landmarks[None] - goals[:, None]) ** 2).sum(-1)).min(-1)
+    if cfg.body is None:
+        return np.asarray(gd < cfg.hit_radius * radius)
+    near = gd < max(cfg.body.contact, cfg.hit_radius * radius)
+    return np.asarray(near | ~goal_view(landmarks, goals, cfg)[1])
+
+
 def make_automaton(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig, law: str
                    ) -> BatchAutomaton | BatchTripleAutomaton:
-    """The robot's automaton for these goals: Fig. 6 for 3 landmarks, per triple for more."""
-    goal_bearings = bearings_at(landmarks, goals)
+    """The robot's automaton for these goals: Fig. 6 for 3 landmarks, per triple for more.
+
+    The goal snapshots are what the robot records at the goals (:func:`goal_view`).
+    """
+    goal_bearings = goal_view(landmarks, goals, cfg)[0]
     if landmarks.shape[0] == 3:
         return BatchAutomaton(cyclic_separations(goal_bearings), cfg.automaton_config(), law)
     return BatchTripleAutomaton(goal_bearings, cfg.automaton_config(), law)
@@ -304,12 +402,11 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     cfg = config or SimConfig()
     lm = np.asarray(landmarks, dtype=float)
     p0 = np.asarray(start, dtype=float).reshape(2)
-    radius = _validate(lm, p0, law)
+    radius = _validate(lm, p0, law, cfg)
     centre, _ = circumcircle(lm)
     all_goals = np.asarray(goals, dtype=float).reshape(-1, 2)
     g = all_goals.shape[0]
-    gd = np.sqrt(((lm[None] - all_goals[:, None]) ** 2).sum(-1)).min(-1)
-    excluded = gd < cfg.hit_radius * radius
+    excluded = _excluded(cfg, lm, all_goals, radius)
     t0 = time.perf_counter()
 
     final = np.repeat(p0[None], g, axis=0)
@@ -321,7 +418,8 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     exit_code[excluded] = 2
 
     idx = np.flatnonzero(~excluded)
-    auto = make_automaton(lm, all_goals[idx], cfg, law)
+    robots = _Robots(lm, all_goals[idx], cfg, law)
+    auto = robots.auto
     pos = np.repeat(p0[None], idx.size, axis=0)
     hit = cfg.hit_radius * radius
     stepper = _Stepper(idx.size, cfg, hit)
@@ -333,12 +431,14 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
             break
         total_iter += 1
         before = auto.state.copy()
-        motion = auto.step(cfg.observe(lm, pos))
+        motion, lost = robots.step(pos)
         stepper.transits[auto.state != before] = 0  # a new law gets its own transits
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
         code = np.zeros(idx.size, dtype=np.int8)
         code[auto.state == REACHED] = 1
-        code[(code == 0) & stuck] = 2
+        if lost is not None:
+            code[(code == 0) & lost] = LOST_VIEW
+        code[(code == 0) & stuck] = 2 if cfg.body is None else COLLISION
         off = new_pos - centre
         code[(code == 0) & ((off * off).sum(-1) > escape2)] = 3
         pos = np.where((code == 0)[:, None], new_pos, pos)
@@ -357,7 +457,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
             keep = ~done
             idx = idx[keep]
             pos = pos[keep]
-            auto.select(keep)
+            robots.select(keep)
             stepper.select(keep)
             finished += int(done.sum())
             if progress is not None:
@@ -366,7 +466,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
     reached = (err < cfg.position_tolerance * radius) & ~excluded
     return ReachabilityResult(all_goals, reached, final, exit_code, decided, final_state,
                               iterations, excluded, time.perf_counter() - t0, total_iter,
-                              final_law)
+                              final_law, 0.0 if cfg.body is None else cfg.body.contact)
 
 
 def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
@@ -379,16 +479,24 @@ def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike
     cfg = config or SimConfig()
     lm = np.asarray(landmarks, dtype=float)
     p0 = np.asarray(start, dtype=float).reshape(2)
-    radius = _validate(lm, p0, law)
+    radius = _validate(lm, p0, law, cfg)
     all_goals = np.asarray(goals, dtype=float).reshape(-1, 2)
     g = all_goals.shape[0]
-    gd = np.sqrt(((lm[None] - all_goals[:, None]) ** 2).sum(-1)).min(-1)
-    excluded = gd < cfg.hit_radius * radius
+    excluded = _excluded(cfg, lm, all_goals, radius)
     t0 = time.perf_counter()
-    auto = make_automaton(lm, all_goals, cfg, law)
+    robots = _Robots(lm, all_goals, cfg, law)
+    auto = robots.auto
     pos = np.repeat(p0[None], g, axis=0)
+    moving = np.ones(g, dtype=bool)  # body mode: a collision or a lost view stops a robot
     for _ in range(iterations):
-        pos = pos + dt * auto.step(bearings_at(lm, pos))
+        motion, lost = robots.step(pos)
+        new = pos + dt * motion
+        if cfg.body is not None:
+            d = lm[None, :, :] - new[:, None, :]
+            if lost is not None:
+                moving &= ~lost
+            moving &= np.sqrt((d * d).sum(axis=-1)).min(axis=-1) >= cfg.body.contact
+        pos = np.where(moving[:, None], new, pos)
     err = np.linalg.norm(pos - all_goals, axis=1)
     reached = (err < cfg.position_tolerance * radius) & ~excluded
     zeros8 = np.zeros(g, dtype=np.int8)
@@ -409,6 +517,7 @@ class PathRecord:
     states: NDArray[np.int8]
     decided_by: int
     reached: bool
+    collided: bool = False  # body mode: the run ended on contact with a landmark
 
 
 def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
@@ -417,24 +526,30 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
     cfg = config or SimConfig()
     lm = np.asarray(landmarks, dtype=float)
     p0 = np.asarray(start, dtype=float).reshape(2)
-    radius = _validate(lm, p0, law)
+    radius = _validate(lm, p0, law, cfg)
     centre, _ = circumcircle(lm)
     gs = np.asarray(goals, dtype=float).reshape(-1, 2)
-    auto = make_automaton(lm, gs, cfg, law)
+    robots = _Robots(lm, gs, cfg, law)
+    auto = robots.auto
     pos = np.repeat(p0[None], gs.shape[0], axis=0)
     active = np.ones(gs.shape[0], dtype=bool)
+    collided = np.zeros(gs.shape[0], dtype=bool)
     stepper = _Stepper(gs.shape[0], cfg, cfg.hit_radius * radius)
     track = [pos.copy()]
     states: list[NDArray[np.int8]] = []  # states[k]: the state that moved track[k] on
     for _ in range(cfg.max_iterations):
         before = auto.state.copy()
-        motion = auto.step(cfg.observe(lm, pos))
+        motion, lost = robots.step(pos)
         stepper.transits[auto.state != before] = 0
         states.append(np.where(active, auto.state, states[-1] if states else auto.state))
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
         off = new_pos - centre
         stop = (auto.state == REACHED) | stuck | (
             (off * off).sum(-1) > (cfg.escape_radius * radius) ** 2)
+        if lost is not None:
+            stop |= lost
+        if cfg.body is not None:
+            collided |= active & stuck & (auto.state != REACHED)
         active &= ~stop
         pos = np.where(active[:, None], new_pos, pos)
         track.append(pos.copy())
@@ -447,13 +562,21 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
     for k in range(gs.shape[0]):
         err = float(np.linalg.norm(tr[k, -1] - gs[k]))
         out.append(PathRecord(gs[k], tr[k], st[k], int(auto.decided_by[k]),
-                              err < cfg.position_tolerance * radius))
+                              err < cfg.position_tolerance * radius, bool(collided[k])))
     return out
+
+
+BODY_CLEARANCE_MARGIN = 0.05  # m beyond contact: goals this clear are "outside the clearance"
 
 
 def region_summary(result: ReachabilityResult, landmarks: ArrayLike,
                    band: float = 0.03) -> dict[str, object]:
-    """Per-region goal counts and reached fractions, plus the outside-band fraction."""
+    """Per-region goal counts and reached fractions, plus the outside-band fraction.
+
+    Body mode (``result.contact`` > 0) adds the collision and lost fractions and the
+    fractions over goals outside the band and at least ``contact + 0.05`` m from every
+    landmark (``*_outside_band_and_clearance``).
+    """
     lm = np.asarray(landmarks, dtype=float)
     centre, radius = circumcircle(lm)
     region = classify_regions(result.goals, lm)
@@ -465,6 +588,10 @@ def region_summary(result: ReachabilityResult, landmarks: ArrayLike,
         count = int(mask.sum())
         return float(result.reached[mask].mean()) if count else None
 
+    body = result.contact > 0
+    clearance = result.contact + BODY_CLEARANCE_MARGIN
+    gd = np.linalg.norm(result.goals[:, None, :] - lm[None], axis=-1).min(axis=-1)
+    outside_clear = outside_band & (gd >= clearance)
     per_region: dict[str, dict[str, object]] = {}
     for k, name in enumerate(REGIONS):
         mask = valid & (region == k)
@@ -474,6 +601,11 @@ def region_summary(result: ReachabilityResult, landmarks: ArrayLike,
             "goals_outside_band": int((mask & outside_band).sum()),
             "reached_fraction_outside_band": frac(mask & outside_band),
         }
+        if body:
+            per_region[name]["goals_outside_band_and_clearance"] = int(
+                (mask & outside_clear).sum())
+            per_region[name]["reached_fraction_outside_band_and_clearance"] = frac(
+                mask & outside_clear)
     circle = valid & (region <= 1)
     law_choice: dict[str, object] = {}
     if result.final_law is not None:
@@ -494,4 +626,11 @@ def region_summary(result: ReachabilityResult, landmarks: ArrayLike,
         "outside_circle_band_fraction": frac(outside_band),
         "circle_band": band,
         "excluded_goals_on_landmarks": int(result.excluded.sum()),
+        **({"contact_m": result.contact, "clearance_m": clearance,
+            "collision_fraction": float(np.mean(result.exit_code[valid] == COLLISION))
+            if valid.any() else None,
+            "lost_fraction": float(np.mean(result.exit_code[valid] == LOST_VIEW))
+            if valid.any() else None,
+            "outside_circle_band_and_clearance_fraction": frac(outside_clear)}
+           if body else {}),
     }

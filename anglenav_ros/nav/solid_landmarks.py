@@ -10,8 +10,12 @@ study's body mode (vectorised over goals).
   width (rad) is above ``start_width``, fully tangent at ``full_width``
   (:func:`anglenav_ros.nav.laws.keep_out_motion`), going round on the side first taken
   until the landmark looks narrow again.
-* :class:`OcclusionBridge`: one landmark hidden behind a nearer one is carried at the
-  occluder's bearing instead of stopping the robot in its shadow for ever.
+* :class:`BatchOcclusionBridge` (:class:`OcclusionBridge` for one robot): one landmark
+  hidden behind a nearer one is carried at the occluder's bearing instead of stopping
+  the robot in its shadow for ever.
+* :func:`silhouettes`: what a panoramic camera at the robot's centre sees of solid
+  cylinders (bearing and width of each landmark's visible part; hidden ones missing),
+  for the study's body mode.
 """
 
 from __future__ import annotations
@@ -21,10 +25,11 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from anglenav_ros.nav.angles import wrap_to_pi
-from anglenav_ros.nav.laws import keep_out_motion
+from anglenav_ros.nav.angles import wrap_pi_array, wrap_to_pi
+from anglenav_ros.nav.laws import bend_away
 
-__all__ = ["KeepOut", "OcclusionBridge", "apparent_widths"]
+__all__ = ["BatchOcclusionBridge", "KeepOut", "OcclusionBridge", "apparent_widths",
+           "silhouettes"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -44,34 +49,65 @@ class KeepOut:
     """Keep-out for G robots at once (a batch of one for a single robot).
 
     ``side`` (G, n) remembers the way round each landmark (+1 CCW, -1 CW, 0 = not
-    near it): chosen when the landmark first looks wider than ``start_width`` while M
+    near it): chosen when the landmark first looks wider than its start width while M
     heads toward it (M's side of it), kept until it looks narrow again.
+
+    ``goal_widths`` (G, n), optional: each landmark's apparent width in the goal's own
+    view.  A goal near landmark k (seen wider than ``start_width`` from the goal) must
+    be reachable, so for k the keep-out starts only at the goal's width and is full
+    halfway (in width) between it and ``contact_width`` (the width at contact): the
+    robot may come as close to k as the goal is, and still not touch it.
     """
 
-    def __init__(self, count: int, n: int, start_width: float, full_width: float) -> None:
+    AWAY_COS = 0.5  # M pointing within 60 deg of straight away from a landmark: left alone
+
+    def __init__(self, count: int, n: int, start_width: float, full_width: float,
+                 goal_widths: ArrayLike | None = None,
+                 contact_width: float | None = None) -> None:
+        if not (np.isfinite(start_width) and np.isfinite(full_width)
+                and 0.0 < start_width < full_width):
+            raise ValueError(f"keep-out widths need 0 < start < full, got {start_width!r}, "
+                             f"{full_width!r}")
         self.start_width = float(start_width)
         self.full_width = float(full_width)
         self.side = np.zeros((count, n))
+        self.start = np.full((count, n), self.start_width)
+        self.full = np.full((count, n), self.full_width)
+        if goal_widths is not None:
+            contact = np.pi if contact_width is None else float(contact_width)
+            g = np.broadcast_to(np.array(goal_widths, dtype=float, ndmin=2), (count, n))
+            near_goal = np.isfinite(g) & (g > self.start_width)
+            g = np.minimum(g, contact)
+            self.start = np.where(near_goal, g, self.start)
+            self.full = np.where(near_goal, np.maximum(self.full_width, 0.5 * (g + contact)),
+                                 self.full)
+            self.full = np.maximum(self.full, self.start + 1e-6)
 
     def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> None:
         """Keep only the rows ``keep``, in place."""
         self.side = self.side[keep]
+        self.start = self.start[keep]
+        self.full = self.full[keep]
 
     def reset(self) -> None:
         """Forget every side taken."""
         self.side[:] = 0.0
 
-    def apply(self, motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike
-              ) -> tuple[FloatArray, BoolArray]:
+    def apply(self, motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
+              going_round: ArrayLike | None = None) -> tuple[FloatArray, BoolArray]:
         """Bent motion (G, 2) and whether the keep-out changed it (G,).
 
         ``bearings`` and ``widths`` are (G, n) rad, robot frame; a non-finite width is
-        unknown and leaves that landmark alone.
+        unknown and leaves that landmark alone.  The bending is
+        :func:`anglenav_ros.nav.laws.keep_out_motion`'s, per landmark thresholds.
+        ``going_round`` (G,) bools, optional: rows that keep their way round a landmark
+        (:meth:`_keep_going_round`; the automaton passes its basic-uncertain rows).
         """
-        m = np.array(motion, dtype=float, ndmin=2)
+        motion_in = np.array(motion, dtype=float, ndmin=2)
+        m = motion_in
         b = np.array(bearings, dtype=float, ndmin=2)
         w = np.array(widths, dtype=float, ndmin=2)
-        near = np.isfinite(w) & (w > self.start_width)
+        near = np.isfinite(w) & (w > self.start)
         self.side[~near] = 0.0
         cos, sin = np.cos(b), np.sin(b)
         towards = m[:, :1] * cos + m[:, 1:] * sin
@@ -80,65 +116,201 @@ class KeepOut:
         self.side[new] = np.where(across[new] < 0.0, -1.0, 1.0)
         if not near.any():
             return m, np.zeros(m.shape[0], dtype=bool)
-        bent = keep_out_motion(m, b, w, self.start_width, self.full_width, self.side)
-        return bent, np.any(bent != m, axis=-1)
+        if going_round is not None:
+            m = self._keep_going_round(m, near & np.asarray(going_round, dtype=bool)[:, None],
+                                       towards, across, cos, sin, w)
+        share = np.where(np.isfinite(w), (w - self.start) / (self.full - self.start), np.nan)
+        bent = bend_away(m, b, share, self.side)
+        return bent, np.any(bent != motion_in, axis=-1)
+
+    def _keep_going_round(self, m: FloatArray, near: BoolArray, towards: FloatArray,
+                          across: FloatArray, cos: FloatArray, sin: FloatArray,
+                          w: FloatArray) -> FloatArray:
+        """Near the widest near landmark, keep M's way round it on the side taken.
+
+        Where the basic law's field runs into a landmark (its trajectory ends there,
+        Sec. II-C-1) a point robot passes through it, and rule 4b counts the passes; a
+        body goes round.  Bending alone stops where the field turns back along the
+        keep-out ring (M tangent, the other way): the robot would hover there, the
+        law undecided.  So while the robot is going round a landmark, M's tangential
+        part is mirrored to the side taken unless M points clearly away from the
+        landmark (more than ``AWAY_COS`` of its length outward), where the law leads
+        off by itself; the winding round it then tells rule 4b (half-turns).
+        """
+        k = np.argmax(np.where(near, w, -np.inf), axis=-1)
+        r = np.arange(m.shape[0])
+        t, a, side = towards[r, k], across[r, k], self.side[r, k]
+        norm = np.sqrt((m * m).sum(axis=-1))
+        flip = near[r, k] & (side != 0.0) & (a * side < 0.0) & (t > -self.AWAY_COS * norm)
+        if not flip.any():
+            return m
+        tangent = np.stack((-sin[r, k], cos[r, k]), axis=-1)
+        return np.where(flip[:, None], m - 2.0 * a[:, None] * tangent, m)
+
+
+def silhouettes(bearings: ArrayLike, distances: ArrayLike, landmark_radius: float,
+                min_width: float) -> tuple[FloatArray, FloatArray]:
+    """Bearings and apparent widths (G, n) of the visible parts of cylinders; NaN = hidden.
+
+    Every landmark is a cylinder of ``landmark_radius`` at the given centre bearing and
+    distance from the camera.  A nearer cylinder looks wider (one radius for all), so
+    it hides either the whole of a farther one or one side of it: what is left is one
+    arc, whose centre and width are what a tracker reports (the "visible sliver").
+    Arcs narrower than ``min_width`` (rad) are not seen.
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    d = np.array(distances, dtype=float, ndmin=2)
+    half = 0.5 * apparent_widths(d, landmark_radius)
+    lo, hi = -half.copy(), half.copy()  # visible arc of j, relative to its centre
+    n = b.shape[-1]
+    for j in range(n):
+        for i in range(n):
+            if i == j:
+                continue
+            nearer = d[:, i] < d[:, j]
+            offset = wrap_pi_array(b[:, i] - b[:, j])  # occluder's centre seen from j's
+            o_lo, o_hi = offset - half[:, i], offset + half[:, i]
+            # the occluder is the wider arc, so it covers one end of j's arc (or all)
+            cut_hi = nearer & (o_lo < hi[:, j]) & (o_hi >= hi[:, j])
+            cut_lo = nearer & (o_hi > lo[:, j]) & (o_lo <= lo[:, j])
+            hi[:, j] = np.where(cut_hi, np.minimum(hi[:, j], o_lo), hi[:, j])
+            lo[:, j] = np.where(cut_lo, np.maximum(lo[:, j], o_hi), lo[:, j])
+    width = hi - lo
+    seen = width >= min_width
+    centre = b + 0.5 * (lo + hi)
+    return (np.where(seen, wrap_pi_array(centre), np.nan), np.where(seen, width, np.nan))
+
+
+class BatchOcclusionBridge:
+    """Which visible landmark hides the single missing one, for G robots (three landmarks).
+
+    :meth:`fill` takes the bearings and widths seen, (G, n) with NaN for a missing
+    landmark (and an unknown width).  A complete row is remembered.  In a row with one
+    missing landmark j, the occluder is the visible landmark i that, at the last
+    complete observation, held j's bearing within its apparent width (i looking wider
+    than j), widened by how far i has moved since against the other visible landmarks
+    (a turn of the robot moves every bearing alike and must not count); of several
+    such i, the one whose bearing lay closest to j's.  With no complete observation
+    yet, i is the widest landmark seen (an occluder is nearer than what it hides).  j
+    is then taken at i's bearing (Eq. 1-2 are continuous across the landmark line, so
+    no side has to be chosen), for at most ``max_frames`` bridged observations in a
+    row (``first_frames`` before any complete one).
+    """
+
+    def __init__(self, count: int, n: int, max_frames: int, first_frames: int) -> None:
+        self.max_frames = int(max_frames)
+        self.first_frames = int(first_frames)
+        self.last_bearings = np.zeros((count, n))
+        self.last_widths = np.full((count, n), np.nan)
+        self.has_full = np.zeros(count, dtype=bool)
+        self.frames = np.zeros(count, dtype=np.int32)
+
+    def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> None:
+        """Keep only the rows ``keep``, in place."""
+        for name in ("last_bearings", "last_widths", "has_full", "frames"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    def reset(self) -> None:
+        """Forget every complete observation and bridged count."""
+        self.last_widths[:] = np.nan
+        self.has_full[:] = False
+        self.frames[:] = 0
+
+    def occluders(self, bearings: ArrayLike, widths: ArrayLike) -> NDArray[np.intp]:
+        """Index of the occluder per row (-1: none, or not exactly one landmark missing)."""
+        b = np.array(bearings, dtype=float, ndmin=2)
+        w = np.array(widths, dtype=float, ndmin=2)
+        g, n = b.shape
+        visible = np.isfinite(b)
+        out = np.full(g, -1, dtype=np.intp)
+        one = (~visible).sum(axis=-1) == 1
+        if n != 3 or not one.any():
+            return out
+        rows = np.flatnonzero(one)
+        bv, wv, vis = b[rows], w[rows], visible[rows]
+        j = np.argmin(vis, axis=-1)
+        known = vis & np.isfinite(wv)
+        # before any complete view: the widest landmark seen
+        widest = np.argmax(np.where(known, wv, -np.inf), axis=-1)
+        first = np.where(known.any(axis=-1), widest, -1)
+        last_b, last_w = self.last_bearings[rows], self.last_widths[rows]
+        r = np.arange(rows.size)
+        width_j = last_w[r, j]
+        best_gap = np.full(rows.size, np.inf)
+        best = np.full(rows.size, -1, dtype=np.intp)
+        for i in range(n):
+            ok = known[:, i] & np.isfinite(width_j) & (wv[:, i] > width_j)
+            gap = np.abs(wrap_to_pi(last_b[r, j] - last_b[:, i]))
+            moved = np.full(rows.size, -np.inf)
+            others = np.zeros(rows.size, dtype=bool)
+            for k in range(n):
+                if k == i:
+                    continue
+                there = vis[:, k]
+                turn = np.abs(wrap_to_pi(np.nan_to_num(
+                    (bv[:, i] - bv[:, k]) - (last_b[:, i] - last_b[:, k]))))
+                moved = np.where(there, np.maximum(moved, turn), moved)
+                others |= there
+            alone = np.abs(wrap_to_pi(np.nan_to_num(bv[:, i] - last_b[:, i])))
+            moved = np.where(others, moved, alone)
+            take = ok & (gap <= wv[:, i] + moved) & (gap < best_gap)
+            best = np.where(take, i, best)
+            best_gap = np.where(take, gap, best_gap)
+        out[rows] = np.where(self.has_full[rows], best, first)
+        return out
+
+    def fill(self, bearings: ArrayLike, widths: ArrayLike
+             ) -> tuple[FloatArray, BoolArray, BoolArray]:
+        """Bearings with a bridged landmark filled in, which rows were bridged, which lost.
+
+        Lost rows (a landmark missing and not bridged) keep NaN where it was missing.
+        """
+        b = np.array(bearings, dtype=float, ndmin=2)
+        w = np.array(widths, dtype=float, ndmin=2)
+        missing = ~np.isfinite(b)
+        complete = ~missing.any(axis=-1)
+        if complete.any():
+            self.last_bearings[complete] = b[complete]
+            self.last_widths[complete] = w[complete]
+            self.has_full[complete] = True
+            self.frames[complete] = 0
+        if complete.all():
+            return b, np.zeros(b.shape[0], dtype=bool), np.zeros(b.shape[0], dtype=bool)
+        occluder = self.occluders(b, w)
+        limit = np.where(self.has_full, self.max_frames, self.first_frames)
+        bridged = (occluder >= 0) & (self.frames < limit)
+        rows = np.flatnonzero(bridged)
+        filled = b.copy()
+        if rows.size:
+            j = np.argmax(missing[rows], axis=-1)
+            filled[rows, j] = b[rows, occluder[rows]]
+            self.frames[rows] += 1
+        return filled, bridged, ~complete & ~bridged
 
 
 class OcclusionBridge:
-    """Which visible landmark hides the single missing one (one robot, three landmarks).
+    """:class:`BatchOcclusionBridge` for one robot, on ``{id: value}`` mappings."""
 
-    Call :meth:`complete` on every full observation; :meth:`occluder` on a partial
-    one.  At the last complete observation the missing landmark j's bearing lay
-    within the apparent width of a visible landmark i that looked wider than j, plus
-    how far i has moved since against the other visible landmark (a turn of the robot
-    does not count); of several such i, the one whose bearing lay closest to j's.
-    With no complete observation yet, i is the widest landmark seen (an occluder is
-    nearer than what it hides).  ``frames`` counts bridged observations in a row.
-    """
-
-    def __init__(self) -> None:
-        self.reset()
+    def __init__(self, ids: tuple[str, ...], max_frames: int, first_frames: int) -> None:
+        self.ids = ids
+        self.batch = BatchOcclusionBridge(1, len(ids), max_frames, first_frames)
 
     def reset(self) -> None:
         """Forget the last complete observation and the bridged count."""
-        self.last_full: tuple[dict[str, float], dict[str, float]] | None = None
-        self.frames = 0
+        self.batch.reset()
 
-    def complete(self, bearings: Mapping[str, float],
-                 widths: Mapping[str, float] | None) -> None:
-        """Remember a complete observation (every landmark seen)."""
-        self.last_full = (dict(bearings), dict(widths) if widths is not None else {})
-        self.frames = 0
+    def fill(self, seen: Mapping[str, float], widths: Mapping[str, float] | None
+             ) -> dict[str, float] | None:
+        """Every id's bearing, one hidden landmark bridged; None when that is not possible.
 
-    def occluder(self, missing: list[str], seen: Mapping[str, float],
-                 widths: Mapping[str, float] | None, n: int) -> str | None:
-        """The visible landmark hiding the single ``missing`` one, or None."""
-        if len(missing) != 1 or n != 3 or widths is None:
+        ``widths`` None (unknown) bridges nothing.  A complete ``seen`` comes back as is.
+        """
+        b = np.array([float(seen.get(i, np.nan)) for i in self.ids])
+        w = np.array([float(widths.get(i, np.nan)) if widths is not None else np.nan
+                      for i in self.ids])
+        if widths is None and not np.all(np.isfinite(b)):
             return None
-        if self.last_full is None:
-            # Hidden from the first observation on (e.g. started in a shadow): the
-            # occluder is nearer than the hidden landmark, so it is the widest one seen.
-            known = {i: float(widths[i]) for i in seen if np.isfinite(widths.get(i, np.nan))}
-            return max(known, key=known.__getitem__) if known else None
-        last_bearings, last_widths = self.last_full
-        j = missing[0]
-        width_j = float(last_widths.get(j, np.nan))
-
-        def wrapped(angle: float) -> float:
-            return abs(wrap_to_pi(angle))
-
-        best: tuple[float, str] | None = None
-        for i, bearing in seen.items():
-            width_i = float(widths.get(i, np.nan))
-            if not (np.isfinite(width_i) and np.isfinite(width_j) and width_i > width_j):
-                continue
-            gap = wrapped(last_bearings[j] - last_bearings[i])
-            # How far i moved against the other visible landmark since (a turn of the
-            # robot moves every bearing alike and must not count).
-            moved = max((wrapped((bearing - seen[k]) - (last_bearings[i] - last_bearings[k]))
-                         for k in seen if k != i), default=wrapped(bearing - last_bearings[i]))
-            # Silhouettes touching means gap <= (w_i + w_j) / 2 < w_i; the tracker's
-            # width of a half-hidden j is only its visible sliver, so test against w_i.
-            if gap <= width_i + moved and (best is None or gap < best[0]):
-                best = (gap, i)
-        return None if best is None else best[1]
+        filled, bridged, lost = self.batch.fill(b[None, :], w[None, :])
+        if lost[0]:
+            return None
+        return {i: float(v) for i, v in zip(self.ids, filled[0])}

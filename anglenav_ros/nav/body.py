@@ -1,0 +1,138 @@
+"""A robot of real size among solid cylindrical landmarks, for G robots at once (study body mode).
+
+The paper's robot and landmarks are points (Sec. II-A): a point robot that reaches a
+landmark is carried through it in the point study.  :class:`BodyView` gives the law
+what a robot of radius R with a panoramic camera at its centre would get among
+cylinders of radius r: the visible part of each landmark (a nearer one hides all or
+one side of a farther one; :func:`~anglenav_ros.nav.solid_landmarks.silhouettes`),
+the hidden one bridged at its occluder's bearing
+(:class:`~anglenav_ros.nav.solid_landmarks.BatchOcclusionBridge`) and the motion bent
+around landmarks that look wide (:class:`~anglenav_ros.nav.solid_landmarks.KeepOut`),
+the same code the homing node runs through the per-robot automaton.  Contact (centre
+distance under R + r) is the study's collision.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.automaton_config import AutomatonConfig, keep_out_widths
+from anglenav_ros.nav.solid_landmarks import (
+    BatchOcclusionBridge,
+    KeepOut,
+    apparent_widths,
+    silhouettes,
+)
+
+__all__ = ["BodyConfig", "BodyView"]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class BodyConfig:
+    """Sizes (m) of the robot and the landmarks, and the keep-out clearances.
+
+    robot_radius, landmark_radius: R and r; contact at centre distance R + r.
+    start_clearance, full_clearance: gap (m) between the robot's edge and a landmark's
+        surface where the keep-out starts / is full (0.79 m and 0.24 m: the homing
+        node's widths for a 0.26 m robot and 0.15 m cylinders, 1.2 m and 0.65 m).
+    min_visible_width: the narrowest visible sliver (rad) the tracker still reports
+        (two columns of a 1024-column panorama).
+    goal_aware: keep-out thresholds per landmark from the goal's own view (a goal near a
+        landmark stays reachable, :class:`~anglenav_ros.nav.solid_landmarks.KeepOut`).
+    """
+
+    robot_radius: float
+    landmark_radius: float
+    start_clearance: float = 0.79
+    full_clearance: float = 0.24
+    min_visible_width: float = float(2.0 * 2.0 * np.pi / 1024)
+    goal_aware: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("robot_radius", "landmark_radius", "start_clearance", "full_clearance",
+                     "min_visible_width"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ConfigError(f"body {name} must be finite and >= 0, got {value!r}")
+        if self.robot_radius + self.landmark_radius <= 0:
+            raise ConfigError("body mode needs robot_radius + landmark_radius > 0")
+
+    @property
+    def contact(self) -> float:
+        """Centre distance (m) at which robot and landmark touch."""
+        return self.robot_radius + self.landmark_radius
+
+    def automaton_config(self, base: AutomatonConfig) -> AutomatonConfig:
+        """``base`` with the keep-out widths of these sizes and clearances."""
+        if self.landmark_radius <= 0:
+            return base
+        start, full = keep_out_widths(self.landmark_radius, self.robot_radius,
+                                      self.start_clearance, self.full_clearance)
+        return AutomatonConfig(**{**base.__dict__, "keepout_start_width": start,
+                                  "keepout_full_width": full})
+
+
+class BodyView:
+    """What G robot bodies see, and their keep-out, one observation at a time."""
+
+    def __init__(self, body: BodyConfig, landmarks: FloatArray, goals: FloatArray,
+                 config: AutomatonConfig) -> None:
+        self.body = body
+        self.landmarks = landmarks
+        g, n = goals.shape[0], landmarks.shape[0]
+        r = body.landmark_radius
+        self.keep_out: KeepOut | None = None
+        if r > 0:
+            goal_d = np.linalg.norm(goals[:, None, :] - landmarks[None], axis=-1)
+            contact_width = float(apparent_widths(body.contact, r))
+            self.keep_out = KeepOut(
+                g, n, config.keepout_start_width, config.keepout_full_width,
+                apparent_widths(goal_d, r) if body.goal_aware else None, contact_width)
+        self.bridge = BatchOcclusionBridge(g, n, config.bridge_max_frames,
+                                           config.bridge_first_frames)
+
+    def select(self, keep: NDArray[np.bool_]) -> None:
+        """Keep only the rows ``keep``, in place."""
+        if self.keep_out is not None:
+            self.keep_out.select(keep)
+        self.bridge.select(keep)
+
+    def distances(self, positions: FloatArray) -> FloatArray:
+        """Centre distances (G, n) from the robots to the landmarks."""
+        d = self.landmarks[None, :, :] - positions[:, None, :]
+        return np.asarray(np.sqrt((d * d).sum(axis=-1)))
+
+    def observe(self, bearings: FloatArray, distances: FloatArray
+                ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray]:
+        """Bearings for the law, widths seen, bridged rows, lost rows (from true bearings).
+
+        Lost rows (a landmark hidden and not bridged) get the true bearings, only so
+        the caller can step the automaton before ending them: a robot that cannot
+        see a goal landmark stops.
+        """
+        r = self.body.landmark_radius
+        if r <= 0:
+            none = np.zeros(bearings.shape[0], dtype=bool)
+            return bearings, np.full(bearings.shape, np.nan), none, none
+        seen, widths = silhouettes(bearings, distances, r, self.body.min_visible_width)
+        filled, bridged, lost = self.bridge.fill(seen, widths)
+        filled[lost] = bearings[lost]
+        return filled, widths, bridged, lost
+
+    def bend(self, motion: FloatArray, bearings: FloatArray, widths: FloatArray,
+             uncertain: NDArray[np.bool_]) -> FloatArray:
+        """The keep-out applied to the law's motion (G, 2).
+
+        ``uncertain``: rows on the basic law still testing the rules (they keep their
+        way round a landmark).
+        """
+        if self.keep_out is None:
+            return motion
+        return self.keep_out.apply(motion, bearings, widths, uncertain)[0]
