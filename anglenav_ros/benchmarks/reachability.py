@@ -4,7 +4,9 @@ Both runs use the same law code (the vectorised automaton) on the same goals in
 the same process; the baseline moves every goal by ``dt * M`` every iteration for
 the whole budget (no adaptive step, no dropping of finished goals).  Reached
 fractions and map agreement are printed too, so the speed-up is not bought with
-accuracy.
+accuracy.  With ``--robot-radius`` / ``--landmark-radius`` both runs are in body mode
+(contact ends a run, widths, occlusion and keep-out; the baseline stops a robot at
+contact), and the figures add the fraction off the band and the clearance.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
     LAB_EXTENT,
     LAB_LANDMARKS,
@@ -42,11 +45,19 @@ def main(argv: list[str] | None = None) -> int:
                         f"own default is {SimConfig.max_iterations})")
     p.add_argument("--repeat", type=int, default=1, help="timed runs of the study (best kept)")
     p.add_argument("--json", type=Path, default=None, help="write the figures to this file")
+    p.add_argument("--robot-radius", type=float, default=0.0,
+                   help="body mode: robot radius (m), default 0 (point robot)")
+    p.add_argument("--landmark-radius", type=float, default=0.0,
+                   help="body mode: landmark radius (m), default 0")
     args = p.parse_args(argv)
     if args.grid < 2 or args.dt <= 0 or args.budget < 1 or args.repeat < 1:
         p.error("--grid >= 2, --dt > 0, --budget >= 1 and --repeat >= 1")
+    if not (args.robot_radius >= 0 and args.landmark_radius >= 0):
+        p.error("--robot-radius and --landmark-radius must be >= 0")
     goals = goal_grid(LAB_EXTENT, args.grid)
-    cfg = SimConfig(max_iterations=args.budget)
+    body = BodyConfig(args.robot_radius, args.landmark_radius) \
+        if args.robot_radius + args.landmark_radius > 0 else None
+    cfg = SimConfig(max_iterations=args.budget, body=body)
     best = None
     for _ in range(args.repeat):
         run = simulate(LAB_LANDMARKS, LAB_START, goals, args.law, cfg)
@@ -72,8 +83,16 @@ def main(argv: list[str] | None = None) -> int:
         "reached_goals_per_second_ratio": round(
             (best.reached.sum() / best.seconds) / max(base.reached.sum() / base.seconds, 1e-9), 2),
         "map_agreement": float(np.mean(best.reached[valid] == base.reached[valid])),
+        "robot_radius_m": args.robot_radius, "landmark_radius_m": args.landmark_radius,
     }
-    print(f"reachability {args.law}, lab scene, {goals.shape[0]} goals, budget "
+    if body is not None:
+        for name, summary in (("adaptive", ours_s), ("baseline", base_s)):
+            figures[f"{name}_reached_outside_band_and_clearance"] = \
+                summary["outside_circle_band_and_clearance_fraction"]
+            figures[f"{name}_collision_fraction"] = summary["collision_fraction"]
+    model = "point robot" if body is None else \
+        f"body R={args.robot_radius:g} m, r={args.landmark_radius:g} m"
+    print(f"reachability {args.law}, lab scene, {model}, {goals.shape[0]} goals, budget "
           f"{args.budget} iterations each")
     print(f"  adaptive+drop : {figures['adaptive_seconds']:8.3f} s "
           f"{figures['adaptive_goals_per_second']:10.1f} goals/s  reached off band "
@@ -84,6 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  speed-up {figures['speedup']:.2f}x at the same budget, "
           f"{figures['reached_goals_per_second_ratio']:.2f}x in reached goals/s; maps agree "
           f"on {figures['map_agreement']:.2%} of goals")
+    if body is not None:
+        print(f"  off band and clearance: adaptive "
+              f"{figures['adaptive_reached_outside_band_and_clearance']:.4f}, fixed-step "
+              f"{figures['baseline_reached_outside_band_and_clearance']:.4f}; collisions "
+              f"{figures['adaptive_collision_fraction']:.4f} / "
+              f"{figures['baseline_collision_fraction']:.4f}")
     if args.json is not None:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")
     return 0

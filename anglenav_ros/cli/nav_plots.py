@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from anglenav_ros.nav.reachability import PathRecord, circumcircle
 
-__all__ = ["plot_map", "plot_paths", "plot_precision"]
+__all__ = ["plot_map", "plot_map_pair", "plot_paths", "plot_precision"]
 
 _STATE_COLOURS = {1: "tab:orange", 2: "tab:blue", 3: "tab:red"}
 _STATE_LABELS = {1: "basic (uncertain)", 2: "basic (certain)", 3: "complementary"}
@@ -25,6 +25,18 @@ def _figure() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _bodies(ax: Any, landmarks: np.ndarray, landmark_radius: float,
+            contact: float) -> None:
+    """Landmark cylinders (filled) and the contact distance R + r (dashed) of body mode."""
+    from matplotlib.patches import Circle
+
+    for x, y in landmarks:
+        if landmark_radius > 0:
+            ax.add_patch(Circle((x, y), landmark_radius, color="0.3", zorder=4))
+        ax.add_patch(Circle((x, y), contact, fill=False, ls="--", color="tab:red", lw=0.8,
+                            zorder=4))
 
 
 def _scene(ax: Any, landmarks: np.ndarray, start: np.ndarray | None,
@@ -53,17 +65,54 @@ def _scene(ax: Any, landmarks: np.ndarray, start: np.ndarray | None,
     ax.set_ylabel("y [m]")
 
 
-def plot_map(path: str | Path, reached: ArrayLike, extent: Sequence[float],
-             landmarks: ArrayLike, start: ArrayLike, title: str = "") -> None:
-    """Reached goals grey (as Fig. 1 and 5), with landmarks, circle, triangle, start."""
-    plt = _figure()
+def _map_axes(ax: Any, reached: ArrayLike, extent: Sequence[float], landmarks: ArrayLike,
+              start: ArrayLike, title: str, excluded: ArrayLike | None,
+              collided: ArrayLike | None, body: tuple[float, float] | None) -> None:
     grid = np.asarray(reached, dtype=bool)
+    shade = np.where(grid, 0.6, 1.0)
+    rgb = np.repeat(shade[..., None], 3, axis=-1)
+    if excluded is not None:  # not a goal (inside contact, or a landmark hidden there)
+        rgb[np.asarray(excluded, dtype=bool)] = (0.75, 0.85, 1.0)
+    if collided is not None:
+        rgb[np.asarray(collided, dtype=bool)] = (0.9, 0.3, 0.3)
+    ax.imshow(rgb, origin="lower", extent=tuple(extent), interpolation="nearest")
+    lm = np.asarray(landmarks, float)
+    _scene(ax, lm, np.asarray(start, float), extent)
+    if body is not None:
+        _bodies(ax, lm, body[1], body[0] + body[1])
+    ax.set_title(title, fontsize=9)
+
+
+def plot_map(path: str | Path, reached: ArrayLike, extent: Sequence[float],
+             landmarks: ArrayLike, start: ArrayLike, title: str = "",
+             excluded: ArrayLike | None = None, collided: ArrayLike | None = None,
+             body: tuple[float, float] | None = None) -> None:
+    """Reached goals grey (as Fig. 1 and 5), with landmarks, circle, triangle, start.
+
+    Body mode (``body`` = (robot radius, landmark radius)): cylinders and the contact
+    distance drawn, goals that are none (``excluded``) pale blue, collisions red.
+    """
+    plt = _figure()
     fig, ax = plt.subplots(figsize=(7, 7 * (extent[3] - extent[2]) / (extent[1] - extent[0])
                                     + 0.6))
-    ax.imshow(np.where(grid, 0.6, 1.0), origin="lower", cmap="gray", vmin=0, vmax=1,
-              extent=tuple(extent), interpolation="nearest")
-    _scene(ax, np.asarray(landmarks, float), np.asarray(start, float), extent)
-    ax.set_title(title)
+    _map_axes(ax, reached, extent, landmarks, start, title, excluded, collided, body)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_map_pair(path: str | Path, point: ArrayLike, body_map: ArrayLike,
+                  extent: Sequence[float], landmarks: ArrayLike, start: ArrayLike,
+                  titles: tuple[str, str], body: tuple[float, float],
+                  excluded: ArrayLike | None = None, collided: ArrayLike | None = None
+                  ) -> None:
+    """Point-robot map (carry-through) beside the body map of the same study."""
+    plt = _figure()
+    aspect = (extent[3] - extent[2]) / (extent[1] - extent[0])
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.5 * aspect + 0.8))
+    _map_axes(axes[0], point, extent, landmarks, start, titles[0], None, None, None)
+    _map_axes(axes[1], body_map, extent, landmarks, start, titles[1], excluded, collided,
+              body)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -71,7 +120,8 @@ def plot_map(path: str | Path, reached: ArrayLike, extent: Sequence[float],
 
 def plot_paths(path: str | Path, records: Sequence[PathRecord], extent: Sequence[float],
                landmarks: ArrayLike, start: ArrayLike, labels: Sequence[str] | None = None,
-               background: ArrayLike | None = None, title: str = "") -> None:
+               background: ArrayLike | None = None, title: str = "",
+               body: tuple[float, float] | None = None) -> None:
     """Paths from one start (as Fig. 4 and 7), coloured by the law in use along the path."""
     plt = _figure()
     from anglenav_ros.nav.automaton import RULE_NAMES
@@ -82,6 +132,8 @@ def plot_paths(path: str | Path, records: Sequence[PathRecord], extent: Sequence
         ax.imshow(np.where(np.asarray(background, bool), 0.8, 1.0), origin="lower",
                   cmap="gray", vmin=0, vmax=1, extent=tuple(extent), interpolation="nearest")
     _scene(ax, np.asarray(landmarks, float), np.asarray(start, float), extent)
+    if body is not None:
+        _bodies(ax, np.asarray(landmarks, float), body[1], body[0] + body[1])
     used: set[int] = set()
     for k, rec in enumerate(records):
         pos, st = rec.positions, rec.states
@@ -98,8 +150,9 @@ def plot_paths(path: str | Path, records: Sequence[PathRecord], extent: Sequence
         name = labels[k] if labels else f"T{k + 1}"
         mark = "o" if rec.reached else "x"
         ax.plot(*rec.goal, mark, color="k", ms=7, mfc="none" if rec.reached else "k")
+        failed = " COLLIDED" if rec.collided else " FAILED"
         text = f"{name}: {laws}" + (f" ({rule})" if rule else "") + ("" if rec.reached
-                                                                     else " FAILED")
+                                                                     else failed)
         ax.annotate(text, tuple(rec.goal), textcoords="offset points", xytext=(5, 5),
                     fontsize=8)
     for code in sorted(used):

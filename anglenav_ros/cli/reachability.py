@@ -13,6 +13,7 @@ from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.common.progress import Progress
 from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
+    COLLISION,
     LAB_EXTENT,
     LAB_LANDMARKS,
     LAB_START,
@@ -88,6 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "occlusion and keep-out (default 0: the paper's point robot)")
     p.add_argument("--landmark-radius", type=float, default=0.0,
                    help="landmark cylinder radius r (m) for the body mode (default 0)")
+    p.add_argument("--compare-point", action="store_true",
+                   help="body mode: also run the point robot on the same grid and write "
+                        "compare.png (point map beside the body map) and point_map.npy")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -148,7 +152,25 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         clear = summary["outside_circle_band_and_clearance_fraction"]
         title = (f"{args.law} law, body R={args.robot_radius:g} m, r={args.landmark_radius:g} m:"
                  f" {clear:.1%} off band and clearance" if clear is not None else title)
-    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start, title=title)
+    sizes = None if body is None else (args.robot_radius, args.landmark_radius)
+    shape = (args.grid, args.grid)
+    excluded = result.excluded.reshape(shape) if body is not None else None
+    collided = (result.exit_code == COLLISION).reshape(shape) if body is not None else None
+    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start, title=title,
+                       excluded=excluded, collided=collided, body=sizes)
+    if args.compare_point and body is not None and sizes is not None:
+        point_cfg = SimConfig(**{**cfg.__dict__, "body": None})
+        with Progress(goals.shape[0], "reachability point", enabled=not args.quiet) as bar:
+            point = simulate(landmarks, start, goals, args.law, point_cfg, progress=bar.set)
+        np.save(out / "point_map.npy", point.reached.reshape(shape))
+        point_summary = region_summary(point, landmarks)
+        summary["point_robot"] = {
+            k: point_summary[k] for k in ("reached_fraction", "outside_circle_band_fraction")}
+        pf = point_summary["outside_circle_band_fraction"]
+        nav_plots.plot_map_pair(
+            out / "compare.png", point.reached.reshape(shape), reached, extent, landmarks,
+            start, (f"point robot, carried through landmarks: {pf:.1%} off the band",
+                    title), sizes, excluded, collided)
     if args.precision:
         from anglenav_ros.nav.precision import position_error_per_noise
 
@@ -161,8 +183,11 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     if args.paths:
         names, pts = _path_goals(args.paths)
         records = simulate_paths(landmarks, start, pts, args.law, cfg)
+        path_title = f"{args.law} law: paths from the start"
+        if body is not None:
+            path_title += f" (body R={args.robot_radius:g} m, r={args.landmark_radius:g} m)"
         nav_plots.plot_paths(out / "paths.png", records, extent, landmarks, start, names,
-                             background=reached, title=f"{args.law} law: paths from the start")
+                             background=reached, title=path_title, body=sizes)
         from anglenav_ros.nav.automaton import RULE_NAMES, State
 
         states = list(State)

@@ -40,6 +40,10 @@ class AutomatonConfig:
         acts only when the caller passes widths to :meth:`HybridAutomaton.step`.
         Defaults: 0.3 m cylinders seen from 1.2 m and 0.65 m centre distance (a
         0.26 m robot touches one at 0.41 m); see :func:`keep_out_widths`.
+    keepout_contact_width: apparent width at contact (0.41 m); with the goal's own
+        widths (``HybridAutomaton(goal_widths=...)``) a landmark the goal sees wider
+        than ``keepout_start_width`` is kept out from the goal's width on, fully
+        halfway between it and contact, so a goal near a landmark stays reachable.
     bridge_occlusion: (off by default) in :meth:`HybridAutomaton.step_partial`, a
         single missing landmark whose last bearing lay within the apparent width of
         a nearer visible landmark is taken as hidden behind it, at
@@ -75,6 +79,7 @@ class AutomatonConfig:
     use_loop: bool = True
     keepout_start_width: float = float(2.0 * np.arcsin(0.15 / 1.2))
     keepout_full_width: float = float(2.0 * np.arcsin(0.15 / 0.65))
+    keepout_contact_width: float = float(2.0 * np.arcsin(0.15 / 0.41))
     bridge_occlusion: bool = False
     bridge_max_frames: int = 900
     bridge_first_frames: int = 900
@@ -100,6 +105,11 @@ class AutomatonConfig:
                 "automaton keepout widths need 0 < keepout_start_width < "
                 f"keepout_full_width < pi, got {self.keepout_start_width!r}, "
                 f"{self.keepout_full_width!r}")
+        if not (np.isfinite(self.keepout_contact_width)
+                and self.keepout_full_width < self.keepout_contact_width <= np.pi):
+            raise ConfigError(
+                "automaton keepout_contact_width must be in (keepout_full_width, pi], got "
+                f"{self.keepout_contact_width!r}")
         for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames",
                      "bridge_first_frames"):
             value = getattr(self, name)

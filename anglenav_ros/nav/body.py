@@ -75,26 +75,26 @@ class BodyConfig:
             return base
         start, full = keep_out_widths(self.landmark_radius, self.robot_radius,
                                       self.start_clearance, self.full_clearance)
+        contact = float(apparent_widths(self.contact, self.landmark_radius))
         return AutomatonConfig(**{**base.__dict__, "keepout_start_width": start,
-                                  "keepout_full_width": full})
+                                  "keepout_full_width": full,
+                                  "keepout_contact_width": contact})
 
 
 class BodyView:
     """What G robot bodies see, and their keep-out, one observation at a time."""
 
-    def __init__(self, body: BodyConfig, landmarks: FloatArray, goals: FloatArray,
-                 config: AutomatonConfig) -> None:
+    def __init__(self, body: BodyConfig, landmarks: FloatArray, count: int,
+                 goal_widths: FloatArray | None, config: AutomatonConfig) -> None:
+        """``goal_widths`` (count, n): the landmarks' widths as the goal snapshots saw them."""
         self.body = body
         self.landmarks = landmarks
-        g, n = goals.shape[0], landmarks.shape[0]
-        r = body.landmark_radius
+        n, g = landmarks.shape[0], count
         self.keep_out: KeepOut | None = None
-        if r > 0:
-            goal_d = np.linalg.norm(goals[:, None, :] - landmarks[None], axis=-1)
-            contact_width = float(apparent_widths(body.contact, r))
+        if body.landmark_radius > 0 and goal_widths is not None:
             self.keep_out = KeepOut(
                 g, n, config.keepout_start_width, config.keepout_full_width,
-                apparent_widths(goal_d, r) if body.goal_aware else None, contact_width)
+                goal_widths if body.goal_aware else None, config.keepout_contact_width)
         self.bridge = BatchOcclusionBridge(g, n, config.bridge_max_frames,
                                            config.bridge_first_frames)
 

@@ -186,7 +186,8 @@ class CommandShaper:
                 return ZERO
         speed = min(self.gains.k_linear * size, self.limits.max_linear)
         if self.holonomic:
-            return Velocity(speed * mx / norm, speed * my / norm, 0.0)
+            # M / |M| first: speed * M overflows for |M| near the float maximum
+            return Velocity(speed * (mx / norm), speed * (my / norm), 0.0)
         heading = math.atan2(my, mx)
         wz = self.gains.k_angular * heading
         align = self.gains.align_angle

@@ -49,8 +49,10 @@ class HybridAutomaton:
     """
 
     def __init__(self, goal: Snapshot, config: AutomatonConfig | None = None,
-                 law: str = "hybrid") -> None:
+                 law: str = "hybrid", goal_widths: Mapping[str, float] | None = None) -> None:
         self.goal = goal
+        self.goal_widths = None if goal_widths is None else np.array(
+            [float(goal_widths.get(i, np.nan)) for i in goal.ids])
         self.config = config or AutomatonConfig()
         self.law = law
         self._goal_separations = goal.separations()
@@ -80,7 +82,8 @@ class HybridAutomaton:
         self.last_error = float("nan")
         cfg = self.config
         self._keep_out = KeepOut(1, self.goal.n, cfg.keepout_start_width,
-                                 cfg.keepout_full_width)
+                                 cfg.keepout_full_width, self.goal_widths,
+                                 cfg.keepout_contact_width)
         self._bridge = OcclusionBridge(self.goal.ids, cfg.bridge_max_frames,
                                        cfg.bridge_first_frames)
 

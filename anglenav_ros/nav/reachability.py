@@ -322,21 +322,21 @@ class _Stepper:
 
 
 def goal_view(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig
-              ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Goal snapshots (G, n) as recorded at the goals, and which goals can be recorded.
+              ) -> tuple[FloatArray, FloatArray | None, NDArray[np.bool_]]:
+    """Goal snapshots (G, n) as recorded at the goals, their widths, which are recordable.
 
-    Point robot: the landmarks' bearings.  Body mode: what the camera sees of the
-    cylinders (a partly hidden landmark at the centre of its visible part); a goal where
-    a landmark is wholly hidden cannot be recorded (the homing node needs every
-    landmark in the goal snapshot), NaN there.
+    Point robot: the landmarks' bearings (no widths).  Body mode: what the camera sees
+    of the cylinders (a partly hidden landmark at the centre of its visible part, with
+    that part's width); a goal where a landmark is wholly hidden cannot be recorded
+    (the homing node needs every landmark in the goal snapshot), NaN there.
     """
     b = bearings_at(landmarks, goals)
     body = cfg.body
     if body is None or body.landmark_radius <= 0 or goals.shape[0] == 0:
-        return b, np.ones(goals.shape[0], dtype=bool)
+        return b, None, np.ones(goals.shape[0], dtype=bool)
     d = np.linalg.norm(goals[:, None, :] - landmarks[None], axis=-1)
-    seen = silhouettes(b, d, body.landmark_radius, body.min_visible_width)[0]
-    return seen, np.all(np.isfinite(seen), axis=-1)
+    seen, widths = silhouettes(b, d, body.landmark_radius, body.min_visible_width)
+    return seen, widths, np.all(np.isfinite(seen), axis=-1)
 
 
 class _Robots:
@@ -348,7 +348,8 @@ class _Robots:
         self.landmarks = landmarks
         self.auto = make_automaton(landmarks, goals, cfg, law)
         self.view = None if cfg.body is None else \
-            BodyView(cfg.body, landmarks, goals, cfg.automaton_config())
+            BodyView(cfg.body, landmarks, goals.shape[0],
+                     goal_view(landmarks, goals, cfg)[1], cfg.automaton_config())
 
     def select(self, keep: NDArray[np.bool_]) -> None:
         self.auto.select(keep)
@@ -377,7 +378,7 @@ def _excluded(cfg: SimConfig, landmarks: FloatArray, goals: FloatArray,
     if cfg.body is None:
         return np.asarray(gd < cfg.hit_radius * radius)
     near = gd < max(cfg.body.contact, cfg.hit_radius * radius)
-    return np.asarray(near | ~goal_view(landmarks, goals, cfg)[1])
+    return np.asarray(near | ~goal_view(landmarks, goals, cfg)[2])
 
 
 def make_automaton(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig, law: str

@@ -25,7 +25,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from anglenav_ros.nav.angles import wrap_pi_array, wrap_to_pi
+from anglenav_ros.nav.angles import wrap_pi_array
 from anglenav_ros.nav.laws import bend_away
 
 __all__ = ["BatchOcclusionBridge", "KeepOut", "OcclusionBridge", "apparent_widths",
@@ -104,28 +104,43 @@ class KeepOut:
         (:meth:`_keep_going_round`; the automaton passes its basic-uncertain rows).
         """
         motion_in = np.array(motion, dtype=float, ndmin=2)
+        w_all = np.array(widths, dtype=float, ndmin=2)
+        near_all = np.isfinite(w_all) & (w_all > self.start)
+        self.side[~near_all] = 0.0
+        rows = np.flatnonzero(near_all.any(axis=-1))
+        acted = np.zeros(motion_in.shape[0], dtype=bool)
+        if rows.size == 0:
+            return motion_in, acted
+        out = motion_in.copy()
+        go = None if going_round is None else np.asarray(going_round, dtype=bool)[rows]
+        out[rows], acted[rows] = self._apply_rows(
+            rows, motion_in[rows], np.array(bearings, dtype=float, ndmin=2)[rows], w_all[rows],
+            near_all[rows], go)
+        return out, acted
+
+    def _apply_rows(self, rows: NDArray[np.intp], motion_in: FloatArray, b: FloatArray,
+                    w: FloatArray, near: BoolArray, going_round: BoolArray | None
+                    ) -> tuple[FloatArray, BoolArray]:
+        """:meth:`apply` on the rows with a near landmark."""
         m = motion_in
-        b = np.array(bearings, dtype=float, ndmin=2)
-        w = np.array(widths, dtype=float, ndmin=2)
-        near = np.isfinite(w) & (w > self.start)
-        self.side[~near] = 0.0
+        side = self.side[rows]
         cos, sin = np.cos(b), np.sin(b)
         towards = m[:, :1] * cos + m[:, 1:] * sin
         across = m[:, 1:] * cos - m[:, :1] * sin
-        new = near & (self.side == 0.0) & (towards > 0.0)
-        self.side[new] = np.where(across[new] < 0.0, -1.0, 1.0)
-        if not near.any():
-            return m, np.zeros(m.shape[0], dtype=bool)
+        new = near & (side == 0.0) & (towards > 0.0)
+        side[new] = np.where(across[new] < 0.0, -1.0, 1.0)
+        self.side[rows] = side
         if going_round is not None:
-            m = self._keep_going_round(m, near & np.asarray(going_round, dtype=bool)[:, None],
-                                       towards, across, cos, sin, w)
-        share = np.where(np.isfinite(w), (w - self.start) / (self.full - self.start), np.nan)
-        bent = bend_away(m, b, share, self.side)
+            m = self._keep_going_round(m, near & going_round[:, None], side, towards, across,
+                                       cos, sin, w)
+        start, full = self.start[rows], self.full[rows]
+        share = np.where(np.isfinite(w), (w - start) / (full - start), np.nan)
+        bent = bend_away(m, b, share, side)
         return bent, np.any(bent != motion_in, axis=-1)
 
-    def _keep_going_round(self, m: FloatArray, near: BoolArray, towards: FloatArray,
-                          across: FloatArray, cos: FloatArray, sin: FloatArray,
-                          w: FloatArray) -> FloatArray:
+    def _keep_going_round(self, m: FloatArray, near: BoolArray, sides: FloatArray,
+                          towards: FloatArray, across: FloatArray, cos: FloatArray,
+                          sin: FloatArray, w: FloatArray) -> FloatArray:
         """Near the widest near landmark, keep M's way round it on the side taken.
 
         Where the basic law's field runs into a landmark (its trajectory ends there,
@@ -139,7 +154,7 @@ class KeepOut:
         """
         k = np.argmax(np.where(near, w, -np.inf), axis=-1)
         r = np.arange(m.shape[0])
-        t, a, side = towards[r, k], across[r, k], self.side[r, k]
+        t, a, side = towards[r, k], across[r, k], sides[r, k]
         norm = np.sqrt((m * m).sum(axis=-1))
         flip = near[r, k] & (side != 0.0) & (a * side < 0.0) & (t > -self.AWAY_COS * norm)
         if not flip.any():
@@ -238,20 +253,21 @@ class BatchOcclusionBridge:
         width_j = last_w[r, j]
         best_gap = np.full(rows.size, np.inf)
         best = np.full(rows.size, -1, dtype=np.intp)
+        bz = np.where(vis, bv, 0.0)  # missing bearings out of the arithmetic
         for i in range(n):
             ok = known[:, i] & np.isfinite(width_j) & (wv[:, i] > width_j)
-            gap = np.abs(wrap_to_pi(last_b[r, j] - last_b[:, i]))
+            gap = np.abs(wrap_pi_array(last_b[r, j] - last_b[:, i]))
             moved = np.full(rows.size, -np.inf)
             others = np.zeros(rows.size, dtype=bool)
             for k in range(n):
                 if k == i:
                     continue
                 there = vis[:, k]
-                turn = np.abs(wrap_to_pi(np.nan_to_num(
-                    (bv[:, i] - bv[:, k]) - (last_b[:, i] - last_b[:, k]))))
+                turn = np.abs(wrap_pi_array((bz[:, i] - bz[:, k])
+                                            - (last_b[:, i] - last_b[:, k])))
                 moved = np.where(there, np.maximum(moved, turn), moved)
                 others |= there
-            alone = np.abs(wrap_to_pi(np.nan_to_num(bv[:, i] - last_b[:, i])))
+            alone = np.abs(wrap_pi_array(bz[:, i] - last_b[:, i]))
             moved = np.where(others, moved, alone)
             take = ok & (gap <= wv[:, i] + moved) & (gap < best_gap)
             best = np.where(take, i, best)

@@ -280,10 +280,12 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     # 1. goal snapshot, taken through the sensor like the capture_snapshot service
     sensor.reset()  # the robot was just put at the goal: nothing to track from before
     samples: list[Snapshot] = []
+    goal_widths: list[dict[str, float]] = []
     for _ in range(cfg.goal_frames):
         snap = loop.observe()
         if snap is not None:
             samples.append(snap)
+            goal_widths.append(dict(getattr(sensor, "last_widths", {})))
     if len(samples) < cfg.goal_frames:
         return result(False, "goal snapshot incomplete", None, [], [], [])
     goal_snapshot = Snapshot(world.landmark_ids, np.array(
@@ -292,7 +294,12 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     base.teleport(sx, sy, float(start[2]))
     base.distance = 0.0
     sensor.reset()
-    automaton = HybridAutomaton(goal_snapshot, automaton_config, law=law)
+    # solid landmarks: the goal's own view of the widths lets the keep-out approach a
+    # goal near a landmark (KeepOut's goal_widths)
+    widths_at_goal = {i: float(np.mean([w.get(i, np.nan) for w in goal_widths]))
+                      for i in world.landmark_ids} if cfg.solid_landmarks else None
+    automaton = HybridAutomaton(goal_snapshot, automaton_config, law=law,
+                                goal_widths=widths_at_goal)
     shaper = CommandShaper(limits, gains)
     dt = 1.0 / cfg.camera_rate
     substeps = max(1, int(round(cfg.physics_rate / cfg.camera_rate)))

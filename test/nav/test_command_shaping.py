@@ -225,3 +225,13 @@ def test_complementary_goal_needs_the_error_for_speed() -> None:
     assert steps <= 1000 and miss < 0.06
     slow_steps, _ = _home((10.0, 2.0), (2.0, 7.0, 0.0), use_error=False, max_steps=1500)
     assert slow_steps > 1500
+
+
+def test_a_huge_motion_vector_is_still_acceleration_limited() -> None:
+    """|M| near the float maximum (found by the property test above): no overflow."""
+    limits = BaseLimits(max_linear=2.0, max_angular=1.0, max_linear_accel=0.5,
+                        max_angular_accel=0.7)
+    shaper = CommandShaper(limits, ShaperGains(k_linear=3.0, k_angular=2.0), True)
+    shaper.step((0.0, 1.0), 1.0)
+    assert shaper.step((0.0, 1.0), 1.0).vy == 1.0
+    assert shaper.step((0.0, 8.98846567431158e307), 1.0).vy == 1.5

@@ -1,0 +1,182 @@
+"""Body mode: silhouettes, the batch occlusion bridge, goal-aware keep-out, the study."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.automaton import AutomatonConfig, HybridAutomaton, State
+from anglenav_ros.nav.body import BodyConfig
+from anglenav_ros.nav.reachability import (
+    COLLISION,
+    LAB_EXTENT,
+    LAB_LANDMARKS,
+    SimConfig,
+    goal_grid,
+    goal_view,
+    region_summary,
+    simulate,
+    simulate_paths,
+)
+from anglenav_ros.nav.snapshot import Snapshot, bearings_at
+from anglenav_ros.nav.solid_landmarks import (
+    BatchOcclusionBridge,
+    KeepOut,
+    apparent_widths,
+    silhouettes,
+)
+
+B21R = BodyConfig(robot_radius=0.26, landmark_radius=0.15)
+IDS = ("L1", "L2", "L3")
+
+
+def view(p: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    pos = np.array([p])
+    d = np.linalg.norm(LAB_LANDMARKS[None] - pos[:, None], axis=-1)
+    return bearings_at(LAB_LANDMARKS, pos), d
+
+
+def test_silhouettes_hide_or_cut_a_farther_landmark() -> None:
+    # On the L1-L2 line east of L2: L1 wholly behind L2.
+    b, d = view((9.0, 5.0))
+    seen, widths = silhouettes(b, d, 0.15, 0.01)
+    assert np.isnan(seen[0, 0]) and np.isnan(widths[0, 0])
+    assert seen[0, 1] == pytest.approx(b[0, 1]) and widths[0, 1] == pytest.approx(
+        float(apparent_widths(d[0, 1], 0.15)))
+    # A little off the line: a sliver of L1 shows on the far side of L2.
+    b, d = view((9.0, 5.25))
+    seen, widths = silhouettes(b, d, 0.15, 0.001)
+    full = float(apparent_widths(d[0, 0], 0.15))
+    assert 0.0 < widths[0, 0] < full
+    half_l2 = 0.5 * float(apparent_widths(d[0, 1], 0.15))
+    # the sliver runs from L2's edge to L1's own far edge
+    lo, hi = seen[0, 0] - 0.5 * widths[0, 0], seen[0, 0] + 0.5 * widths[0, 0]
+    assert hi == pytest.approx(b[0, 1] - half_l2, abs=1e-9)
+    assert lo == pytest.approx(b[0, 0] - 0.5 * full, abs=1e-9)
+    # far from every line: all as they are
+    b, d = view((2.0, 2.0))
+    seen, widths = silhouettes(b, d, 0.15, 0.01)
+    assert np.allclose(seen, b) and np.allclose(widths, apparent_widths(d, 0.15))
+
+
+def test_batch_bridge_fills_the_hidden_landmark_at_its_occluder() -> None:
+    bridge = BatchOcclusionBridge(2, 3, max_frames=2, first_frames=1)
+    b0, d0 = view((9.0, 5.3))
+    w0 = apparent_widths(d0, 0.15)
+    both_b, both_w = np.repeat(b0, 2, 0), np.repeat(w0, 2, 0)
+    filled, bridged, lost = bridge.fill(both_b, both_w)
+    assert not bridged.any() and not lost.any() and np.array_equal(filled, both_b)
+    b1, d1 = view((9.0, 5.0))
+    s1, w1 = silhouettes(b1, d1, 0.15, 0.01)
+    rows_b = np.vstack((s1, b0))  # row 0: L1 hidden behind L2; row 1: complete
+    rows_w = np.vstack((w1, w0))
+    for _ in range(2):
+        filled, bridged, lost = bridge.fill(rows_b, rows_w)
+        assert bridged.tolist() == [True, False] and not lost.any()
+        assert filled[0, 0] == filled[0, 1] == s1[0, 1]
+    filled, bridged, lost = bridge.fill(rows_b, rows_w)  # max_frames used up
+    assert lost.tolist() == [True, False]
+
+
+def test_keep_out_lets_the_robot_approach_a_goal_near_a_landmark() -> None:
+    cfg = AutomatonConfig()
+    toward = np.array([[1.0, 0.0]])  # straight at a landmark dead ahead
+    bearing = np.array([[0.0, 2.0, -2.0]])
+    at_55cm = np.array([[float(apparent_widths(0.55, 0.15)), 0.05, 0.05]])
+    plain = KeepOut(1, 3, cfg.keepout_start_width, cfg.keepout_full_width)
+    bent, acted = plain.apply(toward, bearing, at_55cm)
+    assert acted[0] and bent[0] @ toward[0] <= 1e-9  # full keep-out: no approach at all
+    goal_50cm = np.array([[float(apparent_widths(0.5, 0.15)), 0.05, 0.05]])
+    aware = KeepOut(1, 3, cfg.keepout_start_width, cfg.keepout_full_width, goal_50cm,
+                    cfg.keepout_contact_width)
+    bent, acted = aware.apply(toward, bearing, at_55cm)
+    assert not acted[0] and np.array_equal(bent, toward)  # farther than the goal: free
+    at_43cm = np.array([[float(apparent_widths(0.43, 0.15)), 0.05, 0.05]])
+    bent, acted = aware.apply(toward, bearing, at_43cm)
+    assert acted[0] and bent[0] @ toward[0] <= 1e-9  # still never touches it (0.41 m)
+
+
+def test_hybrid_automaton_reaches_a_goal_half_a_metre_from_l3_with_the_goal_widths() -> None:
+    goal_xy = np.array([6.0, 2.5])  # 0.5 m south of L3
+    def widths_at(p: np.ndarray) -> dict[str, float]:
+        d = np.linalg.norm(LAB_LANDMARKS - p, axis=1)
+        return dict(zip(IDS, apparent_widths(d, 0.15).tolist()))
+
+    goal = Snapshot(IDS, bearings_at(LAB_LANDMARKS, goal_xy))
+    outcome = {}
+    for aware in (False, True):
+        aut = HybridAutomaton(goal, AutomatonConfig(goal_tolerance=np.deg2rad(0.05)),
+                              goal_widths=widths_at(goal_xy) if aware else None)
+        p = np.array([6.0, 0.5])
+        for _ in range(3000):
+            d = aut.step(Snapshot(IDS, bearings_at(LAB_LANDMARKS, p)), widths_at(p))
+            if d.state == State.REACHED:
+                break
+            gap = np.linalg.norm(LAB_LANDMARKS - p, axis=1).min() - 0.41
+            step = min(0.02, 0.2 * max(gap, 0.01))
+            p = p + step * d.motion / max(np.linalg.norm(d.motion), 1e-12)
+            assert np.linalg.norm(LAB_LANDMARKS - p, axis=1).min() > 0.41
+        outcome[aware] = float(np.linalg.norm(p - goal_xy))
+    assert outcome[True] < 0.02 and outcome[False] > 0.1
+
+
+def test_body_study_counts_collisions_apart_and_never_carries_through() -> None:
+    goals = goal_grid(LAB_EXTENT, 10)
+    # a round robot among thin posts (r = 0: no width, no keep-out): the basic law's
+    # paths that end on a landmark now end in a collision
+    thin = simulate(LAB_LANDMARKS, (2.0, 2.0), goals, "basic",
+                    SimConfig(body=BodyConfig(0.26, 0.0)))
+    summary = region_summary(thin, LAB_LANDMARKS)
+    assert np.sum(thin.exit_code == COLLISION) > 0
+    assert summary["collision_fraction"] == pytest.approx(
+        np.mean(thin.exit_code[~thin.excluded] == COLLISION))
+    ends = np.linalg.norm(thin.final[:, None] - LAB_LANDMARKS[None], axis=-1).min(-1)
+    assert np.all(ends[~thin.excluded] >= 0.26)
+    point = region_summary(simulate(LAB_LANDMARKS, (2.0, 2.0), goals, "basic"), LAB_LANDMARKS)
+    assert "collision_fraction" not in point  # the point study's summary is unchanged
+
+
+def test_body_study_reaches_the_lab_plane_from_e() -> None:
+    goals = goal_grid(LAB_EXTENT, 14)
+    result = simulate(LAB_LANDMARKS, (2.0, 2.0), goals, "hybrid", SimConfig(body=B21R))
+    summary = region_summary(result, LAB_LANDMARKS)
+    assert summary["outside_circle_band_and_clearance_fraction"] >= 0.97
+    assert summary["collision_fraction"] == 0.0
+    paths = simulate_paths(LAB_LANDMARKS, (1.0, 7.0), np.array([[10.0, 2.0], [6.0, 6.2]]),
+                           "hybrid", SimConfig(body=B21R))
+    for record in paths:
+        d = np.linalg.norm(record.positions[:, None] - LAB_LANDMARKS[None], axis=-1)
+        assert d.min() >= B21R.contact and not record.collided
+        assert record.reached
+
+
+def test_goals_hidden_at_the_goal_or_inside_contact_are_excluded() -> None:
+    cfg = SimConfig(body=B21R)
+    goals = np.array([[9.0, 5.0], [7.5, 5.3], [2.0, 2.0]])  # L1 behind L2; in contact; clear
+    _, _, recordable = goal_view(LAB_LANDMARKS, goals, cfg)
+    assert recordable.tolist() == [False, True, True]
+    result = simulate(LAB_LANDMARKS, (1.0, 1.0), goals, "hybrid", cfg)
+    assert result.excluded.tolist() == [True, True, False]
+    with pytest.raises(ConfigError, match="contact"):
+        simulate(LAB_LANDMARKS, (7.5, 5.3), goals, "hybrid", cfg)
+    with pytest.raises(ConfigError):
+        BodyConfig(-0.1, 0.15)
+
+
+def test_cli_body_mode_writes_the_body_figures(tmp_path: Path) -> None:
+    from anglenav_ros.cli.reachability import main
+
+    out = tmp_path / "body"
+    assert main(["--grid", "8", "--robot-radius", "0.26", "--landmark-radius", "0.15",
+                 "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("collision_fraction", "outside_circle_band_and_clearance_fraction",
+                "clearance_m"):
+        assert key in summary
+    assert summary["robot_radius_m"] == 0.26 and summary["landmark_radius_m"] == 0.15
+    assert "reached_fraction_outside_band_and_clearance" in summary["regions"]["rest"]
+    assert main(["--grid", "8", "--robot-radius", "-1", "--out", str(out), "--quiet"]) == 2
