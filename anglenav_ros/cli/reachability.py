@@ -89,6 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "occlusion and keep-out (default 0: the paper's point robot)")
     p.add_argument("--landmark-radius", type=float, default=0.0,
                    help="landmark cylinder radius r (m) for the body mode (default 0)")
+    p.add_argument("--near-landmarks", default=None,
+                   help="also run goals on rings round every landmark at these centre "
+                        "distances (m, 'd1,d2,...'; 24 angles each) and write rings.json")
     p.add_argument("--compare-point", action="store_true",
                    help="body mode: also run the point robot on the same grid and write "
                         "compare.png (point map beside the body map) and point_map.npy")
@@ -155,6 +158,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     sizes = None if body is None else (args.robot_radius, args.landmark_radius)
     shape = (args.grid, args.grid)
     excluded = result.excluded.reshape(shape) if body is not None else None
+    if excluded is not None:  # goals that are none: within contact, or a landmark hidden
+        np.save(out / "excluded.npy", excluded)
     collided = (result.exit_code == COLLISION).reshape(shape) if body is not None else None
     nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start, title=title,
                        excluded=excluded, collided=collided, body=sizes)
@@ -197,8 +202,31 @@ def run(args: argparse.Namespace) -> dict[str, object]:
                 "decided_by": RULE_NAMES[r.decided_by],
                 **({"collided": r.collided} if body is not None else {})}
             for n, r in zip(names, records)}
+    if args.near_landmarks:
+        summary["near_landmarks"] = _rings(args, landmarks, start, cfg)
+        (out / "rings.json").write_text(json.dumps(summary["near_landmarks"], indent=2) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _rings(args: argparse.Namespace, landmarks: np.ndarray, start: np.ndarray,
+           cfg: SimConfig) -> dict[str, object]:
+    """Goals on rings round each landmark: reached fraction per centre distance."""
+    distances = _floats(args.near_landmarks, "--near-landmarks")
+    angles = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+    ring = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    out: dict[str, object] = {}
+    for d in distances:
+        if d <= 0:
+            raise ConfigError(f"--near-landmarks distances must be > 0 m, got {d}")
+        goals = np.concatenate([lm + d * ring for lm in landmarks])
+        result = simulate(landmarks, start, goals, args.law, cfg)
+        valid = ~result.excluded
+        out[f"{d:g}"] = {"goals": int(valid.sum()), "excluded": int(result.excluded.sum()),
+                         "reached_fraction": float(result.reached[valid].mean())
+                         if valid.any() else None,
+                         "collisions": int(np.sum(result.exit_code == COLLISION))}
+    return out
 
 
 def _path_goals(text: str) -> tuple[list[str], np.ndarray]:

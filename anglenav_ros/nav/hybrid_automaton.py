@@ -162,8 +162,8 @@ class HybridAutomaton:
         and after ``bridge_max_frames`` bridged observations in a row the robot is
         LOST after all.  Without bridging a robot stopped in a landmark's shadow sees
         the same thing for ever; with it, the law keeps moving it, and the shadow (a
-        strip about one landmark wide) is left within a few observations.  Only for
-        three landmarks.
+        strip about one landmark wide) is left within a few observations.  For any
+        n >= 3 (one landmark missing at a time).
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}

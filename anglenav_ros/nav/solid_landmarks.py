@@ -197,11 +197,12 @@ def silhouettes(bearings: ArrayLike, distances: ArrayLike, landmark_radius: floa
 
 
 class BatchOcclusionBridge:
-    """Which visible landmark hides the single missing one, for G robots (three landmarks).
+    """Which visible landmark hides each missing one, for G robots (n >= 3 landmarks).
 
     :meth:`fill` takes the bearings and widths seen, (G, n) with NaN for a missing
-    landmark (and an unknown width).  A complete row is remembered.  In a row with one
-    missing landmark j, the occluder is the visible landmark i that, at the last
+    landmark (and an unknown width).  A complete row is remembered.  For a missing
+    landmark j (one or several: near a landmark that looks wide, more than one
+    farther landmark can be behind it), the occluder is the visible landmark i that, at the last
     complete observation, held j's bearing within its apparent width (i looking wider
     than j), widened by how far i has moved since against the other visible landmarks
     (a turn of the robot moves every bearing alike and must not count); of several
@@ -232,32 +233,28 @@ class BatchOcclusionBridge:
         self.frames[:] = 0
 
     def occluders(self, bearings: ArrayLike, widths: ArrayLike) -> NDArray[np.intp]:
-        """Index of the occluder per row (-1: none, or not exactly one landmark missing)."""
+        """Occluder index (G, n) of each missing landmark; -1 where seen or none found."""
         b = np.array(bearings, dtype=float, ndmin=2)
         w = np.array(widths, dtype=float, ndmin=2)
         g, n = b.shape
         visible = np.isfinite(b)
-        out = np.full(g, -1, dtype=np.intp)
-        one = (~visible).sum(axis=-1) == 1
-        if n != 3 or not one.any():
+        out = np.full((g, n), -1, dtype=np.intp)
+        some = (~visible).any(axis=-1) & visible.any(axis=-1)
+        if n < 3 or not some.any():
             return out
-        rows = np.flatnonzero(one)
+        rows = np.flatnonzero(some)
         bv, wv, vis = b[rows], w[rows], visible[rows]
-        j = np.argmin(vis, axis=-1)
         known = vis & np.isfinite(wv)
         # before any complete view: the widest landmark seen
         widest = np.argmax(np.where(known, wv, -np.inf), axis=-1)
         first = np.where(known.any(axis=-1), widest, -1)
+        has_full = self.has_full[rows]
         last_b, last_w = self.last_bearings[rows], self.last_widths[rows]
-        r = np.arange(rows.size)
-        width_j = last_w[r, j]
-        best_gap = np.full(rows.size, np.inf)
-        best = np.full(rows.size, -1, dtype=np.intp)
         bz = np.where(vis, bv, 0.0)  # missing bearings out of the arithmetic
+        # How far each visible i moved against the other visible landmarks since the
+        # last complete view (a turn of the robot moves every bearing alike).
+        moved = np.full((rows.size, n), -np.inf)
         for i in range(n):
-            ok = known[:, i] & np.isfinite(width_j) & (wv[:, i] > width_j)
-            gap = np.abs(wrap_pi_array(last_b[r, j] - last_b[:, i]))
-            moved = np.full(rows.size, -np.inf)
             others = np.zeros(rows.size, dtype=bool)
             for k in range(n):
                 if k == i:
@@ -265,14 +262,26 @@ class BatchOcclusionBridge:
                 there = vis[:, k]
                 turn = np.abs(wrap_pi_array((bz[:, i] - bz[:, k])
                                             - (last_b[:, i] - last_b[:, k])))
-                moved = np.where(there, np.maximum(moved, turn), moved)
+                moved[:, i] = np.where(there, np.maximum(moved[:, i], turn), moved[:, i])
                 others |= there
             alone = np.abs(wrap_pi_array(bz[:, i] - last_b[:, i]))
-            moved = np.where(others, moved, alone)
-            take = ok & (gap <= wv[:, i] + moved) & (gap < best_gap)
-            best = np.where(take, i, best)
-            best_gap = np.where(take, gap, best_gap)
-        out[rows] = np.where(self.has_full[rows], best, first)
+            moved[:, i] = np.where(others, moved[:, i], alone)
+        for j in range(n):
+            hidden = ~vis[:, j]
+            if not hidden.any():
+                continue
+            width_j = last_w[:, j]
+            best_gap = np.full(rows.size, np.inf)
+            best = np.full(rows.size, -1, dtype=np.intp)
+            for i in range(n):
+                if i == j:
+                    continue
+                ok = known[:, i] & np.isfinite(width_j) & (wv[:, i] > width_j)
+                gap = np.abs(wrap_pi_array(last_b[:, j] - last_b[:, i]))
+                take = ok & (gap <= wv[:, i] + moved[:, i]) & (gap < best_gap)
+                best = np.where(take, i, best)
+                best_gap = np.where(take, gap, best_gap)
+            out[rows, j] = np.where(hidden, np.where(has_full, best, first), -1)
         return out
 
     def fill(self, bearings: ArrayLike, widths: ArrayLike
@@ -294,12 +303,14 @@ class BatchOcclusionBridge:
             return b, np.zeros(b.shape[0], dtype=bool), np.zeros(b.shape[0], dtype=bool)
         occluder = self.occluders(b, w)
         limit = np.where(self.has_full, self.max_frames, self.first_frames)
-        bridged = (occluder >= 0) & (self.frames < limit)
+        found = np.all(~missing | (occluder >= 0), axis=-1)
+        bridged = ~complete & found & (self.frames < limit)
         rows = np.flatnonzero(bridged)
         filled = b.copy()
         if rows.size:
-            j = np.argmax(missing[rows], axis=-1)
-            filled[rows, j] = b[rows, occluder[rows]]
+            sub = occluder[rows]
+            fill_at = np.take_along_axis(b[rows], np.maximum(sub, 0), axis=-1)
+            filled[rows] = np.where(missing[rows], fill_at, b[rows])
             self.frames[rows] += 1
         return filled, bridged, ~complete & ~bridged
 
