@@ -46,6 +46,9 @@ class BodyConfig:
         (two columns of a 1024-column panorama).
     goal_aware: keep-out thresholds per landmark from the goal's own view (a goal near a
         landmark stays reachable, :class:`~anglenav_ros.nav.solid_landmarks.KeepOut`).
+    frame_length: travel (m) that one camera observation stands for (0.05: 0.5 m/s at
+        10 Hz).  The study's steps are not frames; a bridged step counts its length in
+        frames against the bridge's frame limits, as the robot's clock would.
     """
 
     robot_radius: float
@@ -54,8 +57,11 @@ class BodyConfig:
     full_clearance: float = 0.24
     min_visible_width: float = float(2.0 * 2.0 * np.pi / 1024)
     goal_aware: bool = True
+    frame_length: float = 0.05
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.frame_length) and self.frame_length > 0):
+            raise ConfigError(f"body frame_length must be > 0 m, got {self.frame_length!r}")
         for name in ("robot_radius", "landmark_radius", "start_clearance", "full_clearance",
                      "min_visible_width"):
             value = getattr(self, name)
@@ -95,6 +101,7 @@ class BodyView:
             self.keep_out = KeepOut(
                 g, n, config.keepout_start_width, config.keepout_full_width,
                 goal_widths if body.goal_aware else None, config.keepout_contact_width)
+        self.cost = np.ones(g)
         self.bridge = BatchOcclusionBridge(g, n, config.bridge_max_frames,
                                            config.bridge_first_frames)
 
@@ -103,11 +110,16 @@ class BodyView:
         if self.keep_out is not None:
             self.keep_out.select(keep)
         self.bridge.select(keep)
+        self.cost = self.cost[keep]
 
     def distances(self, positions: FloatArray) -> FloatArray:
         """Centre distances (G, n) from the robots to the landmarks."""
         d = self.landmarks[None, :, :] - positions[:, None, :]
         return np.asarray(np.sqrt((d * d).sum(axis=-1)))
+
+    def moved(self, lengths: FloatArray) -> None:
+        """The robots just moved by ``lengths`` (m): the next bridged observations' cost."""
+        self.cost = np.maximum(lengths / self.body.frame_length, 1e-3)
 
     def observe(self, bearings: FloatArray, distances: FloatArray
                 ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray]:
@@ -122,7 +134,8 @@ class BodyView:
             none = np.zeros(bearings.shape[0], dtype=bool)
             return bearings, np.full(bearings.shape, np.nan), none, none
         seen, widths = silhouettes(bearings, distances, r, self.body.min_visible_width)
-        filled, bridged, lost = self.bridge.fill(seen, widths)
+        cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
+        filled, bridged, lost = self.bridge.fill(seen, widths, cost)
         filled[lost] = bearings[lost]
         return filled, widths, bridged, lost
 

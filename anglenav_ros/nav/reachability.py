@@ -356,6 +356,11 @@ class _Robots:
         if self.view is not None:
             self.view.select(keep)
 
+    def moved(self, displacement: FloatArray) -> None:
+        """Tell the body view how far each robot just moved (bridged frames' cost)."""
+        if self.view is not None:
+            self.view.moved(np.sqrt((displacement * displacement).sum(axis=-1)))
+
     def step(self, positions: FloatArray) -> tuple[FloatArray, NDArray[np.bool_] | None]:
         """Motion vectors (G, 2) for the robots at ``positions``; rows lost (body mode)."""
         observed = self.cfg.observe(self.landmarks, positions)
@@ -435,6 +440,7 @@ def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str 
         motion, lost = robots.step(pos)
         stepper.transits[auto.state != before] = 0  # a new law gets its own transits
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
+        robots.moved(new_pos - pos)
         code = np.zeros(idx.size, dtype=np.int8)
         code[auto.state == REACHED] = 1
         if lost is not None:
@@ -492,6 +498,7 @@ def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike
     for _ in range(iterations):
         motion, lost = robots.step(pos)
         new = pos + dt * motion
+        robots.moved(new - pos)
         if cfg.body is not None:
             d = lm[None, :, :] - new[:, None, :]
             if lost is not None:
@@ -544,6 +551,7 @@ def simulate_paths(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike,
         stepper.transits[auto.state != before] = 0
         states.append(np.where(active, auto.state, states[-1] if states else auto.state))
         new_pos, stuck = stepper.step(pos, motion, lm, auto.error)
+        robots.moved(new_pos - pos)
         off = new_pos - centre
         stop = (auto.state == REACHED) | stuck | (
             (off * off).sum(-1) > (cfg.escape_radius * radius) ** 2)

@@ -200,17 +200,19 @@ class BatchOcclusionBridge:
     """Which visible landmark hides each missing one, for G robots (n >= 3 landmarks).
 
     :meth:`fill` takes the bearings and widths seen, (G, n) with NaN for a missing
-    landmark (and an unknown width).  A complete row is remembered.  For a missing
-    landmark j (one or several: near a landmark that looks wide, more than one
-    farther landmark can be behind it), the occluder is the visible landmark i that, at the last
-    complete observation, held j's bearing within its apparent width (i looking wider
-    than j), widened by how far i has moved since against the other visible landmarks
-    (a turn of the robot moves every bearing alike and must not count); of several
-    such i, the one whose bearing lay closest to j's.  With no complete observation
-    yet, i is the widest landmark seen (an occluder is nearer than what it hides).  j
-    is then taken at i's bearing (Eq. 1-2 are continuous across the landmark line, so
-    no side has to be chosen), for at most ``max_frames`` bridged observations in a
-    row (``first_frames`` before any complete one).
+    landmark (and an unknown width).  The bridge remembers where each landmark was last
+    seen (or last bridged).  When landmark j goes missing, its occluder is the visible
+    landmark i that, at that last sighting, held j's bearing within its apparent width
+    (i looking wider than j), widened by how far i has moved since against the other
+    visible landmarks (a turn of the robot moves every bearing alike and must not
+    count); of several such i, the one whose bearing lay closest to j's.  A landmark
+    never seen yet is taken to be behind the widest landmark seen (an occluder is
+    nearer than what it hides).  The occluder is kept while j stays hidden and i in
+    view; near a landmark that looks wide several farther ones can be behind it, each
+    bridged.  j is taken at i's bearing (Eq. 1-2 are continuous across the landmark
+    line, so no side has to be chosen), for at most ``max_frames`` bridged
+    observations in a row (``first_frames`` before any complete one); :meth:`fill`'s
+    ``cost`` says how many observations one call stands for (1 on the robot).
     """
 
     def __init__(self, count: int, n: int, max_frames: int, first_frames: int) -> None:
@@ -218,22 +220,31 @@ class BatchOcclusionBridge:
         self.first_frames = int(first_frames)
         self.last_bearings = np.zeros((count, n))
         self.last_widths = np.full((count, n), np.nan)
+        self.seen = np.zeros((count, n), dtype=bool)
+        self.occluder = np.full((count, n), -1, dtype=np.intp)
         self.has_full = np.zeros(count, dtype=bool)
-        self.frames = np.zeros(count, dtype=np.int32)
+        self.frames = np.zeros(count)
+
+    _ROWS = ("last_bearings", "last_widths", "seen", "occluder", "has_full", "frames")
 
     def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> None:
         """Keep only the rows ``keep``, in place."""
-        for name in ("last_bearings", "last_widths", "has_full", "frames"):
+        for name in self._ROWS:
             setattr(self, name, getattr(self, name)[keep])
 
     def reset(self) -> None:
-        """Forget every complete observation and bridged count."""
+        """Forget every sighting, occluder and bridged count."""
         self.last_widths[:] = np.nan
+        self.seen[:] = False
+        self.occluder[:] = -1
         self.has_full[:] = False
-        self.frames[:] = 0
+        self.frames[:] = 0.0
 
     def occluders(self, bearings: ArrayLike, widths: ArrayLike) -> NDArray[np.intp]:
-        """Occluder index (G, n) of each missing landmark; -1 where seen or none found."""
+        """Occluder index (G, n) of each missing landmark; -1 where seen or none found.
+
+        Does not change the bridge's memory (:meth:`fill` does).
+        """
         b = np.array(bearings, dtype=float, ndmin=2)
         w = np.array(widths, dtype=float, ndmin=2)
         g, n = b.shape
@@ -245,14 +256,13 @@ class BatchOcclusionBridge:
         rows = np.flatnonzero(some)
         bv, wv, vis = b[rows], w[rows], visible[rows]
         known = vis & np.isfinite(wv)
-        # before any complete view: the widest landmark seen
         widest = np.argmax(np.where(known, wv, -np.inf), axis=-1)
         first = np.where(known.any(axis=-1), widest, -1)
-        has_full = self.has_full[rows]
         last_b, last_w = self.last_bearings[rows], self.last_widths[rows]
+        seen, kept = self.seen[rows], self.occluder[rows]
         bz = np.where(vis, bv, 0.0)  # missing bearings out of the arithmetic
-        # How far each visible i moved against the other visible landmarks since the
-        # last complete view (a turn of the robot moves every bearing alike).
+        # How far each visible i moved against the other visible landmarks since it was
+        # last seen (a turn of the robot moves every bearing alike).
         moved = np.full((rows.size, n), -np.inf)
         for i in range(n):
             others = np.zeros(rows.size, dtype=bool)
@@ -266,10 +276,12 @@ class BatchOcclusionBridge:
                 others |= there
             alone = np.abs(wrap_pi_array(bz[:, i] - last_b[:, i]))
             moved[:, i] = np.where(others, moved[:, i], alone)
+        r = np.arange(rows.size)
         for j in range(n):
             hidden = ~vis[:, j]
             if not hidden.any():
                 continue
+            keep = hidden & (kept[:, j] >= 0) & vis[r, np.maximum(kept[:, j], 0)]
             width_j = last_w[:, j]
             best_gap = np.full(rows.size, np.inf)
             best = np.full(rows.size, -1, dtype=np.intp)
@@ -281,12 +293,13 @@ class BatchOcclusionBridge:
                 take = ok & (gap <= wv[:, i] + moved[:, i]) & (gap < best_gap)
                 best = np.where(take, i, best)
                 best_gap = np.where(take, gap, best_gap)
-            out[rows, j] = np.where(hidden, np.where(has_full, best, first), -1)
+            chosen = np.where(keep, kept[:, j], np.where(seen[:, j], best, first))
+            out[rows, j] = np.where(hidden, chosen, -1)
         return out
 
-    def fill(self, bearings: ArrayLike, widths: ArrayLike
+    def fill(self, bearings: ArrayLike, widths: ArrayLike, cost: ArrayLike = 1.0
              ) -> tuple[FloatArray, BoolArray, BoolArray]:
-        """Bearings with a bridged landmark filled in, which rows were bridged, which lost.
+        """Bearings with the bridged landmarks filled in, which rows were bridged, which lost.
 
         Lost rows (a landmark missing and not bridged) keep NaN where it was missing.
         """
@@ -294,24 +307,28 @@ class BatchOcclusionBridge:
         w = np.array(widths, dtype=float, ndmin=2)
         missing = ~np.isfinite(b)
         complete = ~missing.any(axis=-1)
-        if complete.any():
-            self.last_bearings[complete] = b[complete]
-            self.last_widths[complete] = w[complete]
-            self.has_full[complete] = True
-            self.frames[complete] = 0
-        if complete.all():
-            return b, np.zeros(b.shape[0], dtype=bool), np.zeros(b.shape[0], dtype=bool)
+        self.has_full |= complete
+        self.frames[complete] = 0.0
         occluder = self.occluders(b, w)
         limit = np.where(self.has_full, self.max_frames, self.first_frames)
         found = np.all(~missing | (occluder >= 0), axis=-1)
         bridged = ~complete & found & (self.frames < limit)
-        rows = np.flatnonzero(bridged)
         filled = b.copy()
+        rows = np.flatnonzero(bridged)
         if rows.size:
-            sub = occluder[rows]
-            fill_at = np.take_along_axis(b[rows], np.maximum(sub, 0), axis=-1)
-            filled[rows] = np.where(missing[rows], fill_at, b[rows])
-            self.frames[rows] += 1
+            at = np.take_along_axis(b[rows], np.maximum(occluder[rows], 0), axis=-1)
+            filled[rows] = np.where(missing[rows], at, b[rows])
+            self.frames[rows] += np.broadcast_to(np.asarray(cost, dtype=float),
+                                                 bridged.shape)[rows]
+        # Remember every sighting; a bridged landmark is remembered where it was put
+        # (with its last width), so one hidden behind a landmark that goes behind
+        # another in turn follows it.
+        vis = ~missing
+        self.last_bearings = np.where(vis | bridged[:, None], np.nan_to_num(filled),
+                                      self.last_bearings)
+        self.last_widths = np.where(vis, w, self.last_widths)
+        self.seen |= vis
+        self.occluder = np.where(missing & bridged[:, None], occluder, -1)
         return filled, bridged, ~complete & ~bridged
 
 
