@@ -180,3 +180,28 @@ def test_cli_body_mode_writes_the_body_figures(tmp_path: Path) -> None:
     assert summary["robot_radius_m"] == 0.26 and summary["landmark_radius_m"] == 0.15
     assert "reached_fraction_outside_band_and_clearance" in summary["regions"]["rest"]
     assert main(["--grid", "8", "--robot-radius", "-1", "--out", str(out), "--quiet"]) == 2
+
+
+def test_two_landmarks_going_behind_one_are_both_bridged() -> None:
+    """Obtuse triangle, 0.66 m west of L1: L2 and L3 both behind it (26 deg wide)."""
+    obtuse = np.array([[3.0, 4.0], [9.0, 4.0], [6.0, 5.2]])
+    bridge = BatchOcclusionBridge(1, 3, max_frames=900, first_frames=900)
+    path = np.linspace([2.0, 2.6], [2.345, 3.9], 80)
+    for p in path:
+        d = np.linalg.norm(obtuse - p, axis=1)[None]
+        seen, widths = silhouettes(bearings_at(obtuse, p)[None], d, 0.15, 0.0123)
+        filled, bridged, lost = bridge.fill(seen, widths)
+        assert not lost[0]
+    assert np.isnan(seen[0, 1:]).all() and bridged[0]  # both hidden at the end
+    assert filled[0, 1] == filled[0, 2] == seen[0, 0]  # ... and carried at L1's bearing
+
+
+def test_bridged_frames_count_the_travel_they_stand_for() -> None:
+    bridge = BatchOcclusionBridge(1, 3, max_frames=10, first_frames=10)
+    b0, d0 = view((9.0, 5.3))
+    bridge.fill(b0, apparent_widths(d0, 0.15))
+    b1, d1 = view((9.0, 5.0))
+    s1, w1 = silhouettes(b1, d1, 0.15, 0.01)
+    assert bridge.fill(s1, w1, cost=4.0)[1][0] and bridge.fill(s1, w1, cost=4.0)[1][0]
+    assert bridge.fill(s1, w1, cost=4.0)[1][0]  # 8 < 10 frames before this one
+    assert bridge.fill(s1, w1, cost=4.0)[2][0]  # 12 frames: lost
