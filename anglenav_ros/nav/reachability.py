@@ -494,26 +494,27 @@ def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike
     robots = _Robots(lm, all_goals, cfg, law)
     auto = robots.auto
     pos = np.repeat(p0[None], g, axis=0)
-    moving = np.ones(g, dtype=bool)  # body mode: a collision or a lost view stops a robot
+    code = np.full(g, 4, dtype=np.int8)  # budget, unless stopped (body mode)
     for _ in range(iterations):
         motion, lost = robots.step(pos)
         new = pos + dt * motion
         robots.moved(new - pos)
         if cfg.body is not None:
-            d = lm[None, :, :] - new[:, None, :]
+            # body mode: a lost view or a collision stops a robot where it is
+            moving = code == 4
             if lost is not None:
-                moving &= ~lost
-            moving &= np.sqrt((d * d).sum(axis=-1)).min(axis=-1) >= cfg.body.contact
-        pos = np.where(moving[:, None], new, pos)
+                code[moving & lost] = LOST_VIEW
+            d = lm[None, :, :] - new[:, None, :]
+            hit = np.sqrt((d * d).sum(axis=-1)).min(axis=-1) < cfg.body.contact
+            code[(code == 4) & hit] = COLLISION
+            new = np.where((code == 4)[:, None], new, pos)
+        pos = new
     err = np.linalg.norm(pos - all_goals, axis=1)
     reached = (err < cfg.position_tolerance * radius) & ~excluded
-    zeros8 = np.zeros(g, dtype=np.int8)
-    return ReachabilityResult(all_goals, reached, pos, np.full(g, 4, dtype=np.int8),
-                              auto.decided_by.copy(), auto.state.copy(),
-                              np.full(g, iterations, dtype=np.int32), excluded,
-                              time.perf_counter() - t0, iterations) if g else \
-        ReachabilityResult(all_goals, reached, pos, zeros8, zeros8, zeros8,
-                           np.zeros(0, dtype=np.int32), excluded, 0.0, 0)
+    return ReachabilityResult(all_goals, reached, pos, code, auto.decided_by.copy(),
+                              auto.state.copy(), np.full(g, iterations, dtype=np.int32),
+                              excluded, time.perf_counter() - t0, iterations, None,
+                              0.0 if cfg.body is None else cfg.body.contact)
 
 
 @dataclass

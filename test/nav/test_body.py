@@ -205,3 +205,17 @@ def test_bridged_frames_count_the_travel_they_stand_for() -> None:
     assert bridge.fill(s1, w1, cost=4.0)[1][0] and bridge.fill(s1, w1, cost=4.0)[1][0]
     assert bridge.fill(s1, w1, cost=4.0)[1][0]  # 8 < 10 frames before this one
     assert bridge.fill(s1, w1, cost=4.0)[2][0]  # 12 frames: lost
+
+
+def test_bench_covers_the_body_mode(tmp_path: Path) -> None:
+    from anglenav_ros.benchmarks.reachability import main
+
+    out = tmp_path / "bench.json"
+    assert main(["--grid", "5", "--budget", "40", "--robot-radius", "0.26",
+                 "--landmark-radius", "0.15", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    assert figures["robot_radius_m"] == 0.26 and figures["goals"] == 25
+    for key in ("adaptive_reached_outside_band_and_clearance",
+                "baseline_reached_outside_band_and_clearance", "adaptive_collision_fraction",
+                "speedup"):
+        assert key in figures
