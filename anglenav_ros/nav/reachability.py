@@ -491,10 +491,12 @@ def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike
     g = all_goals.shape[0]
     excluded = _excluded(cfg, lm, all_goals, radius)
     t0 = time.perf_counter()
-    robots = _Robots(lm, all_goals, cfg, law)
+    # goals that are none (on a landmark; body mode: a landmark hidden there) stay out
+    run = ~excluded
+    robots = _Robots(lm, all_goals[run], cfg, law)
     auto = robots.auto
-    pos = np.repeat(p0[None], g, axis=0)
-    code = np.full(g, 4, dtype=np.int8)  # budget, unless stopped (body mode)
+    pos = np.repeat(p0[None], int(run.sum()), axis=0)
+    code = np.full(pos.shape[0], 4, dtype=np.int8)  # budget, unless stopped (body mode)
     for _ in range(iterations):
         motion, lost = robots.step(pos)
         new = pos + dt * motion
@@ -509,11 +511,17 @@ def simulate_fixed_step(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike
             code[(code == 4) & hit] = COLLISION
             new = np.where((code == 4)[:, None], new, pos)
         pos = new
-    err = np.linalg.norm(pos - all_goals, axis=1)
-    reached = (err < cfg.position_tolerance * radius) & ~excluded
-    return ReachabilityResult(all_goals, reached, pos, code, auto.decided_by.copy(),
-                              auto.state.copy(), np.full(g, iterations, dtype=np.int32),
-                              excluded, time.perf_counter() - t0, iterations, None,
+    final = np.repeat(p0[None], g, axis=0)
+    final[run] = pos
+    exit_code = np.full(g, 2, dtype=np.int8)
+    exit_code[run] = code
+    decided, state = np.zeros(g, dtype=np.int8), np.zeros(g, dtype=np.int8)
+    decided[run], state[run] = auto.decided_by, auto.state
+    err = np.linalg.norm(final - all_goals, axis=1)
+    reached = (err < cfg.position_tolerance * radius) & run
+    return ReachabilityResult(all_goals, reached, final, exit_code, decided, state,
+                              np.full(g, iterations, dtype=np.int32), excluded,
+                              time.perf_counter() - t0, iterations, None,
                               0.0 if cfg.body is None else cfg.body.contact)
 
 
