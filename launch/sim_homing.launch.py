@@ -7,16 +7,23 @@
 
 Every node follows the simulator's /clock (use_sim_time).  Arguments: initial_pose (a
 goal name A-F of the scene or 'x,y[,yaw]'), real_time_factor, scene (YAML, '' = the
-lab scene), stamped (TwistStamped on cmd_vel, both ends), tracker_params, homing_params.
+lab scene), stamped (TwistStamped on cmd_vel, both ends), transport (raw or compressed
+images, both ends), tracker_params, homing_params, fastdds_profile.
 """
 
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.substitutions import (
+    EnvironmentVariable,
+    LaunchConfiguration,
+    PathJoinSubstitution,
+)
 from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 from launch import LaunchDescription
+
+SHARE = FindPackageShare("anglenav_ros")
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -24,6 +31,14 @@ def generate_launch_description() -> LaunchDescription:
     share = FindPackageShare("anglenav_ros")
     stamped = ParameterValue(LaunchConfiguration("stamped"), value_type=bool)
     args = [
+        DeclareLaunchArgument(
+            "fastdds_profile",
+            default_value=EnvironmentVariable(
+                "FASTRTPS_DEFAULT_PROFILES_FILE",
+                default_value=PathJoinSubstitution(
+                    [SHARE, "config", "fastdds_large_images.xml"])),
+            description="Fast DDS profile (default: the package's large-image profile, "
+                        "16 MB shared memory, unless FASTRTPS_DEFAULT_PROFILES_FILE is set)"),
         DeclareLaunchArgument("initial_pose", default_value="6.0,1.2,1.5708",
                               description="start pose: goal name (A-F) or 'x,y[,yaw]'"),
         DeclareLaunchArgument("real_time_factor", default_value="1.0",
@@ -32,6 +47,9 @@ def generate_launch_description() -> LaunchDescription:
                               description="scene YAML ('' = the package's lab scene)"),
         DeclareLaunchArgument("stamped", default_value="false",
                               description="TwistStamped on cmd_vel (sim and homing)"),
+        DeclareLaunchArgument("transport", default_value="raw",
+                              description="image transport: the sim publishes it, the "
+                                          "tracker subscribes it (raw or compressed)"),
         DeclareLaunchArgument(
             "tracker_params",
             default_value=PathJoinSubstitution([share, "config", "tracker.yaml"]),
@@ -50,12 +68,14 @@ def generate_launch_description() -> LaunchDescription:
                                                value_type=float),
             "scene": LaunchConfiguration("scene"),
             "cmd_vel_stamped": stamped,
+            "image_format": LaunchConfiguration("transport"),
         }],
     )
     tracker = Node(
         package="anglenav_ros", executable="tracker", name="tracker", output="screen",
         emulate_tty=True,
-        parameters=[LaunchConfiguration("tracker_params"), {"use_sim_time": True}],
+        parameters=[LaunchConfiguration("tracker_params"),
+                    {"use_sim_time": True, "transport": LaunchConfiguration("transport")}],
     )
     homing = Node(
         package="anglenav_ros", executable="homing", name="homing", output="screen",
@@ -63,4 +83,6 @@ def generate_launch_description() -> LaunchDescription:
         parameters=[LaunchConfiguration("homing_params"),
                     {"stamped": stamped, "use_sim_time": True}],
     )
-    return LaunchDescription([*args, sim, tracker, homing])
+    profile = [SetEnvironmentVariable(name, LaunchConfiguration("fastdds_profile"))
+               for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")]
+    return LaunchDescription([*args, *profile, sim, tracker, homing])

@@ -1,7 +1,8 @@
-"""Vision, ROS-free: panoramic cameras, colour models, blobs, the tracker, image decoding."""
+"""Vision, ROS-free: cameras, colours, blobs, the tracker and its config, set-up, drawings."""
 
 from __future__ import annotations
 
+from anglenav_ros.vision.annotate import annotate_frame, class_map
 from anglenav_ros.vision.blobs import (
     BandDetector,
     Candidate,
@@ -24,14 +25,32 @@ from anglenav_ros.vision.colour import (
     BITS,
     ColourClassifier,
     ColourModel,
+    ContrastReport,
     chromaticity,
     learn_colour_model,
+    learn_contrasted_model,
+)
+from anglenav_ros.vision.frame_calibration import (
+    largest_gap,
+    learned_limits,
+    region_bearings,
+    region_masks,
+    usable_mask,
+    useful_shares,
 )
 from anglenav_ros.vision.image_codec import (
     SUPPORTED_ENCODINGS,
     decode_compressed,
     image_from_msg_fields,
     image_to_msg_fields,
+)
+from anglenav_ros.vision.ring_calibration import (
+    Circle,
+    auto_radii,
+    find_lens_centre,
+    find_mirror_rim,
+    landmark_radii,
+    landmark_rows,
 )
 from anglenav_ros.vision.synthetic_panorama import (
     LAB_BGR,
@@ -41,15 +60,16 @@ from anglenav_ros.vision.synthetic_panorama import (
     bar_for_cylinder,
     render_bars,
 )
-from anglenav_ros.vision.tracker import (
+from anglenav_ros.vision.tracker import BlobTracker, Detection, draw_detections
+from anglenav_ros.vision.tracker_config import (
+    LANDMARK_PARAMETER_KINDS,
+    LANDMARK_SEARCH_KEYS,
     NODE_KEYS,
-    BlobTracker,
-    Detection,
+    LandmarkSettings,
     TrackerConfig,
     TrackingSettings,
     camera_to_dict,
     default_config_path,
-    draw_detections,
     flatten_parameters,
     nest_parameters,
     ros_parameters,
@@ -62,13 +82,18 @@ __all__ = [
     "BlobTracker",
     "Candidate",
     "CatadioptricCamera",
+    "Circle",
     "ColourClassifier",
     "ColourModel",
+    "ContrastReport",
     "CylindricalCamera",
     "Detection",
     "DetectionSettings",
     "Effects",
     "LAB_BGR",
+    "LANDMARK_PARAMETER_KINDS",
+    "LANDMARK_SEARCH_KEYS",
+    "LandmarkSettings",
     "NODE_KEYS",
     "PanoramicCamera",
     "SUPPORTED_ENCODINGS",
@@ -76,24 +101,38 @@ __all__ = [
     "TrackerConfig",
     "TrackingSettings",
     "Truth",
+    "annotate_frame",
+    "auto_radii",
     "band_row_indices",
     "bar_for_cylinder",
     "camera_from_config",
     "camera_to_dict",
     "chromaticity",
     "circular_mean",
+    "class_map",
     "decode_compressed",
     "default_config_path",
     "draw_detections",
+    "find_lens_centre",
+    "find_mirror_rim",
     "find_runs",
     "flatten_parameters",
     "image_from_msg_fields",
     "image_to_msg_fields",
+    "landmark_radii",
+    "landmark_rows",
+    "largest_gap",
     "learn_colour_model",
+    "learn_contrasted_model",
+    "learned_limits",
     "measure_shape",
     "nest_parameters",
+    "region_bearings",
+    "region_masks",
     "render_bars",
     "ros_parameters",
     "strip_row_indices",
     "subpixel_edges",
+    "usable_mask",
+    "useful_shares",
 ]

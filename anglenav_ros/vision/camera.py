@@ -1,4 +1,4 @@
-"""Panoramic camera models: image position <-> landmark bearing (DESIGN.md, Conventions).
+"""Panoramic camera models: image position <-> landmark bearing (docs/conventions.md).
 
 Bearings are in (-pi, pi], counter-clockwise positive, 0 = the robot's forward axis
 (+x); the paper (Sec. II) only needs them relative to the robot's heading.
@@ -156,7 +156,9 @@ class CatadioptricCamera:
     unwrap_width: int = 1024
     unwrap_height: int = 128
     horizon_radius: float | None = None
-    _maps: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    # Unwrap maps cache; not an init field, so dataclasses.replace() starts a fresh one.
+    _maps: dict[str, Any] = field(default_factory=dict, compare=False, repr=False,
+                                  init=False)
 
     def __post_init__(self) -> None:
         for name in ("cx", "cy", "r_inner", "r_outer", "offset"):
