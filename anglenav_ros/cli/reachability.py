@@ -11,7 +11,9 @@ import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.common.progress import Progress
+from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
+    COLLISION,
     LAB_EXTENT,
     LAB_LANDMARKS,
     LAB_START,
@@ -51,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     lab = ",".join(f"{v:g}" for v in LAB_LANDMARKS.ravel())
     p = argparse.ArgumentParser(
         prog="anglenav_ros reachability",
-        description="Simulate a point robot following a control law (basic: Eq. 1-2, "
+        description="Simulate a robot (a point, or a body with --robot-radius / "
+                    "--landmark-radius) following a control law (basic: Eq. 1-2, "
                     "complementary: Algorithm 1, hybrid: the Fig. 6 automaton) from one "
                     "start to every goal of a grid; write map.npy, map.png, summary.json.")
     p.add_argument("--landmarks", default=lab,
@@ -79,6 +82,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", type=float, default=0.0,
                    help="Gaussian bearing noise (deg) seen by the automaton (default 0)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--robot-radius", type=float, default=0.0,
+                   help="robot radius R (m); with --landmark-radius > 0 or R > 0 the robot "
+                        "is a body: contact within R + r of a landmark ends the run as a "
+                        "collision, no carry-through, the law sees apparent widths, "
+                        "occlusion and keep-out (default 0: the paper's point robot)")
+    p.add_argument("--landmark-radius", type=float, default=0.0,
+                   help="landmark cylinder radius r (m) for the body mode (default 0)")
+    p.add_argument("--near-landmarks", default=None,
+                   help="also run goals on rings round every landmark at these centre "
+                        "distances (m, 'd1,d2,...'; 24 angles each) and write rings.json")
+    p.add_argument("--compare-point", action="store_true",
+                   help="body mode: also run the point robot on the same grid and write "
+                        "compare.png (point map beside the body map) and point_map.npy")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -94,10 +110,17 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     extent = tuple(args.extent)
     if not (np.isfinite(args.noise) and args.noise >= 0):
         raise ConfigError(f"--noise must be >= 0 degrees, got {args.noise}")
+    for name in ("robot_radius", "landmark_radius"):
+        value = getattr(args, name)
+        if not (np.isfinite(value) and value >= 0):
+            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0 m, got {value}")
+    body = None
+    if args.robot_radius + args.landmark_radius > 0:
+        body = BodyConfig(args.robot_radius, args.landmark_radius)
     cfg = SimConfig(goal_tolerance=args.goal_tolerance,
                     position_tolerance=args.position_tolerance,
                     max_iterations=args.max_iterations,
-                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed)
+                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed, body=body)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     goals = goal_grid(extent, args.grid)
@@ -110,6 +133,9 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     summary: dict[str, object] = {
         "law": args.law, "grid": args.grid, "extent": list(extent),
         "landmarks": landmarks.tolist(), "start": start.tolist(),
+        "robot_radius_m": args.robot_radius, "landmark_radius_m": args.landmark_radius,
+        "model": "point robot, landmarks carried through" if body is None else
+                 "body: contact ends the run, widths, occlusion and keep-out",
         **region_summary(result, landmarks),
         "bearing_noise_deg": args.noise,
         "reach_tolerance": {"goal_tolerance_rad": cfg.automaton_config().goal_tolerance,
@@ -123,9 +149,33 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     if args.law == "hybrid":
         summary["decided_by"] = result.rule_counts()
     frac = summary["outside_circle_band_fraction"]
-    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start,
-                       title=f"{args.law} law: reached {frac:.1%} of goals off the circle band"
-                       if frac is not None else f"{args.law} law")
+    title = f"{args.law} law: reached {frac:.1%} of goals off the circle band" \
+        if frac is not None else f"{args.law} law"
+    if body is not None:
+        clear = summary["outside_circle_band_and_clearance_fraction"]
+        title = (f"{args.law} law, body R={args.robot_radius:g} m, r={args.landmark_radius:g} m:"
+                 f" {clear:.1%} off band and clearance" if clear is not None else title)
+    sizes = None if body is None else (args.robot_radius, args.landmark_radius)
+    shape = (args.grid, args.grid)
+    excluded = result.excluded.reshape(shape) if body is not None else None
+    if excluded is not None:  # goals that are none: within contact, or a landmark hidden
+        np.save(out / "excluded.npy", excluded)
+    collided = (result.exit_code == COLLISION).reshape(shape) if body is not None else None
+    nav_plots.plot_map(out / "map.png", reached, extent, landmarks, start, title=title,
+                       excluded=excluded, collided=collided, body=sizes)
+    if args.compare_point and body is not None and sizes is not None:
+        point_cfg = SimConfig(**{**cfg.__dict__, "body": None})
+        with Progress(goals.shape[0], "reachability point", enabled=not args.quiet) as bar:
+            point = simulate(landmarks, start, goals, args.law, point_cfg, progress=bar.set)
+        np.save(out / "point_map.npy", point.reached.reshape(shape))
+        point_summary = region_summary(point, landmarks)
+        summary["point_robot"] = {
+            k: point_summary[k] for k in ("reached_fraction", "outside_circle_band_fraction")}
+        pf = point_summary["outside_circle_band_fraction"]
+        nav_plots.plot_map_pair(
+            out / "compare.png", point.reached.reshape(shape), reached, extent, landmarks,
+            start, (f"point robot, carried through landmarks: {pf:.1%} off the band",
+                    title), sizes, excluded, collided)
     if args.precision:
         from anglenav_ros.nav.precision import position_error_per_noise
 
@@ -138,18 +188,45 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     if args.paths:
         names, pts = _path_goals(args.paths)
         records = simulate_paths(landmarks, start, pts, args.law, cfg)
+        path_title = f"{args.law} law: paths from the start"
+        if body is not None:
+            path_title += f" (body R={args.robot_radius:g} m, r={args.landmark_radius:g} m)"
         nav_plots.plot_paths(out / "paths.png", records, extent, landmarks, start, names,
-                             background=reached, title=f"{args.law} law: paths from the start")
+                             background=reached, title=path_title, body=sizes)
         from anglenav_ros.nav.automaton import RULE_NAMES, State
 
         states = list(State)
         summary["paths"] = {
             n: {"goal": list(map(float, r.goal)), "reached": r.reached,
                 "states": [states[k].value for k in dict.fromkeys(r.states.tolist())],
-                "decided_by": RULE_NAMES[r.decided_by]}
+                "decided_by": RULE_NAMES[r.decided_by],
+                **({"collided": r.collided} if body is not None else {})}
             for n, r in zip(names, records)}
+    if args.near_landmarks:
+        summary["near_landmarks"] = _rings(args, landmarks, start, cfg)
+        (out / "rings.json").write_text(json.dumps(summary["near_landmarks"], indent=2) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _rings(args: argparse.Namespace, landmarks: np.ndarray, start: np.ndarray,
+           cfg: SimConfig) -> dict[str, object]:
+    """Goals on rings round each landmark: reached fraction per centre distance."""
+    distances = _floats(args.near_landmarks, "--near-landmarks")
+    angles = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+    ring = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    out: dict[str, object] = {}
+    for d in distances:
+        if d <= 0:
+            raise ConfigError(f"--near-landmarks distances must be > 0 m, got {d}")
+        goals = np.concatenate([lm + d * ring for lm in landmarks])
+        result = simulate(landmarks, start, goals, args.law, cfg)
+        valid = ~result.excluded
+        out[f"{d:g}"] = {"goals": int(valid.sum()), "excluded": int(result.excluded.sum()),
+                         "reached_fraction": float(result.reached[valid].mean())
+                         if valid.any() else None,
+                         "collisions": int(np.sum(result.exit_code == COLLISION))}
+    return out
 
 
 def _path_goals(text: str) -> tuple[list[str], np.ndarray]:
@@ -172,8 +249,10 @@ def main(argv: list[str] | None = None) -> int:
     except argparse.ArgumentTypeError as exc:
         print(f"reachability: {exc}", file=sys.stderr)
         return 2
-    print(json.dumps({k: summary[k] for k in ("law", "grid", "reached_fraction",
-                                              "outside_circle_band_fraction", "seconds")}))
+    keys = ["law", "grid", "reached_fraction", "outside_circle_band_fraction", "seconds"]
+    if "collision_fraction" in summary:
+        keys[4:4] = ["outside_circle_band_and_clearance_fraction", "collision_fraction"]
+    print(json.dumps({k: summary[k] for k in keys}))
     return 0
 
 

@@ -1,0 +1,360 @@
+"""Solid landmarks: keep-out around landmarks that look wide, and occlusion bridging.
+
+Our additions for a robot of real size (the paper's robot and landmarks are points,
+Sec. II-A; it leaves obstacle avoidance to be combined with the laws, Sec. I).  The
+same code serves the homing node and the simulated experiment (through
+:class:`anglenav_ros.nav.hybrid_automaton.HybridAutomaton`) and the reachability
+study's body mode (vectorised over goals).
+
+* :class:`KeepOut`: bend the law's motion vector around a landmark whose apparent
+  width (rad) is above ``start_width``, fully tangent at ``full_width``
+  (:func:`anglenav_ros.nav.laws.keep_out_motion`), going round on the side first taken
+  until the landmark looks narrow again.
+* :class:`BatchOcclusionBridge` (:class:`OcclusionBridge` for one robot): one landmark
+  hidden behind a nearer one is carried at the occluder's bearing instead of stopping
+  the robot in its shadow for ever.
+* :func:`silhouettes`: what a panoramic camera at the robot's centre sees of solid
+  cylinders (bearing and width of each landmark's visible part; hidden ones missing),
+  for the study's body mode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from anglenav_ros.nav.angles import wrap_pi_array
+from anglenav_ros.nav.laws import bend_away
+
+__all__ = ["BatchOcclusionBridge", "KeepOut", "OcclusionBridge", "apparent_widths",
+           "silhouettes"]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+def apparent_widths(distances: ArrayLike, landmark_radius: float) -> FloatArray:
+    """Angular width (rad) of a cylinder of ``landmark_radius`` seen from ``distances``.
+
+    ``2 asin(r / d)``; pi from inside or on the cylinder.
+    """
+    d = np.asarray(distances, dtype=float)
+    ratio = np.clip(float(landmark_radius) / np.maximum(d, 1e-300), 0.0, 1.0)
+    return np.asarray(2.0 * np.arcsin(ratio))
+
+
+class KeepOut:
+    """Keep-out for G robots at once (a batch of one for a single robot).
+
+    ``side`` (G, n) remembers the way round each landmark (+1 CCW, -1 CW, 0 = not
+    near it): chosen when the landmark first looks wider than its start width while M
+    heads toward it (M's side of it), kept until it looks narrow again.
+
+    ``goal_widths`` (G, n), optional: each landmark's apparent width in the goal's own
+    view.  A goal near landmark k (seen wider than ``start_width`` from the goal) must
+    be reachable, so for k the keep-out starts only at the goal's width and is full
+    halfway (in width) between it and ``contact_width`` (the width at contact): the
+    robot may come as close to k as the goal is, and still not touch it.
+    """
+
+    AWAY_COS = 0.5  # M pointing within 60 deg of straight away from a landmark: left alone
+
+    def __init__(self, count: int, n: int, start_width: float, full_width: float,
+                 goal_widths: ArrayLike | None = None,
+                 contact_width: float | None = None) -> None:
+        if not (np.isfinite(start_width) and np.isfinite(full_width)
+                and 0.0 < start_width < full_width):
+            raise ValueError(f"keep-out widths need 0 < start < full, got {start_width!r}, "
+                             f"{full_width!r}")
+        self.start_width = float(start_width)
+        self.full_width = float(full_width)
+        self.side = np.zeros((count, n))
+        self.start = np.full((count, n), self.start_width)
+        self.full = np.full((count, n), self.full_width)
+        if goal_widths is not None:
+            contact = np.pi if contact_width is None else float(contact_width)
+            g = np.broadcast_to(np.array(goal_widths, dtype=float, ndmin=2), (count, n))
+            near_goal = np.isfinite(g) & (g > self.start_width)
+            g = np.minimum(g, contact)
+            self.start = np.where(near_goal, g, self.start)
+            self.full = np.where(near_goal, np.maximum(self.full_width, 0.5 * (g + contact)),
+                                 self.full)
+            self.full = np.maximum(self.full, self.start + 1e-6)
+
+    def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> None:
+        """Keep only the rows ``keep``, in place."""
+        self.side = self.side[keep]
+        self.start = self.start[keep]
+        self.full = self.full[keep]
+
+    def reset(self) -> None:
+        """Forget every side taken."""
+        self.side[:] = 0.0
+
+    def apply(self, motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
+              going_round: ArrayLike | None = None) -> tuple[FloatArray, BoolArray]:
+        """Bent motion (G, 2) and whether the keep-out changed it (G,).
+
+        ``bearings`` and ``widths`` are (G, n) rad, robot frame; a non-finite width is
+        unknown and leaves that landmark alone.  The bending is
+        :func:`anglenav_ros.nav.laws.keep_out_motion`'s, per landmark thresholds.
+        ``going_round`` (G,) bools, optional: rows that keep their way round a landmark
+        (:meth:`_keep_going_round`; the automaton passes its basic-uncertain rows).
+        """
+        motion_in = np.array(motion, dtype=float, ndmin=2)
+        w_all = np.array(widths, dtype=float, ndmin=2)
+        near_all = np.isfinite(w_all) & (w_all > self.start)
+        self.side[~near_all] = 0.0
+        rows = np.flatnonzero(near_all.any(axis=-1))
+        acted = np.zeros(motion_in.shape[0], dtype=bool)
+        if rows.size == 0:
+            return motion_in, acted
+        out = motion_in.copy()
+        go = None if going_round is None else np.asarray(going_round, dtype=bool)[rows]
+        out[rows], acted[rows] = self._apply_rows(
+            rows, motion_in[rows], np.array(bearings, dtype=float, ndmin=2)[rows], w_all[rows],
+            near_all[rows], go)
+        return out, acted
+
+    def _apply_rows(self, rows: NDArray[np.intp], motion_in: FloatArray, b: FloatArray,
+                    w: FloatArray, near: BoolArray, going_round: BoolArray | None
+                    ) -> tuple[FloatArray, BoolArray]:
+        """:meth:`apply` on the rows with a near landmark."""
+        m = motion_in
+        side = self.side[rows]
+        cos, sin = np.cos(b), np.sin(b)
+        towards = m[:, :1] * cos + m[:, 1:] * sin
+        across = m[:, 1:] * cos - m[:, :1] * sin
+        new = near & (side == 0.0) & (towards > 0.0)
+        side[new] = np.where(across[new] < 0.0, -1.0, 1.0)
+        self.side[rows] = side
+        if going_round is not None:
+            m = self._keep_going_round(m, near & going_round[:, None], side, towards, across,
+                                       cos, sin, w)
+        start, full = self.start[rows], self.full[rows]
+        share = np.where(np.isfinite(w), (w - start) / (full - start), np.nan)
+        bent = bend_away(m, b, share, side)
+        return bent, np.any(bent != motion_in, axis=-1)
+
+    def _keep_going_round(self, m: FloatArray, near: BoolArray, sides: FloatArray,
+                          towards: FloatArray, across: FloatArray, cos: FloatArray,
+                          sin: FloatArray, w: FloatArray) -> FloatArray:
+        """Near the widest near landmark, keep M's way round it on the side taken.
+
+        Where the basic law's field runs into a landmark (its trajectory ends there,
+        Sec. II-C-1) a point robot passes through it, and rule 4b counts the passes; a
+        body goes round.  Bending alone stops where the field turns back along the
+        keep-out ring (M tangent, the other way): the robot would hover there, the
+        law undecided.  So while the robot is going round a landmark, M's tangential
+        part is mirrored to the side taken unless M points clearly away from the
+        landmark (more than ``AWAY_COS`` of its length outward), where the law leads
+        off by itself; the winding round it then tells rule 4b (half-turns).
+        """
+        k = np.argmax(np.where(near, w, -np.inf), axis=-1)
+        r = np.arange(m.shape[0])
+        t, a, side = towards[r, k], across[r, k], sides[r, k]
+        norm = np.sqrt((m * m).sum(axis=-1))
+        flip = near[r, k] & (side != 0.0) & (a * side < 0.0) & (t > -self.AWAY_COS * norm)
+        if not flip.any():
+            return m
+        tangent = np.stack((-sin[r, k], cos[r, k]), axis=-1)
+        return np.where(flip[:, None], m - 2.0 * a[:, None] * tangent, m)
+
+
+def silhouettes(bearings: ArrayLike, distances: ArrayLike, landmark_radius: float,
+                min_width: float) -> tuple[FloatArray, FloatArray]:
+    """Bearings and apparent widths (G, n) of the visible parts of cylinders; NaN = hidden.
+
+    Every landmark is a cylinder of ``landmark_radius`` at the given centre bearing and
+    distance from the camera.  A nearer cylinder looks wider (one radius for all), so
+    it hides either the whole of a farther one or one side of it: what is left is one
+    arc, whose centre and width are what a tracker reports (the "visible sliver").
+    Arcs narrower than ``min_width`` (rad) are not seen.
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    d = np.array(distances, dtype=float, ndmin=2)
+    half = 0.5 * apparent_widths(d, landmark_radius)
+    lo, hi = -half.copy(), half.copy()  # visible arc of j, relative to its centre
+    n = b.shape[-1]
+    for j in range(n):
+        for i in range(n):
+            if i == j:
+                continue
+            nearer = d[:, i] < d[:, j]
+            offset = wrap_pi_array(b[:, i] - b[:, j])  # occluder's centre seen from j's
+            o_lo, o_hi = offset - half[:, i], offset + half[:, i]
+            # the occluder is the wider arc, so it covers one end of j's arc (or all)
+            cut_hi = nearer & (o_lo < hi[:, j]) & (o_hi >= hi[:, j])
+            cut_lo = nearer & (o_hi > lo[:, j]) & (o_lo <= lo[:, j])
+            hi[:, j] = np.where(cut_hi, np.minimum(hi[:, j], o_lo), hi[:, j])
+            lo[:, j] = np.where(cut_lo, np.maximum(lo[:, j], o_hi), lo[:, j])
+    width = hi - lo
+    seen = width >= min_width
+    centre = b + 0.5 * (lo + hi)
+    return (np.where(seen, wrap_pi_array(centre), np.nan), np.where(seen, width, np.nan))
+
+
+class BatchOcclusionBridge:
+    """Which visible landmark hides each missing one, for G robots (n >= 3 landmarks).
+
+    :meth:`fill` takes the bearings and widths seen, (G, n) with NaN for a missing
+    landmark (and an unknown width).  The bridge remembers where each landmark was last
+    seen (or last bridged).  When landmark j goes missing, its occluder is the visible
+    landmark i that, at that last sighting, held j's bearing within its apparent width
+    (i looking wider than j), widened by how far i has moved since against the other
+    visible landmarks (a turn of the robot moves every bearing alike and must not
+    count); of several such i, the one whose bearing lay closest to j's.  A landmark
+    never seen yet is taken to be behind the widest landmark seen (an occluder is
+    nearer than what it hides).  The occluder is kept while j stays hidden and i in
+    view; near a landmark that looks wide several farther ones can be behind it, each
+    bridged.  j is taken at i's bearing (Eq. 1-2 are continuous across the landmark
+    line, so no side has to be chosen), for at most ``max_frames`` bridged
+    observations in a row (``first_frames`` before any complete one); :meth:`fill`'s
+    ``cost`` says how many observations one call stands for (1 on the robot).
+    """
+
+    def __init__(self, count: int, n: int, max_frames: int, first_frames: int) -> None:
+        self.max_frames = int(max_frames)
+        self.first_frames = int(first_frames)
+        self.last_bearings = np.zeros((count, n))
+        self.last_widths = np.full((count, n), np.nan)
+        self.seen = np.zeros((count, n), dtype=bool)
+        self.occluder = np.full((count, n), -1, dtype=np.intp)
+        self.has_full = np.zeros(count, dtype=bool)
+        self.frames = np.zeros(count)
+
+    _ROWS = ("last_bearings", "last_widths", "seen", "occluder", "has_full", "frames")
+
+    def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> None:
+        """Keep only the rows ``keep``, in place."""
+        for name in self._ROWS:
+            setattr(self, name, getattr(self, name)[keep])
+
+    def reset(self) -> None:
+        """Forget every sighting, occluder and bridged count."""
+        self.last_widths[:] = np.nan
+        self.seen[:] = False
+        self.occluder[:] = -1
+        self.has_full[:] = False
+        self.frames[:] = 0.0
+
+    def occluders(self, bearings: ArrayLike, widths: ArrayLike) -> NDArray[np.intp]:
+        """Occluder index (G, n) of each missing landmark; -1 where seen or none found.
+
+        Does not change the bridge's memory (:meth:`fill` does).
+        """
+        b = np.array(bearings, dtype=float, ndmin=2)
+        w = np.array(widths, dtype=float, ndmin=2)
+        g, n = b.shape
+        visible = np.isfinite(b)
+        out = np.full((g, n), -1, dtype=np.intp)
+        some = (~visible).any(axis=-1) & visible.any(axis=-1)
+        if n < 3 or not some.any():
+            return out
+        rows = np.flatnonzero(some)
+        bv, wv, vis = b[rows], w[rows], visible[rows]
+        known = vis & np.isfinite(wv)
+        widest = np.argmax(np.where(known, wv, -np.inf), axis=-1)
+        first = np.where(known.any(axis=-1), widest, -1)
+        last_b, last_w = self.last_bearings[rows], self.last_widths[rows]
+        seen, kept = self.seen[rows], self.occluder[rows]
+        bz = np.where(vis, bv, 0.0)  # missing bearings out of the arithmetic
+        # How far each visible i moved against the other visible landmarks since it was
+        # last seen (a turn of the robot moves every bearing alike).
+        moved = np.full((rows.size, n), -np.inf)
+        for i in range(n):
+            others = np.zeros(rows.size, dtype=bool)
+            for k in range(n):
+                if k == i:
+                    continue
+                there = vis[:, k]
+                turn = np.abs(wrap_pi_array((bz[:, i] - bz[:, k])
+                                            - (last_b[:, i] - last_b[:, k])))
+                moved[:, i] = np.where(there, np.maximum(moved[:, i], turn), moved[:, i])
+                others |= there
+            alone = np.abs(wrap_pi_array(bz[:, i] - last_b[:, i]))
+            moved[:, i] = np.where(others, moved[:, i], alone)
+        r = np.arange(rows.size)
+        for j in range(n):
+            hidden = ~vis[:, j]
+            if not hidden.any():
+                continue
+            keep = hidden & (kept[:, j] >= 0) & vis[r, np.maximum(kept[:, j], 0)]
+            width_j = last_w[:, j]
+            best_gap = np.full(rows.size, np.inf)
+            best = np.full(rows.size, -1, dtype=np.intp)
+            for i in range(n):
+                if i == j:
+                    continue
+                ok = known[:, i] & np.isfinite(width_j) & (wv[:, i] > width_j)
+                gap = np.abs(wrap_pi_array(last_b[:, j] - last_b[:, i]))
+                take = ok & (gap <= wv[:, i] + moved[:, i]) & (gap < best_gap)
+                best = np.where(take, i, best)
+                best_gap = np.where(take, gap, best_gap)
+            chosen = np.where(keep, kept[:, j], np.where(seen[:, j], best, first))
+            out[rows, j] = np.where(hidden, chosen, -1)
+        return out
+
+    def fill(self, bearings: ArrayLike, widths: ArrayLike, cost: ArrayLike = 1.0
+             ) -> tuple[FloatArray, BoolArray, BoolArray]:
+        """Bearings with the bridged landmarks filled in, which rows were bridged, which lost.
+
+        Lost rows (a landmark missing and not bridged) keep NaN where it was missing.
+        """
+        b = np.array(bearings, dtype=float, ndmin=2)
+        w = np.array(widths, dtype=float, ndmin=2)
+        missing = ~np.isfinite(b)
+        complete = ~missing.any(axis=-1)
+        self.has_full |= complete
+        self.frames[complete] = 0.0
+        occluder = self.occluders(b, w)
+        limit = np.where(self.has_full, self.max_frames, self.first_frames)
+        found = np.all(~missing | (occluder >= 0), axis=-1)
+        bridged = ~complete & found & (self.frames < limit)
+        filled = b.copy()
+        rows = np.flatnonzero(bridged)
+        if rows.size:
+            at = np.take_along_axis(b[rows], np.maximum(occluder[rows], 0), axis=-1)
+            filled[rows] = np.where(missing[rows], at, b[rows])
+            self.frames[rows] += np.broadcast_to(np.asarray(cost, dtype=float),
+                                                 bridged.shape)[rows]
+        # Remember every sighting; a bridged landmark is remembered where it was put
+        # (with its last width), so one hidden behind a landmark that goes behind
+        # another in turn follows it.
+        vis = ~missing
+        self.last_bearings = np.where(vis | bridged[:, None], np.nan_to_num(filled),
+                                      self.last_bearings)
+        self.last_widths = np.where(vis, w, self.last_widths)
+        self.seen |= vis
+        self.occluder = np.where(missing & bridged[:, None], occluder, -1)
+        return filled, bridged, ~complete & ~bridged
+
+
+class OcclusionBridge:
+    """:class:`BatchOcclusionBridge` for one robot, on ``{id: value}`` mappings."""
+
+    def __init__(self, ids: tuple[str, ...], max_frames: int, first_frames: int) -> None:
+        self.ids = ids
+        self.batch = BatchOcclusionBridge(1, len(ids), max_frames, first_frames)
+
+    def reset(self) -> None:
+        """Forget the last complete observation and the bridged count."""
+        self.batch.reset()
+
+    def fill(self, seen: Mapping[str, float], widths: Mapping[str, float] | None
+             ) -> dict[str, float] | None:
+        """Every id's bearing, one hidden landmark bridged; None when that is not possible.
+
+        ``widths`` None (unknown) bridges nothing.  A complete ``seen`` comes back as is.
+        """
+        b = np.array([float(seen.get(i, np.nan)) for i in self.ids])
+        w = np.array([float(widths.get(i, np.nan)) if widths is not None else np.nan
+                      for i in self.ids])
+        if widths is None and not np.all(np.isfinite(b)):
+            return None
+        filled, bridged, lost = self.batch.fill(b[None, :], w[None, :])
+        if lost[0]:
+            return None
+        return {i: float(v) for i, v in zip(self.ids, filled[0])}
