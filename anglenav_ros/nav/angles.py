@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "wrap_angle",
     "TWO_PI",
     "ccw_separation",
     "circular_mean",
@@ -48,6 +49,16 @@ def wrap_to_pi(angle: ArrayLike) -> FloatArray | float:
     out = np.where(out <= -np.pi, out + TWO_PI, out)
     out = np.where((a > -np.pi) & (a <= np.pi), a, out)  # in range: returned exactly
     return float(out) if out.ndim == 0 else out
+
+
+def wrap_angle(angle: float) -> float:
+    """Scalar fast path of :func:`wrap_to_pi`: one angle (rad) to (-pi, pi], no numpy.
+
+    For per-value loops (the tracker's blobs, route bookkeeping), where a numpy call per
+    value costs more than the arithmetic.
+    """
+    r = math.remainder(angle, TWO_PI)
+    return math.pi if r <= -math.pi else r
 
 
 def wrap_pi_array(angle: FloatArray) -> FloatArray:

@@ -41,6 +41,7 @@ from itertools import combinations
 import numpy as np
 
 from anglenav_ros.common.errors import ConfigError, RouteError
+from anglenav_ros.nav.angles import wrap_angle
 from anglenav_ros.nav.automaton import AutomatonConfig, Decision, HybridAutomaton, State
 from anglenav_ros.nav.precision import position_error_per_noise
 from anglenav_ros.nav.snapshot import MIN_LANDMARKS, Snapshot
@@ -66,9 +67,6 @@ DIRECTIONS = ("reverse", "forward")
 #: of ``max_precision``: where no landmarks do better, milestones are not piled up.
 PRECISION_HYSTERESIS = 0.5
 
-
-def _wrap(angle: float) -> float:
-    return math.pi - ((math.pi - angle) % (2.0 * math.pi))
 
 
 @dataclass(frozen=True, eq=False)
@@ -400,7 +398,7 @@ class RouteTeacher:
         seen = [i for i in alive if i in current.bearings]
         if len(seen) >= MIN_LANDMARKS:
             ref = seen[0]
-            turned = max(abs(_wrap((current.bearings[i] - current.bearings[ref])
+            turned = max(abs(wrap_angle((current.bearings[i] - current.bearings[ref])
                                    - (start.bearings[i] - start.bearings[ref])))
                          for i in seen[1:])
             if turned > cfg.max_bearing_change:
@@ -492,8 +490,8 @@ def localise(route: Route, bearings: Mapping[str, float],
             continue
         ref = common[0]
         stored = m.snapshot.as_dict()
-        diffs = [_wrap((float(bearings[i]) - float(bearings[ref])) - (stored[i] - stored[ref]))
-                 for i in common[1:]]
+        diffs = [wrap_angle((float(bearings[i]) - float(bearings[ref]))
+                            - (stored[i] - stored[ref])) for i in common[1:]]
         mismatch = math.sqrt(sum(d * d for d in diffs) / len(diffs)) \
             + absent_penalty * (1.0 - len(common) / len(m.ids))
         if best is None or mismatch < best.mismatch:

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.angles import wrap_angle
 from anglenav_ros.vision.camera import CylindricalCamera, circular_mean
 from anglenav_ros.vision.colour import ColourClassifier
 
@@ -257,11 +258,6 @@ def _midpoint_stats(lefts: list[float], rights: list[float],
     return mids[quarter:n - quarter], spread
 
 
-def _wrap(angle: float) -> float:
-    """Scalar angle to (-pi, pi] (pure Python: no numpy call per value)."""
-    r = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if r <= -math.pi else r
-
 
 def _quantile(values: list[float], q: float) -> float:
     """The ``q`` quantile of ``values`` (linear between order statistics)."""
@@ -348,7 +344,7 @@ class BandDetector:
     def _bearing(self, continuous_column: float) -> float:
         cam = self.camera
         raw = math.pi - continuous_column * self._rad_per_px
-        return _wrap(cam.direction * raw + cam.offset)
+        return wrap_angle(cam.direction * raw + cam.offset)
 
     def column_votes(self, panorama: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The band's pixels and the votes per (column, label) (label 0 = background)."""

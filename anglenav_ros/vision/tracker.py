@@ -48,6 +48,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from anglenav_ros.common.errors import ImageError
+from anglenav_ros.nav.angles import wrap_angle
 from anglenav_ros.vision.annotate import draw_detections
 from anglenav_ros.vision.blobs import BandDetector, Candidate
 from anglenav_ros.vision.camera import CatadioptricCamera
@@ -79,10 +80,6 @@ __all__ = [
     "ros_parameters",
 ]
 
-
-def _wrap(angle: float) -> float:
-    r = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if r <= -math.pi else r
 
 
 @dataclass(frozen=True)
@@ -281,7 +278,7 @@ class BlobTracker:
                 self.panorama_camera.radians_per_pixel ** 2))
             return self._detection(best, confidence, recaptured=False)
         dt = max(now - track.time, 1e-6)
-        predicted = _wrap(track.bearing + track.rate * dt)
+        predicted = wrap_angle(track.bearing + track.rate * dt)
         step = track.step if track.step > 0 else settings.frame_period
         unseen = max(0.0, dt - step)  # time unseen beyond one frame
         decay = math.exp(-unseen / t.width_rate_memory)
@@ -295,7 +292,7 @@ class BlobTracker:
         gate = settings.gate_margin + 0.5 * width + settings.max_rate_change * dt
         in_gate = []
         for c in candidates:
-            miss = abs(_wrap(c.bearing - predicted))
+            miss = abs(wrap_angle(c.bearing - predicted))
             if miss <= gate:
                 ratio = math.log(max(c.width, 1e-9) / max(min(max(c.width, low), high), 1e-9))
                 size = math.exp(-0.5 * (ratio / settings.width_tolerance) ** 2)
@@ -326,13 +323,13 @@ class BlobTracker:
                 + t.rate_noise * unseen + 0.5 * t.bearing_acceleration * unseen * unseen
             expected = -track.occluder if recaptured else track.occluder
             p_left, centre = self._occluded_centre(best, predicted, width, spread, expected)
-            bearing = _wrap(best.bearing + hidden * _wrap(centre - best.bearing))
+            bearing = wrap_angle(best.bearing + hidden * wrap_angle(centre - best.bearing))
             occluder = hidden * (2.0 * p_left - 1.0)
             sure = 1.0 - hidden * (1.0 - abs(2.0 * p_left - 1.0))
             confidence *= 0.5 + 0.5 * sure  # halved when the own edge is a guess
         if confidence < settings.min_confidence:
             return None
-        innovation = _wrap(bearing - predicted)
+        innovation = wrap_angle(bearing - predicted)
         if track.seen == 1 and not recaptured:
             rate = innovation / dt  # two views: the rate they give
         else:
@@ -417,18 +414,18 @@ class BlobTracker:
         cam, t = self.panorama_camera, self.config.tracking
         e1 = float(cam.bearing_of_column(c.left - 0.5))
         e2 = float(cam.bearing_of_column(c.right - 0.5))
-        side = 1.0 if _wrap(e1 - e2) > 0 else -1.0
+        side = 1.0 if wrap_angle(e1 - e2) > 0 else -1.0
         half = 0.5 * width
         floor = math.exp(-4.5)  # three standard deviations
-        z1 = _wrap(e1 - (predicted + side * half)) / spread
-        z2 = _wrap(e2 - (predicted - side * half)) / spread
+        z1 = wrap_angle(e1 - (predicted + side * half)) / spread
+        z2 = wrap_angle(e2 - (predicted - side * half)) / spread
         prior_left = 0.5 + (t.side_prior - 0.5) * max(-1.0, min(1.0, occluder))
         left = prior_left * (math.exp(-0.5 * min(z1 * z1, 50.0)) + floor)
         right = (1.0 - prior_left) * (math.exp(-0.5 * min(z2 * z2, 50.0)) + floor)
         p_left = left / (left + right)
-        from_left = _wrap(e1 - side * half)
-        from_right = _wrap(e2 + side * half)
-        return p_left, _wrap(from_right + p_left * _wrap(from_left - from_right))
+        from_left = wrap_angle(e1 - side * half)
+        from_right = wrap_angle(e2 + side * half)
+        return p_left, wrap_angle(from_right + p_left * wrap_angle(from_left - from_right))
 
     def _detection(self, c: Candidate, confidence: float, recaptured: bool,
                    bearing: float | None = None) -> Detection:

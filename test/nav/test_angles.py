@@ -71,3 +71,14 @@ def test_smallest_angle_and_largest_gap() -> None:
     assert largest_gap([0.0, 2.0, 4.0]) == pytest.approx(TWO_PI - 4.0)
     assert largest_gap([0.0, 0.1, 0.2]) == pytest.approx(TWO_PI - 0.2)
     assert largest_gap(np.array([[0.0, 2.0, 4.0], [0.0, 0.1, 0.2]])).shape == (2,)
+
+
+def test_scalar_wrap_agrees_with_the_array_wrap() -> None:
+    """wrap_angle (the per-value fast path) and wrap_to_pi give the same (-pi, pi] angle."""
+    from anglenav_ros.nav.angles import wrap_angle
+
+    rng = np.random.default_rng(7)
+    for a in [-np.pi, np.pi, 3 * np.pi, -3 * np.pi, 0.0, 1e-300, *rng.uniform(-50, 50, 200)]:
+        w = wrap_angle(float(a))
+        assert -np.pi < w <= np.pi
+        assert abs(w - wrap_to_pi(float(a))) < 1e-12
