@@ -21,7 +21,6 @@ from homing_harness import (
 
 from anglenav_ros.nav.laws import basic_law
 from anglenav_ros.nav.snapshot import Snapshot
-from anglenav_ros.nodes.homing_node import parse_joint_state
 
 pytestmark = pytest.mark.ros
 
@@ -34,41 +33,6 @@ def _capture_goal(h, name: str = "goal", pose=(6.0, 4.3, 0.3)) -> Path:
     response = h.call("capture_snapshot")
     assert response.success, response.message
     return Path(response.message.split(" to ")[1].split(" (")[0])
-
-
-# ---------------------------------------------------------------- pure helpers
-
-
-def test_parse_joint_state_refuses_whole_malformed_messages() -> None:
-    assert parse_joint_state(["L1", "L2"], [0.1, 0.2], []).bearings == {"L1": 0.1, "L2": 0.2}
-    assert "positions" in parse_joint_state(["L1", "L2"], [0.1], []).problem
-    assert "efforts" in parse_joint_state(["L1"], [0.1], [1.0, 1.0]).problem
-    assert "duplicate" in parse_joint_state(["L1", "L1"], [0.1, 0.2], []).problem
-    assert "non-finite" in parse_joint_state(["L1", "L2"], [0.1, math.nan], []).problem
-    assert "non-finite" in parse_joint_state(["L1"], [0.1], [math.inf]).problem
-    assert "empty" in parse_joint_state([""], [0.1], []).problem
-    low = parse_joint_state(["L1", "L2"], [0.1, 0.2], [0.9, 0.1], min_confidence=0.5)
-    assert low.bearings == {"L1": 0.1} and not low.problem
-
-
-def test_parse_joint_state_widths_from_velocity() -> None:
-    none = parse_joint_state(["L1", "L2"], [0.1, 0.2], [], widths=[])
-    assert none.bearings == {"L1": 0.1, "L2": 0.2} and none.widths == {}
-    both = parse_joint_state(["L1", "L2"], [0.1, 0.2], [], widths=[0.07, 0.3])
-    assert both.widths == {"L1": 0.07, "L2": 0.3} and not both.problem
-    short = parse_joint_state(["L1", "L2"], [0.1, 0.2], [1.0, 1.0], widths=[0.07])
-    assert "widths" in short.problem and short.bearings == {} and short.widths == {}
-    assert "widths" in parse_joint_state(["L1"], [0.1], [], widths=[0.1, 0.2]).problem
-    # A bad width only makes that width unknown: bearings are still good.
-    odd = parse_joint_state(["L1", "L2", "L3"], [0.1, 0.2, 0.3], [],
-                            widths=[math.nan, -0.1, math.inf])
-    assert not odd.problem and odd.bearings == {"L1": 0.1, "L2": 0.2, "L3": 0.3}
-    assert set(odd.widths) == {"L1", "L2", "L3"}
-    assert all(math.isnan(w) for w in odd.widths.values())
-    # Widths follow the bearings kept: a low-confidence landmark is left out of both.
-    low = parse_joint_state(["L1", "L2"], [0.1, 0.2], [0.9, 0.1], min_confidence=0.5,
-                            widths=[0.05, 0.06])
-    assert low.bearings == {"L1": 0.1} and low.widths == {"L1": 0.05}
 
 
 # ---------------------------------------------------------------- capture

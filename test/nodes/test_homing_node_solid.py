@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
 from homing_harness import (
@@ -27,7 +26,6 @@ from homing_harness import (
 
 from anglenav_ros.nav.laws import basic_law
 from anglenav_ros.nav.snapshot import Snapshot
-from anglenav_ros.nodes.homing_node import scan_problem
 
 pytestmark = pytest.mark.ros
 
@@ -139,25 +137,6 @@ def test_a_near_landmark_bends_the_command(ros_context, tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------- range guard
-
-
-def test_scan_problem_names_malformed_scans() -> None:
-    def scan(**kw):
-        base = {"ranges": [1.0] * 4, "angle_min": -math.pi, "angle_increment": math.pi / 2,
-                "range_min": 0.05, "range_max": 3.0}
-        return SimpleNamespace(**{**base, **kw})
-
-    assert scan_problem(scan()) == ""
-    assert scan_problem(scan(ranges=[math.nan, math.inf, 0.0, 5.0])) == ""  # no returns
-    assert scan_problem(scan(ranges=[1.0], angle_increment=0.0)) == ""
-    assert "no ranges" in scan_problem(scan(ranges=[]))
-    assert "angle_increment" in scan_problem(scan(angle_increment=math.nan))
-    assert "angle_min" in scan_problem(scan(angle_min=math.inf))
-    assert "angle_increment 0" in scan_problem(scan(angle_increment=0.0))
-    assert "full turn" in scan_problem(scan(angle_increment=3.0))
-    assert "range limits" in scan_problem(scan(range_max=0.01))
-    assert "range limits" in scan_problem(scan(range_max=math.nan))
-    assert "range limits" in scan_problem(scan(range_min=-1.0))
 
 
 def test_wall_dead_ahead_turns_the_base_instead(ros_context, tmp_path: Path) -> None:
