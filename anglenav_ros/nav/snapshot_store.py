@@ -12,9 +12,11 @@ naming the file and the fault.
 from __future__ import annotations
 
 import contextlib
+import errno
 import math
 import os
 import re
+import stat
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
@@ -33,6 +35,7 @@ from anglenav_ros.nav.snapshot import Snapshot
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "MAX_FILE_BYTES",
     "SUFFIX",
     "CircularMean",
     "StoredSnapshot",
@@ -40,6 +43,7 @@ __all__ = [
     "default_snapshot_dir",
     "latest_snapshot",
     "load_snapshot",
+    "read_bounded_file",
     "read_snapshot_file",
     "save_snapshot",
     "snapshot_path",
@@ -51,6 +55,7 @@ FORMAT_VERSION = 1
 SUFFIX = ".yaml"
 END_KEY = "complete"
 SEPARATION_TOLERANCE = 1e-6  # rad: stored separations must match the stored bearings
+MAX_FILE_BYTES = 64 * 1024  # a snapshot is < 2 KiB; anything over this is not one
 
 _NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]{0,127}")
 
@@ -245,57 +250,138 @@ def _require(condition: bool, path: Path, what: str) -> None:
         raise SnapshotFileError(f"{path}: {what}")
 
 
+def _kind(value: Any) -> str:
+    """A value's type for an error message: the file's content is never quoted."""
+    return type(value).__name__
+
+
+def _is_number(value: Any) -> bool:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int too large for a float
+        return False
+
+
+def read_bounded_file(path: str | os.PathLike[str], max_bytes: int = MAX_FILE_BYTES) -> bytes:
+    """Return the bytes of the regular file ``path``, refusing anything else.
+
+    The file is opened without blocking (``O_NONBLOCK``: a FIFO or a device never
+    stalls the caller at open) and without following a symbolic link at its last
+    component; ``fstat`` on the open descriptor must show a regular file of at most
+    ``max_bytes``, and no more than that is ever read (a file that grows meanwhile is
+    refused too).  Every failure, ``MemoryError`` included, is a SnapshotFileError
+    naming the file and never quoting its content.
+    """
+    p = Path(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0) \
+        | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(p, flags)
+    except FileNotFoundError as exc:
+        raise SnapshotFileError(f"{p}: no such snapshot file") from exc
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise SnapshotFileError(f"{p}: is a symbolic link (not followed)") from exc
+        raise SnapshotFileError(f"{p}: cannot open snapshot file: {exc.strerror}") from exc
+    try:
+        info = os.fstat(fd)
+        _require(stat.S_ISREG(info.st_mode), p,
+                 "not a regular file (a FIFO, device, socket or directory is never read)")
+        _require(info.st_size <= max_bytes, p,
+                 f"{info.st_size} bytes, more than a snapshot's {max_bytes}")
+        chunks: list[bytes] = []
+        total = 0
+        while total <= max_bytes:
+            chunk = os.read(fd, max_bytes + 1 - total)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+        _require(total <= max_bytes, p, f"grew past a snapshot's {max_bytes} bytes while read")
+        return b"".join(chunks)
+    except OSError as exc:
+        if isinstance(exc, SnapshotFileError):
+            raise
+        raise SnapshotFileError(f"{p}: cannot read snapshot file: {exc.strerror}") from exc
+    except MemoryError as exc:
+        raise SnapshotFileError(f"{p}: out of memory reading the snapshot file") from exc
+    finally:
+        os.close(fd)
+
+
+def _parse(p: Path, data: bytes) -> Any:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SnapshotFileError(f"{p}: corrupt snapshot file (not UTF-8 text at byte "
+                                f"{exc.start})") from exc
+    try:
+        return yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise SnapshotFileError(f"{p}: corrupt snapshot file (not YAML{where})") from exc
+    except yaml.YAMLError as exc:
+        raise SnapshotFileError(f"{p}: corrupt snapshot file (not YAML)") from exc
+    except (RecursionError, MemoryError) as exc:  # deep nesting, huge documents
+        raise SnapshotFileError(f"{p}: corrupt snapshot file (too deeply nested or too "
+                                "large to parse)") from exc
+
+
 def read_snapshot_file(path: str | os.PathLike[str],
                        expected_ids: Sequence[str] | None = None) -> StoredSnapshot:
     """Read and check a snapshot file; return it with its metadata.
 
-    Checks: readable UTF-8 YAML mapping, ``format`` and ``version`` as written by
-    :func:`save_snapshot`, the closing ``complete: true`` (truncation), unique string
-    landmark ids (at least three), one finite bearing per id, stored separations
-    agreeing with the bearings (a hand-edited or damaged file is caught), finite time.
-    With ``expected_ids`` the file must hold exactly those landmarks (in any order;
-    the snapshot keeps the file's order).
+    The file is read with :func:`read_bounded_file` (regular, at most 64 KiB, opened
+    without blocking).  Checks: UTF-8 YAML mapping, ``format`` and ``version`` as
+    written by :func:`save_snapshot`, the closing ``complete: true`` (truncation),
+    unique string landmark ids (at least three), one finite bearing per id, stored
+    separations agreeing with the bearings (a hand-edited or damaged file is caught),
+    finite time.  With ``expected_ids`` the file must hold exactly those landmarks (in
+    any order; the snapshot keeps the file's order).
 
     Raises
     ------
     SnapshotFileError
-        Naming the file and what is wrong with it.
+        Naming the file and what is wrong with it; the file's values are described by
+        their type, never quoted.
     """
     p = Path(path)
+    doc = _parse(p, read_bounded_file(p))
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise SnapshotFileError(f"{p}: no such snapshot file") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SnapshotFileError(f"{p}: cannot read snapshot file: {exc}") from exc
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SnapshotFileError(f"{p}: corrupt snapshot file (not YAML): {exc}") from exc
+        return _check_document(p, doc, expected_ids)
+    except SnapshotFileError:
+        raise
+    except (MemoryError, RecursionError, TypeError, ValueError, OverflowError) as exc:
+        raise SnapshotFileError(f"{p}: invalid snapshot file ({_kind(exc)})") from exc
+
+
+def _check_document(p: Path, doc: Any, expected_ids: Sequence[str] | None
+                    ) -> StoredSnapshot:
     _require(isinstance(doc, dict), p, "corrupt or truncated snapshot file (not a mapping)")
     _require(doc.get("format") == FORMAT_NAME, p,
-             f"not an anglenav_ros snapshot (format {doc.get('format')!r})")
-    version = doc.get("version")
-    _require(version == FORMAT_VERSION, p,
-             f"unsupported snapshot format version {version!r} (this build reads "
-             f"{FORMAT_VERSION})")
+             f"not an anglenav_ros snapshot (no 'format: {FORMAT_NAME}')")
+    _require(doc.get("version") == FORMAT_VERSION, p,
+             f"unsupported snapshot format version (this build reads {FORMAT_VERSION})")
     for key in ("landmarks", "bearings", "separations", "stamp"):
         _require(key in doc, p, f"truncated snapshot file: no {key!r}")
     _require(doc.get(END_KEY) is True, p,
              f"truncated snapshot file: no closing '{END_KEY}: true'")
     ids = doc["landmarks"]
     _require(isinstance(ids, list) and all(isinstance(k, str) and k for k in ids), p,
-             f"'landmarks' must be a list of non-empty strings, got {ids!r}")
+             f"'landmarks' must be a list of non-empty strings, got a {_kind(ids)}")
+    _require(len(set(ids)) == len(ids), p, "'landmarks' holds duplicate ids")
     bearings = doc["bearings"]
     _require(isinstance(bearings, dict), p, "'bearings' must map landmark id -> radians")
     _require(set(bearings) == set(ids) and len(bearings) == len(ids), p,
-             f"'bearings' ids {sorted(map(str, bearings))} do not match 'landmarks' {ids}")
+             "'bearings' ids do not match 'landmarks'")
     values = []
     for k in ids:
         value = bearings[k]
-        _require(isinstance(value, int | float) and not isinstance(value, bool)
-                 and math.isfinite(value), p, f"bearing of {k!r} is not a finite number: "
-                 f"{value!r}")
+        _require(_is_number(value), p, f"bearing of landmark {ids.index(k) + 1} of "
+                 f"{len(ids)} is not a finite number (a {_kind(value)})")
         values.append(float(value))
     try:
         snapshot = Snapshot(tuple(ids), np.array(values))
@@ -308,21 +394,22 @@ def read_snapshot_file(path: str | os.PathLike[str],
     for i, k in enumerate(ids):
         key = f"{k}-{ids[(i + 1) % len(ids)]}"
         stored = separations.get(key)
-        _require(isinstance(stored, int | float) and not isinstance(stored, bool), p,
-                 f"separation {key!r} missing or not a number")
+        _require(_is_number(stored), p, f"separation of pair {i + 1} missing or not a "
+                 "finite number")
         diff = abs((float(stored) - float(computed[i]) + math.pi) % (2 * math.pi) - math.pi)
         _require(diff <= SEPARATION_TOLERANCE, p,
-                 f"separation {key!r} = {stored!r} does not match the bearings "
-                 f"({float(computed[i])!r}): the file is damaged or was edited")
+                 f"separation of pair {i + 1} does not match the bearings: the file is "
+                 "damaged or was edited")
     stamp = doc["stamp"]
-    _require(isinstance(stamp, int | float) and not isinstance(stamp, bool)
-             and math.isfinite(stamp), p, f"'stamp' must be a finite number, got {stamp!r}")
+    _require(_is_number(stamp), p, f"'stamp' must be a finite number, got a {_kind(stamp)}")
     if expected_ids is not None:
         expected = list(expected_ids)
         _require(set(expected) == set(ids) and len(expected) == len(ids), p,
-                 f"landmarks {ids} do not match the configured landmarks {expected}")
-    return StoredSnapshot(p, snapshot, float(stamp), str(doc.get("source", "")),
-                          str(doc.get("name", p.stem)))
+                 f"its landmarks do not match the configured landmarks {expected}")
+    name = doc.get("name", p.stem)
+    return StoredSnapshot(p, snapshot, float(stamp), str(doc.get("source", ""))[:512],
+                          name if isinstance(name, str) and _NAME_PATTERN.fullmatch(name)
+                          else p.stem)
 
 
 def load_snapshot(path: str | os.PathLike[str],

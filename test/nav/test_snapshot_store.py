@@ -78,11 +78,12 @@ def _write(tmp_path: Path, snap, edit) -> Path:
 
 
 @pytest.mark.parametrize("edit, match", [
-    (lambda d: d.update(version=2), "version 2"),
+    (lambda d: d.update(version=2), "unsupported snapshot format version"),
     (lambda d: d.update(format="other"), "not an anglenav_ros snapshot"),
     (lambda d: d.pop("bearings"), "no 'bearings'"),
-    (lambda d: d["bearings"].update(L1=float("nan")), "L1.*not a finite"),
-    (lambda d: d["bearings"].update(L1="north"), "L1.*not a finite"),
+    (lambda d: d["bearings"].update(L1=float("nan")), "landmark 1 of 3.*not a finite"),
+    (lambda d: d["bearings"].update(L1="north"), "landmark 1 of 3.*not a finite.*str"),
+    (lambda d: d["bearings"].update(L2=10**400), "landmark 2 of 3.*not a finite.*int"),
     (lambda d: d["bearings"].pop("L3"), "do not match"),
     (lambda d: d.update(landmarks=["L1", "L2", "L4"]), "do not match"),
     (lambda d: d.update(landmarks=["L1", "L1", "L2"]), "do not match|duplicate"),
@@ -113,6 +114,70 @@ def test_truncated_and_garbage_files_are_refused(tmp_path: Path, snap) -> None:
         store.load_snapshot(path)
     with pytest.raises(SnapshotFileError, match="no such"):
         store.load_snapshot(tmp_path / "missing.yaml")
+
+
+SECRET = "token-6f1e2d"
+
+
+@pytest.mark.parametrize("content", [
+    f"format: {SECRET}\n",
+    f"format: anglenav_ros/snapshot\nversion: {SECRET}\n",
+    f"{SECRET}: [1, 2\n",
+    f"- {SECRET}\n",
+    f"landmarks: [{SECRET}]\n",
+    f"\x00{SECRET}",
+])
+def test_refusals_never_quote_the_file(tmp_path: Path, content: str) -> None:
+    path = tmp_path / "a.yaml"
+    path.write_text(content)
+    with pytest.raises(SnapshotFileError) as info:
+        store.load_snapshot(path)
+    assert str(path) in str(info.value)
+    assert SECRET not in str(info.value)
+
+
+def test_values_from_the_file_are_described_not_quoted(tmp_path: Path, snap) -> None:
+    path = _write(tmp_path, snap, lambda d: d.update(landmarks=["L1", "L2", SECRET],
+                                                     stamp=SECRET))
+    with pytest.raises(SnapshotFileError, match="do not match") as info:
+        store.load_snapshot(path)
+    assert SECRET not in str(info.value)
+
+
+def test_only_small_regular_files_are_read(tmp_path: Path, snap) -> None:
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)  # opened without O_NONBLOCK this would wait for a writer forever
+    with pytest.raises(SnapshotFileError, match="not a regular file") as info:
+        store.load_snapshot(fifo)
+    assert str(fifo) in str(info.value)
+    with pytest.raises(SnapshotFileError, match="not a regular file"):
+        store.load_snapshot("/dev/zero")  # the MemoryError of an unbounded read
+    with pytest.raises(SnapshotFileError, match="not a regular file"):
+        store.load_snapshot(tmp_path)
+    link = tmp_path / "link.yaml"
+    link.symlink_to(store.save_snapshot(tmp_path / "real.yaml", snap))
+    with pytest.raises(SnapshotFileError, match="symbolic link"):
+        store.load_snapshot(link)
+    big = tmp_path / "big.yaml"
+    big.write_bytes(b"#" * (store.MAX_FILE_BYTES + 1))
+    with pytest.raises(SnapshotFileError, match="more than a snapshot's 65536"):
+        store.load_snapshot(big)
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("[" * 30000 + "]" * 30000)
+    with pytest.raises(SnapshotFileError, match=str(deep)):
+        store.load_snapshot(deep)
+
+
+def test_memory_error_while_reading_is_a_refusal(tmp_path: Path, snap, monkeypatch) -> None:
+    path = store.save_snapshot(tmp_path / "a.yaml", snap)
+
+    def no_memory(fd: int, n: int) -> bytes:
+        raise MemoryError
+
+    monkeypatch.setattr(os, "read", no_memory)
+    with pytest.raises(SnapshotFileError, match="out of memory") as info:
+        store.load_snapshot(path)
+    assert str(path) in str(info.value)
 
 
 def test_expected_ids_must_match(tmp_path: Path, snap) -> None:
