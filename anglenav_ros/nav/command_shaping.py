@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike
 
 from anglenav_ros.common.errors import ConfigError
 
-__all__ = ["BaseLimits", "CommandShaper", "ShaperGains", "Velocity", "rate_limit"]
+__all__ = ["BaseLimits", "CommandShaper", "HardLimitGuard", "ShaperGains", "Velocity",
+           "rate_limit"]
 
 
 def _check_positive(owner: str, name: str, value: float, allow_zero: bool = False) -> float:
@@ -62,6 +63,11 @@ class BaseLimits:
             object.__setattr__(self, field.name,
                                _check_positive("BaseLimits", field.name,
                                                getattr(self, field.name)))
+
+    def within(self, hard: BaseLimits) -> BaseLimits:
+        """These limits, each lowered to ``hard``'s where it is higher (the limits in force)."""
+        return BaseLimits(*(min(getattr(self, f.name), getattr(hard, f.name))
+                            for f in fields(self)))
 
 
 @dataclass(frozen=True)
@@ -186,7 +192,7 @@ class CommandShaper:
                 return ZERO
         speed = min(self.gains.k_linear * size, self.limits.max_linear)
         if self.holonomic:
-            return Velocity(speed * mx / norm, speed * my / norm, 0.0)
+            return Velocity(speed * (mx / norm), speed * (my / norm), 0.0)  # no overflow
         heading = math.atan2(my, mx)
         wz = self.gains.k_angular * heading
         align = self.gains.align_angle
@@ -239,3 +245,62 @@ class CommandShaper:
             vx, vy = vx * scale, vy * scale
         wz = min(max(wz, -lim.max_angular), lim.max_angular)
         return Velocity(float(vx), float(vy), float(wz))
+
+
+class HardLimitGuard:
+    """The last check before a command leaves: the base's hard limits, whatever came before.
+
+    :meth:`clamp` returns the command with its speeds clipped to ``hard`` and every
+    change away from rest limited by the hard accelerations over the time since the
+    previous command (at most ``max_dt``); slowing down toward zero along the same
+    direction, and a zero command, always pass at once, so a stop is never delayed.
+    Non-finite components become zero.  It holds no gains and no tunable state: a
+    shaper misconfigured at run time, or a bug upstream, still cannot command the base
+    past what it was started with.
+    """
+
+    def __init__(self, hard: BaseLimits) -> None:
+        self.hard = hard
+        self._last = ZERO
+        self._last_time: float | None = None
+
+    @property
+    def last(self) -> Velocity:
+        """The last command let through."""
+        return self._last
+
+    def clamp(self, command: Velocity, now: float, max_dt: float) -> Velocity:
+        """Return ``command`` within the hard limits; ``now`` in seconds, ``max_dt`` > 0."""
+        hard = self.hard
+        vx, vy, wz = (float(c) if math.isfinite(c) else 0.0 for c in command)
+        if self._last_time is None:
+            dt = max_dt
+        else:
+            dt = min(max(now - self._last_time, 0.0), max_dt)
+        last = self._last
+        if not _slowing(vx, vy, last.vx, last.vy):
+            step = hard.max_linear_accel * dt
+            dvx, dvy = vx - last.vx, vy - last.vy
+            change = math.hypot(dvx, dvy)
+            if change > step:
+                vx, vy = last.vx + dvx * step / change, last.vy + dvy * step / change
+        if not (wz == 0.0 or (wz * last.wz > 0.0 and abs(wz) <= abs(last.wz))):
+            wz = rate_limit(wz, last.wz, hard.max_angular_accel * dt)
+        speed = math.hypot(vx, vy)
+        if speed > hard.max_linear:
+            scale = hard.max_linear / speed * (1.0 - 1e-12)
+            vx, vy = vx * scale, vy * scale
+        wz = min(max(wz, -hard.max_angular), hard.max_angular)
+        out = Velocity(float(vx), float(vy), float(wz))
+        self._last, self._last_time = out, float(now)
+        return out
+
+
+def _slowing(vx: float, vy: float, last_vx: float, last_vy: float) -> bool:
+    """True when (vx, vy) is (last_vx, last_vy) scaled by a factor in [0, 1]."""
+    if vx == 0.0 and vy == 0.0:
+        return True
+    dot = vx * last_vx + vy * last_vy
+    cross = vx * last_vy - vy * last_vx
+    return dot > 0.0 and abs(cross) <= 1e-9 * max(dot, 1e-300) and \
+        math.hypot(vx, vy) <= math.hypot(last_vx, last_vy)

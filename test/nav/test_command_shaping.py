@@ -13,6 +13,7 @@ from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.nav.command_shaping import (
     BaseLimits,
     CommandShaper,
+    HardLimitGuard,
     ShaperGains,
     Velocity,
     rate_limit,
@@ -225,3 +226,61 @@ def test_complementary_goal_needs_the_error_for_speed() -> None:
     assert steps <= 1000 and miss < 0.06
     slow_steps, _ = _home((10.0, 2.0), (2.0, 7.0, 0.0), use_error=False, max_steps=1500)
     assert slow_steps > 1500
+
+
+# ---------------------------------------------------------------- hard limits
+
+B21R = BaseLimits(0.30, 0.1, 0.3, 0.3)
+
+
+def test_limits_in_force_are_the_lower_of_tuned_and_hard() -> None:
+    tuned = BaseLimits(5.0, 0.05, 50.0, 0.1)
+    assert tuned.within(B21R) == BaseLimits(0.30, 0.05, 0.3, 0.1)
+
+
+def test_guard_clips_speeds_and_ramps_speed_ups() -> None:
+    guard = HardLimitGuard(B21R)
+    first = guard.clamp(Velocity(5.0, 0.0, 3.0), 0.0, 0.1)
+    assert first == pytest.approx(Velocity(0.03, 0.0, 0.03))  # 0.3 m/s^2, 0.3 rad/s^2 * 0.1 s
+    t, out = 0.0, first
+    for _ in range(30):
+        t += 0.1
+        out = guard.clamp(Velocity(5.0, 0.0, 3.0), t, 0.1)
+    assert out.vx == pytest.approx(0.30) and out.vx <= 0.30
+    assert out.wz == pytest.approx(0.1)
+    # A long silence does not license a jump: dt is capped at max_dt.
+    guard = HardLimitGuard(B21R)
+    guard.clamp(Velocity(), 0.0, 0.1)
+    assert guard.clamp(Velocity(0.3, 0.0, 0.1), 100.0, 0.1).vx == pytest.approx(0.03)
+
+
+def test_guard_never_delays_a_stop_or_a_slow_down() -> None:
+    guard = HardLimitGuard(B21R)
+    t = 0.0
+    for _ in range(20):
+        t += 0.1
+        guard.clamp(Velocity(0.3, 0.0, -0.1), t, 0.1)
+    assert guard.clamp(Velocity(0.1, 0.0, -0.02), t + 0.1, 0.1) == Velocity(0.1, 0.0, -0.02)
+    assert guard.clamp(Velocity(), t + 0.2, 0.1) == Velocity()
+    # Reversing is a speed-up the other way: ramped.
+    guard = HardLimitGuard(B21R)
+    guard.clamp(Velocity(0.0, 0.0, 0.1), 0.0, 10.0)
+    assert guard.clamp(Velocity(0.0, 0.0, -0.1), 0.1, 0.1).wz == pytest.approx(0.07)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True),
+                          st.floats(allow_nan=True, allow_infinity=True),
+                          st.floats(allow_nan=True, allow_infinity=True),
+                          st.floats(min_value=0.0, max_value=2.0)), min_size=1, max_size=30))
+def test_guard_output_is_always_within_the_hard_limits(commands) -> None:
+    guard = HardLimitGuard(B21R)
+    t, last = 0.0, Velocity()
+    for vx, vy, wz, dt in commands:
+        t += dt
+        out = guard.clamp(Velocity(vx, vy, wz), t, 0.1)
+        assert all(math.isfinite(c) for c in out)
+        assert math.hypot(out.vx, out.vy) <= 0.30 and abs(out.wz) <= 0.1
+        if abs(out.wz) > abs(last.wz) or out.wz * last.wz < 0.0:
+            assert abs(out.wz - last.wz) <= 0.3 * min(dt, 0.1) + 1e-12 or t == dt
+        last = out
