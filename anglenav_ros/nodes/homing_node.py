@@ -3,27 +3,38 @@
 Thin by design, and the same core loop as the in-process experiment
 (:func:`anglenav_ros.sim.episode.run_episode`): each JointState on ``bearings`` (name =
 landmark id, position = bearing, effort = confidence, velocity = apparent angular width
-or empty) goes to the hybrid automaton of Sec. IV
-(:class:`anglenav_ros.nav.automaton.HybridAutomaton`), which turns it into a motion vector M.
-With ``solid_landmarks`` (default) the automaton gets the widths and the landmarks seen
-(``step_partial``): M is bent around near landmarks, and a single landmark hidden behind
-a nearer, wider one is bridged instead of stopping the base.  Each command tick the range
-guard (:mod:`anglenav_ros.nav.clearance`) bends M away from near returns of the latest
-fresh ``scan`` (sensor_msgs/LaserScan, angles taken in the base frame), the command shaper
-(:class:`anglenav_ros.nav.command_shaping.CommandShaper`) turns M into a limited (v, w),
-and the result goes out on ``cmd_vel``.  A watchdog sends zero commands when the
-bearings are stale, non-finite or lack a goal landmark that cannot be bridged (and, with
-``require_scan``, when no fresh scan is at hand).
-``capture_snapshot`` stores the current bearings (circular mean over a short window) as a
-goal with :mod:`anglenav_ros.nav.snapshot_store`; ``start_homing`` / ``cancel_homing`` run it.
+or empty; checked by :mod:`anglenav_ros.nav.bearing_input`) goes to the hybrid automaton
+of Sec. IV (:class:`anglenav_ros.nav.automaton.HybridAutomaton`), which turns it into a
+motion vector M.  With ``solid_landmarks`` (default) M is bent around near landmarks and
+a single landmark hidden behind a nearer, wider one is bridged.  The range guard
+(:mod:`anglenav_ros.nav.clearance`) bends M away from near returns of the latest fresh
+``scan`` (in ``base_frame``), the command shaper turns M into a limited (v, w), the
+:class:`~anglenav_ros.nav.command_shaping.HardLimitGuard` holds it to the base's hard
+limits, and it goes out on ``cmd_vel`` as soon as the bearings arrive (``rate`` is the
+ceiling).  ``capture_snapshot`` stores the current bearings as a goal
+(:mod:`anglenav_ros.nav.snapshot_store`); ``start_homing`` / ``cancel_homing`` run it.
+
+Safety structure (docs/safety.md):
+
+- a managed (lifecycle) node: no command unless active, a bounded burst of zeros on
+  deactivation; after a stop (reached, cancelled, lost) zeros for ``stop_hold``, then
+  silence;
+- the control path (bearings, scan, command timer) and the watchdog run in callback
+  groups of their own on a multi-threaded executor, and never touch a file or wait on
+  the log's output: services that read or write files, parameter and lifecycle
+  services run beside them, so a blocked goal file cannot delay a stop;
+- files live in one directory fixed at start-up; goals are names, never paths;
+- hard speed and acceleration limits are read-only; every command is clamped to them.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import queue
 import signal
 import sys
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -32,16 +43,12 @@ from typing import Any
 import numpy as np
 import rclpy
 import rclpy.utilities
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    ParameterType,
-    SetParametersResult,
-)
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
@@ -49,180 +56,158 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState, LaserScan
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from anglenav_ros.common.errors import AnglenavError, ConfigError, SnapshotError
-from anglenav_ros.nav.automaton import AutomatonConfig, Decision, HybridAutomaton, State
-from anglenav_ros.nav.bearing_input import Observation, parse_joint_state, scan_problem
-from anglenav_ros.nav.clearance import ClearanceConfig, keep_clear_motion, nearest_per_sector
-from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains, Velocity
+from anglenav_ros.nav.automaton import Decision, HybridAutomaton, State
+from anglenav_ros.nav.bearing_input import (
+    Observation,
+    frame_problem,
+    parse_joint_state,
+    scan_problem,
+)
+from anglenav_ros.nav.clearance import keep_clear_motion, nearest_per_sector
+from anglenav_ros.nav.command_shaping import CommandShaper, HardLimitGuard, Velocity
 from anglenav_ros.nav.snapshot import Snapshot
 from anglenav_ros.nav.snapshot_store import (
     circular_mean,
-    default_snapshot_dir,
     latest_snapshot,
     read_snapshot_file,
     save_snapshot,
     snapshot_path,
-    validate_snapshot_name,
+)
+from anglenav_ros.nodes.homing_params import (
+    ANY_LANDMARKS,
+    PARAMETERS,
+    automaton_config,
+    check,
+    clearance_config,
+    gains,
+    goal_directory,
+    hard_limits,
+    snapshot_directory,
+    tuned_limits,
 )
 
-__all__ = ["HomingNode", "Observation", "main", "parse_joint_state", "scan_problem"]
+__all__ = ["PARAMETERS", "HomingNode", "Observation", "main", "make_executor",
+           "parse_joint_state", "scan_problem"]
 
-ANY_LANDMARKS = "*"
 WATCHDOG_PERIOD = 0.02  # s: how often staleness is checked, independent of the command rate
-SHUTDOWN_ZEROS = 3
+SHUTDOWN_ZEROS = 3  # zero commands on deactivation and shutdown
+REPEAT_PERIODS = 1.5  # without fresh bearings the last command is repeated this late
+TOKEN_CAPACITY = 1.5  # commands: bursts allowed by the rate ceiling (average <= rate)
+EXECUTOR_THREADS = 4
+INACTIVE = "inactive"  # homing_state when the lifecycle state is not active
 
 
-def _double(description: str, low: float, high: float, read_only: bool = False
-            ) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        type=ParameterType.PARAMETER_DOUBLE, description=description, read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+class _AsyncLog:
+    """Log lines without waiting on the log's output (a full pipe, a slow terminal).
+
+    Lines go through a bounded queue to a thread of their own; when the queue is full a
+    line is dropped and counted.  ``every`` throttles by ``key`` (default: the text).
+    """
+
+    def __init__(self, logger: Any, size: int = 256) -> None:
+        self._logger = logger
+        self._queue: queue.Queue[tuple[str, str] | None] = queue.Queue(size)
+        self._last: dict[str, float] = {}
+        self.dropped = 0
+        self._thread = threading.Thread(target=self._run, name="homing-log", daemon=True)
+        self._thread.start()
+
+    def __call__(self, level: str, text: str, every: float = 0.0, key: str = "") -> None:
+        if every > 0.0:
+            now = time.monotonic()
+            k = key or text
+            if now - self._last.get(k, -math.inf) < every:
+                return
+            self._last[k] = now
+        try:
+            self._queue.put_nowait((level, text))
+        except queue.Full:
+            self.dropped += 1
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            level, text = item
+            try:  # rclpy ties one severity to each call site: one call per level
+                if level == "error":
+                    self._logger.error(text)
+                elif level == "warning":
+                    self._logger.warning(text)
+                else:
+                    self._logger.info(text)
+            except Exception:  # noqa: BLE001 - a broken log must not end the node
+                pass
+
+    def close(self) -> None:
+        try:
+            self._queue.put(None, timeout=1.0)
+        except queue.Full:
+            return
+        self._thread.join(timeout=1.0)
 
 
-def _integer(description: str, low: int, high: int) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        type=ParameterType.PARAMETER_INTEGER, description=description,
-        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)])
+class HomingNode(LifecycleNode):
+    """The ``homing`` node (see the module docstring and docs/ros_integration.md)."""
 
-
-def _plain(kind: int, description: str, read_only: bool = False) -> ParameterDescriptor:
-    return ParameterDescriptor(type=kind, description=description, read_only=read_only)
-
-
-_DEFAULTS = AutomatonConfig()
-_LIMITS = BaseLimits()
-_GAINS = ShaperGains()
-_CLEARANCE = ClearanceConfig()
-
-#: name -> (default, descriptor).  Ranges are enforced by rclpy; the set callback checks
-#: what a range cannot (names, combinations) and says why a value is refused.
-PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
-    "rate": (10.0, _double("cmd_vel publishing rate, Hz (the B21 driver loop runs at 10 Hz)",
-                           1.0, 100.0)),
-    "bearings_timeout": (0.5, _double(
-        "bearings older than this (s) stop the base: zero Twist, state lost", 0.05, 10.0)),
-    "use_header_stamp": (True, _plain(
-        ParameterType.PARAMETER_BOOL,
-        "age bearings by their header stamp too (off: by arrival time only, for "
-        "unsynchronised clocks)")),
-    "stop_hold": (2.0, _double(
-        "after a stop, keep sending zero commands for this long (s); the ROS 1 B21 driver "
-        "may miss a single zero", 0.0, 60.0)),
-    "stamped": (False, _plain(ParameterType.PARAMETER_BOOL,
-                              "publish geometry_msgs/TwistStamped instead of Twist",
-                              read_only=True)),
-    "frame_id": ("base_link", _plain(ParameterType.PARAMETER_STRING,
-                                     "header.frame_id of TwistStamped commands",
-                                     read_only=True)),
-    "holonomic": (False, _plain(ParameterType.PARAMETER_BOOL,
-                                "omnidirectional base: follow M with linear.x and linear.y")),
-    "max_linear": (_LIMITS.max_linear, _double(
-        "largest linear speed, m/s (B21R: 0.30)", 0.001, 5.0)),
-    "max_angular": (_LIMITS.max_angular, _double(
-        "largest angular speed, rad/s (B21R: 0.1)", 0.001, 10.0)),
-    "max_linear_accel": (_LIMITS.max_linear_accel, _double(
-        "largest linear acceleration, m/s^2", 0.001, 50.0)),
-    "max_angular_accel": (_LIMITS.max_angular_accel, _double(
-        "largest angular acceleration, rad/s^2", 0.001, 100.0)),
-    "k_linear": (_GAINS.k_linear, _double(
-        "forward speed per rad of the largest |Delta theta|, m/s (slows down near the goal)",
-        0.001, 100.0)),
-    "k_angular": (_GAINS.k_angular, _double(
-        "turn rate per rad of heading error toward M, 1/s", 0.001, 100.0)),
-    "align_angle": (_GAINS.align_angle, _double(
-        "heading error (rad) beyond which the base turns in place", 0.01, math.pi / 2)),
-    "goal_tolerance": (_DEFAULTS.goal_tolerance, _double(
-        "goal reached when every |Delta theta| is under this (rad); read at start_homing",
-        1e-6, 0.5)),
-    "reached_count": (_DEFAULTS.reached_count, _integer(
-        "consecutive bearings messages under goal_tolerance to declare the goal reached; "
-        "read at start_homing", 1, 1000)),
-    "solid_landmarks": (True, _plain(
-        ParameterType.PARAMETER_BOOL,
-        "landmarks are solid: bend M around those that look wide (near; widths from the "
-        "JointState velocity) and carry a single landmark hidden behind a nearer, wider "
-        "one at the occluder's bearing instead of stopping; off: any missing goal landmark "
-        "stops the base; read at start_homing")),
-    "landmark_ids": (["L1", "L2", "L3"], _plain(
-        ParameterType.PARAMETER_STRING_ARRAY,
-        "landmark ids of a snapshot, in order (pairs are cyclic neighbours); ['*'] = the "
-        "landmarks seen")),
-    "min_confidence": (0.0, _double(
-        "bearings with a confidence (JointState effort) under this count as unseen", 0.0, 1.0)),
-    "snapshot_dir": ("", _plain(ParameterType.PARAMETER_STRING,
-                                "directory of goal snapshots ('' = <ROS home>/anglenav_ros/"
-                                "snapshots)")),
-    "snapshot_name": ("snapshot", _plain(ParameterType.PARAMETER_STRING,
-                                         "name under which capture_snapshot stores a goal")),
-    "overwrite_snapshots": (False, _plain(ParameterType.PARAMETER_BOOL,
-                                          "let capture_snapshot replace an existing file")),
-    "goal": ("", _plain(ParameterType.PARAMETER_STRING,
-                        "goal of start_homing: a snapshot name in snapshot_dir, or an absolute "
-                        "path; '' = the last captured (or newest stored)")),
-    "capture_window": (0.5, _double(
-        "capture_snapshot averages the bearings of the last this many seconds", 0.0, 10.0)),
-    "capture_max_spread": (0.2, _double(
-        "capture refuses when a bearing's circular std over the window exceeds this (rad)",
-        0.0, math.pi)),
-    "scan_timeout": (0.5, _double(
-        "scans (topic scan, angles in the base frame) older than this (s) are ignored by "
-        "the range guard", 0.01, 10.0)),
-    "clearance_start_range": (_CLEARANCE.start_range, _double(
-        "range guard: returns nearer than this (m from the base centre) start bending M "
-        "away", 0.01, 20.0)),
-    "clearance_full_range": (_CLEARANCE.full_range, _double(
-        "range guard: at this range (m) M keeps no component toward the return; must be "
-        "under clearance_start_range", 0.01, 20.0)),
-    "clearance_sectors": (_CLEARANCE.sectors, _integer(
-        "range guard: the scan is reduced to the nearest return in each of this many "
-        "sectors", 1, 3600)),
-    "require_scan": (False, _plain(
-        ParameterType.PARAMETER_BOOL,
-        "homing without a fresh scan stops the base (state lost, 'no fresh scan'); off: "
-        "no scan, no range guard")),
-}
-
-
-class HomingNode(Node):
-    """The ``homing`` node (see the module docstring and the README tables)."""
-
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__("homing", **kwargs)
+    def __init__(self, node_name: str = "homing", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
-        self._p = {name: self.get_parameter(name).value for name in PARAMETERS}
-        problem = self._check(self._p)
+        self._p: dict[str, Any] = {name: self.get_parameter(name).value for name in PARAMETERS}
+        problem = check(self._p)
         if problem:
             raise ConfigError(f"invalid parameters: {problem}")
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self.shaper = CommandShaper(self._limits(self._p), self._gains(self._p),
+        self._lock = threading.RLock()
+        self._log = _AsyncLog(self.get_logger())
+        # Callback groups: the control path and the watchdog never share a thread with
+        # anything that reads a file, answers a client or changes parameters.
+        self._control_group = MutuallyExclusiveCallbackGroup()
+        self._watchdog_group = MutuallyExclusiveCallbackGroup()
+        self._file_group = MutuallyExclusiveCallbackGroup()  # services doing file I/O
+        self._cancel_group = MutuallyExclusiveCallbackGroup()  # cancel: never behind files
+        self._diagnostics_group = MutuallyExclusiveCallbackGroup()
+
+        self._hard = hard_limits(self._p)
+        self._guard = HardLimitGuard(self._hard)
+        self.shaper = CommandShaper(tuned_limits(self._p), gains(self._p),
                                     holonomic=bool(self._p["holonomic"]))
-        self._clearance = self._clearance_config(self._p)
+        self._clearance = clearance_config(self._p)
         self._stamped = bool(self._p["stamped"])
-        msg_type = TwistStamped if self._stamped else Twist
-        self._cmd_pub = self.create_publisher(msg_type, "cmd_vel", 10)
-        # Transient local: a late subscriber gets the current state at once.  Depth 10
-        # so that quick transitions (basic_uncertain -> basic_certain -> ...) all arrive.
-        latched = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._state_pub = self.create_publisher(String, "homing_state", latched)
-        self._error_pub = self.create_publisher(Float64, "homing_error", 10)
-        sensor = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                            reliability=ReliabilityPolicy.BEST_EFFORT,
-                            durability=DurabilityPolicy.VOLATILE)
-        self.create_subscription(JointState, "bearings", self._on_bearings, sensor)
-        self.create_subscription(LaserScan, "scan", self._on_scan, sensor)
-        self.create_service(Trigger, "capture_snapshot", self._on_capture)
-        self.create_service(Trigger, "start_homing", self._on_start)
-        self.create_service(Trigger, "cancel_homing", self._on_cancel)
+        self._base_frame = str(self._p["base_frame"])
+        self._entities: list[tuple[str, Any]] = []
+        self._cmd_pub: Any = None
+        self._command_timer: Any = None
+        self._diagnostics_timer: Any = None
+        self._active = False
+        self.finalized = False
+        self._reset_run_state()
+        self._last_captured: Path | None = None
+        self._last_refusal = ""
+        self._counts = {"bearings": 0, "commands": 0}
+        self._diag_mark: tuple[int, dict[str, int]] = (self._now_ns(), dict(self._counts))
 
+        if self._p["autostart"]:
+            for step, trigger in (("configure", self.trigger_configure),
+                                  ("activate", self.trigger_activate)):
+                if trigger() != TransitionCallbackReturn.SUCCESS:
+                    raise ConfigError(f"autostart: {step} failed (see the log)")
+
+    # ------------------------------------------------------------------ run state
+
+    def _reset_run_state(self) -> None:
         self._samples: deque[tuple[int, dict[str, float]]] = deque()
         self._last_good_ns: int | None = None  # arrival (node clock) of the last valid msg
         self._last_stamp_ns = 0  # header stamp of that message (0 = none)
@@ -234,108 +219,242 @@ class HomingNode(Node):
         self._bad_scans = 0
         self._goal_path: Path | None = None
         self._decision: Decision | None = None
+        self._pending = False  # a decision not yet sent
         self._lost_reason = ""
-        self._state = State.IDLE.value
-        self._last_captured: Path | None = None
+        self._state = INACTIVE
         self._stop_until_ns = 0
         self._homing_started_ns = 0
-        self._command_timer = self.create_timer(1.0 / float(self._p["rate"]), self._on_tick)
-        self.create_timer(WATCHDOG_PERIOD, self._on_watchdog)
-        self._publish_state()
+        self._last_command_ns: int | None = None
+        self._tokens = TOKEN_CAPACITY
+        self._tokens_ns: int | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Create topics, services and timers (nothing is published until activated)."""
+        try:
+            self._create_interfaces()
+        except Exception as exc:  # noqa: BLE001 - the lifecycle would swallow it unlogged
+            self.get_logger().error(f"configure failed: {exc}")
+            self._destroy_interfaces()
+            return TransitionCallbackReturn.FAILURE
         self.get_logger().info(
-            f"homing ready: cmd_vel {'TwistStamped' if self._stamped else 'Twist'} at "
-            f"{self._p['rate']:g} Hz, limits {self._p['max_linear']:g} m/s "
-            f"{self._p['max_angular']:g} rad/s, snapshots in {self.snapshot_dir}")
+            f"homing configured: cmd_vel {'TwistStamped' if self._stamped else 'Twist'} "
+            f"(frame {self._base_frame}) at most {self._p['rate']:g} Hz, hard limits "
+            f"{self._hard.max_linear:g} m/s {self._hard.max_angular:g} rad/s, snapshots in "
+            f"{self.snapshot_dir}")
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start accepting start_homing and publishing commands."""
+        result = super().on_activate(state)  # enables the cmd_vel lifecycle publisher
+        with self._lock:
+            self._active = True
+            self._set_state(State.IDLE.value)
+        self.get_logger().info("homing ready (active)")
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop homing: a bounded burst of zero commands, then none while inactive."""
+        with self._lock:
+            self._automaton = None
+            self._decision = None
+            self._lost_reason = ""
+            self._stop_until_ns = 0
+            self.send_shutdown_zeros()
+            self._active = False
+            self._set_state(INACTIVE)
+        self.get_logger().info(f"homing deactivated: {SHUTDOWN_ZEROS} zero commands sent")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Destroy topics, services and timers; forget the bearings."""
+        self._destroy_interfaces()
+        with self._lock:
+            self._reset_run_state()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Zero commands if active, then release everything."""
+        with self._lock:
+            if self._active:
+                self.send_shutdown_zeros()
+            self._active = False
+        self._destroy_interfaces()
+        self.finalized = True
+        return super().on_shutdown(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Leave the base stopped and return to unconfigured."""
+        try:
+            with self._lock:
+                if self._active:
+                    self.send_shutdown_zeros()
+                self._active = False
+        finally:
+            self._destroy_interfaces()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _create_interfaces(self) -> None:
+        msg_type = TwistStamped if self._stamped else Twist
+        # Depth 1 like Nav2's controller: only the newest command matters.
+        command_qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                                 reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.VOLATILE)
+        self._cmd_pub = self.create_lifecycle_publisher(
+            msg_type, "cmd_vel", command_qos,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self._entities.append(("lifecycle_publisher", self._cmd_pub))
+        # Transient local: a late subscriber gets the current state at once.  Depth 10
+        # so that quick transitions (basic_uncertain -> basic_certain -> ...) all arrive.
+        latched = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._state_pub = self.create_publisher(String, "homing_state", latched)
+        self._error_pub = self.create_publisher(Float64, "homing_error", 10)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._entities += [("publisher", self._state_pub), ("publisher", self._error_pub),
+                           ("publisher", self._diagnostics_pub)]
+        sensor = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                            reliability=ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.VOLATILE)
+        self._entities += [
+            ("subscription", self.create_subscription(
+                JointState, "bearings", self._on_bearings, sensor,
+                callback_group=self._control_group,
+                qos_overriding_options=QoSOverridingOptions.with_default_policies())),
+            ("subscription", self.create_subscription(
+                LaserScan, "scan", self._on_scan, sensor, callback_group=self._control_group)),
+        ]
+        self._create_services()
+        self._command_timer = self.create_timer(1.0 / float(self._p["rate"]), self._on_tick,
+                                                callback_group=self._control_group)
+        self._entities.append(("timer", self._command_timer))
+        self._entities.append(("timer", self.create_timer(
+            WATCHDOG_PERIOD, self._on_watchdog, callback_group=self._watchdog_group)))
+        self._diagnostics_timer = self.create_timer(
+            float(self._p["diagnostic_updater.period"]), self._publish_diagnostics,
+            callback_group=self._diagnostics_group)
+        self._entities.append(("timer", self._diagnostics_timer))
+        self._publish_state()
+
+    def _create_services(self) -> None:
+        """The goal services; file work in ``_file_group``, cancel beside it."""
+        for name, callback, group in (
+                ("capture_snapshot", self._on_capture, self._file_group),
+                ("start_homing", self._on_start, self._file_group),
+                ("cancel_homing", self._on_cancel, self._cancel_group)):
+            self._entities.append(("service", self.create_service(
+                Trigger, name, callback, callback_group=group)))
+
+    def _destroy_interfaces(self) -> None:
+        entities, self._entities = self._entities, []
+        for kind, entity in reversed(entities):
+            try:
+                if kind == "timer":
+                    entity.cancel()
+                    self.destroy_timer(entity)
+                elif kind == "lifecycle_publisher":
+                    self.destroy_lifecycle_publisher(entity)
+                elif kind == "publisher":
+                    self.destroy_publisher(entity)
+                elif kind == "subscription":
+                    self.destroy_subscription(entity)
+                elif kind == "service":
+                    self.destroy_service(entity)
+            except Exception:  # noqa: BLE001 - best effort while tearing down
+                pass
+        self._cmd_pub = self._command_timer = self._diagnostics_timer = None
+
+    def destroy_node(self) -> None:
+        """Stop the log thread, then destroy the node."""
+        self._log.close()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ parameters
 
-    @staticmethod
-    def _limits(p: dict[str, Any]) -> BaseLimits:
-        return BaseLimits(float(p["max_linear"]), float(p["max_angular"]),
-                          float(p["max_linear_accel"]), float(p["max_angular_accel"]))
-
-    @staticmethod
-    def _gains(p: dict[str, Any]) -> ShaperGains:
-        return ShaperGains(k_linear=float(p["k_linear"]), k_angular=float(p["k_angular"]),
-                           align_angle=float(p["align_angle"]))
-
-    @staticmethod
-    def _clearance_config(p: dict[str, Any]) -> ClearanceConfig:
-        return ClearanceConfig(start_range=float(p["clearance_start_range"]),
-                               full_range=float(p["clearance_full_range"]),
-                               sectors=int(p["clearance_sectors"]))
-
-    @staticmethod
-    def _automaton_config(p: dict[str, Any]) -> AutomatonConfig:
-        return AutomatonConfig(goal_tolerance=float(p["goal_tolerance"]),
-                               reached_count=int(p["reached_count"]),
-                               bridge_occlusion=bool(p["solid_landmarks"]))
-
-    def _check(self, p: dict[str, Any]) -> str:
-        """Return why the parameter set ``p`` is unusable, or '' when it is fine."""
-        for name, value in p.items():
-            if isinstance(value, float) and not math.isfinite(value):
-                return f"parameter {name} must be finite, got {value!r}"
-        try:
-            self._limits(p)
-            self._gains(p)
-            self._automaton_config(p)
-            self._clearance_config(p)
-            validate_snapshot_name(str(p["snapshot_name"]))
-        except AnglenavError as exc:
-            return str(exc)
-        ids = list(p["landmark_ids"])
-        if ids != [ANY_LANDMARKS]:
-            if len(ids) < 3 or len(set(ids)) != len(ids) or not all(ids):
-                return (f"parameter landmark_ids must hold at least 3 distinct non-empty ids "
-                        f"(or ['*']), got {ids!r}")
-        goal = str(p["goal"])
-        if goal and not Path(goal).is_absolute():
-            try:
-                validate_snapshot_name(goal)
-            except ConfigError as exc:
-                return f"parameter goal: {exc} (use a name in snapshot_dir or an absolute path)"
-        return ""
-
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+    def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Accept or refuse a change (no side effects: applied after, if accepted)."""
         proposed = dict(self._p)
         for param in params:
+            if param.name == "use_sim_time" and bool(param.value) != self._sim_time:
+                return self._refuse_parameters(
+                    "use_sim_time is fixed at start-up (a stopped /clock would freeze the "
+                    "watchdog)")
             if param.name in PARAMETERS:
                 proposed[param.name] = param.value
-        problem = self._check(proposed)
+        problem = check(proposed)
         if problem:
-            self.get_logger().warning(f"parameter change refused: {problem}")
-            return SetParametersResult(successful=False, reason=problem)
-        old_rate = self._p["rate"]
-        self._p = proposed
-        self.shaper.limits = self._limits(proposed)
-        self.shaper.gains = self._gains(proposed)
-        self._clearance = self._clearance_config(proposed)
-        if bool(proposed["holonomic"]) != self.shaper.holonomic:
-            self.shaper.holonomic = bool(proposed["holonomic"])
-            self.shaper.reset()
-        if proposed["rate"] != old_rate:
-            self._command_timer.cancel()
-            self.destroy_timer(self._command_timer)
-            self._command_timer = self.create_timer(1.0 / float(proposed["rate"]),
-                                                    self._on_tick)
+            return self._refuse_parameters(problem)
         return SetParametersResult(successful=True)
+
+    def _refuse_parameters(self, problem: str) -> SetParametersResult:
+        self._last_refusal = f"parameters: {problem}"
+        self._log("warning", f"parameter change refused: {problem}")
+        return SetParametersResult(successful=False, reason=problem)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        """Apply an accepted change (post-set callback)."""
+        changed = {p.name: p.value for p in params if p.name in PARAMETERS}
+        if not changed:
+            return
+        with self._lock:
+            old = self._p
+            self._p = {**old, **changed}
+            self.shaper.limits = tuned_limits(self._p)
+            self.shaper.gains = gains(self._p)
+            self._clearance = clearance_config(self._p)
+            capped = [n for n in ("max_linear", "max_angular", "max_linear_accel",
+                                  "max_angular_accel")
+                      if n in changed and float(changed[n]) > float(self._p[f"base_{n}"])]
+        if capped:
+            self._log("warning", f"{', '.join(capped)} above the base's hard limits: capped "
+                      "at " + ", ".join(f"base_{n} {self._p['base_' + n]:g}" for n in capped))
+        if "rate" in changed and changed["rate"] != old["rate"] and \
+                self._command_timer is not None:
+            self._replace_timer("_command_timer", 1.0 / float(changed["rate"]), self._on_tick,
+                                self._control_group)
+        period = "diagnostic_updater.period"
+        if period in changed and changed[period] != old[period] and \
+                self._diagnostics_timer is not None:
+            self._replace_timer("_diagnostics_timer", float(changed[period]),
+                                self._publish_diagnostics, self._diagnostics_group)
+
+    def _replace_timer(self, attribute: str, period: float, callback: Any, group: Any) -> None:
+        old = getattr(self, attribute)
+        new = self.create_timer(period, callback, callback_group=group)
+        setattr(self, attribute, new)
+        self._entities = [(k, new if e is old else e) for k, e in self._entities]
+        old.cancel()
+        self.destroy_timer(old)
 
     @property
     def snapshot_dir(self) -> Path:
-        """Directory of goal snapshots (parameter ``snapshot_dir``, else under ROS home)."""
-        configured = str(self._p["snapshot_dir"])
-        return Path(configured).expanduser() if configured else default_snapshot_dir()
+        """Directory of captured snapshots (read-only parameter ``snapshot_dir``)."""
+        return snapshot_directory(self._p)
+
+    @property
+    def goal_dir(self) -> Path:
+        """Directory goals are read from (read-only ``goal_dir``, default snapshot_dir)."""
+        return goal_directory(self._p)
 
     @property
     def state(self) -> str:
         """The published homing state."""
         return self._state
 
+    @property
+    def limits_in_force(self) -> tuple[Any, Any]:
+        """(tuned limits capped by the hard ones, the hard limits)."""
+        return self.shaper.limits, self._hard
+
     # ------------------------------------------------------------------ bearings
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
+
+    def _period_ns(self) -> int:
+        return int(1e9 / float(self._p["rate"]))
 
     def _fresh(self, now_ns: int) -> tuple[bool, str]:
         """Whether the last valid bearings are recent enough to drive on, and why not."""
@@ -352,38 +471,45 @@ class HomingNode(Node):
         return True, ""
 
     def _on_bearings(self, msg: JointState) -> None:
-        now = self._now_ns()
         obs = parse_joint_state(msg.name, msg.position, msg.effort,
                                 float(self._p["min_confidence"]), msg.velocity)
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-        timeout_ns = int(float(self._p["bearings_timeout"]) * 1e9)
-        if not obs.problem and self._p["use_header_stamp"] and stamp:
-            hint = "; if the clocks differ, set use_header_stamp false"
-            if stamp > now + timeout_ns:
-                obs = Observation({}, f"header stamp {stamp / 1e9:.3f} s is in the future "
-                                      f"(now {now / 1e9:.3f} s){hint}")
-            elif now - stamp > timeout_ns:
-                obs = Observation({}, f"header stamp is {(now - stamp) / 1e9:.2f} s old"
-                                      f"{hint}")
-        if obs.problem:
-            self._bad_messages += 1
-            self.get_logger().warning(f"bearings refused: {obs.problem}",
-                                      throttle_duration_sec=1.0)
-            if self._automaton is not None:
-                self._go_lost(f"bad bearings: {obs.problem}")
-            return
-        self._last_good_ns = now
-        self._last_stamp_ns = stamp
-        self._samples.append((now, obs.bearings))
-        horizon = now - int(float(self._p["capture_window"]) * 1e9)
-        while len(self._samples) > 1 and self._samples[0][0] < horizon:
-            self._samples.popleft()
-        if self._automaton is None:
-            return
+        with self._lock:
+            now = self._now_ns()
+            self._counts["bearings"] += 1
+            timeout_ns = int(float(self._p["bearings_timeout"]) * 1e9)
+            if not obs.problem and self._p["use_header_stamp"] and stamp:
+                hint = "; if the clocks differ, set use_header_stamp false"
+                if stamp > now + timeout_ns:
+                    obs = Observation({}, f"header stamp {stamp / 1e9:.3f} s is in the "
+                                          f"future (now {now / 1e9:.3f} s){hint}")
+                elif now - stamp > timeout_ns:
+                    obs = Observation({}, f"header stamp is {(now - stamp) / 1e9:.2f} s old"
+                                          f"{hint}")
+            if obs.problem:
+                self._bad_messages += 1
+                self._last_refusal = f"bearings: {obs.problem}"
+                self._log("warning", f"bearings refused: {obs.problem}", every=1.0,
+                          key="bearings")
+                if self._automaton is not None:
+                    self._go_lost(f"bad bearings: {obs.problem}", now)
+                return
+            self._last_good_ns = now
+            self._last_stamp_ns = stamp
+            self._samples.append((now, obs.bearings))
+            horizon = now - int(float(self._p["capture_window"]) * 1e9)
+            while len(self._samples) > 1 and self._samples[0][0] < horizon:
+                self._samples.popleft()
+            if self._automaton is not None and self._active:
+                self._step(obs, now)
+
+    def _step(self, obs: Observation, now: int) -> None:
+        """Feed one good observation to the automaton; send the command it gives."""
+        assert self._automaton is not None
         goal = self._automaton.goal
         missing = [k for k in goal.ids if k not in obs.bearings]
         if missing and not self._solid:
-            self._go_lost(f"goal landmark(s) {missing} not in the bearings")
+            self._go_lost(f"goal landmark(s) {missing} not in the bearings", now)
             return
         try:
             if self._solid:
@@ -394,49 +520,52 @@ class HomingNode(Node):
                                                 goal.ids)
                 decision = self._automaton.step(current)
         except (AnglenavError, ValueError) as exc:  # never expected: validated above
-            self._go_lost(f"bearings unusable: {exc}")
+            self._go_lost(f"bearings unusable: {exc}", now)
             return
         if decision.state == State.LOST:
             self._go_lost(f"goal landmark(s) {missing} not in the bearings" if missing
-                          else "the automaton is lost")
+                          else "the automaton is lost", now)
             return
         if decision.extras.get("occluded"):
-            self.get_logger().info(
-                f"goal landmark(s) {missing} hidden behind a nearer landmark: carried at "
-                "its bearing", throttle_duration_sec=2.0)
+            self._log("info", f"goal landmark(s) {missing} hidden behind a nearer landmark: "
+                      "carried at its bearing", every=2.0, key="occluded")
         no_scan = self._scan_problem(now)
         if no_scan and decision.state != State.REACHED:
-            self._go_lost(no_scan)
+            self._go_lost(no_scan, now)
             return
         if not (np.all(np.isfinite(decision.motion)) and decision.motion.shape == (2,)):
-            self._go_lost(f"automaton gave a non-finite motion {decision.motion}")
+            self._go_lost(f"automaton gave a non-finite motion {decision.motion}", now)
             return
         if self._lost_reason:
-            self.get_logger().info(f"bearings usable again (was: {self._lost_reason}); "
-                                   "resuming")
+            self._log("info", f"bearings usable again (was: {self._lost_reason}); resuming")
             self._lost_reason = ""
         self._decision = decision
         if math.isfinite(decision.error):
             self._error_pub.publish(Float64(data=float(decision.error)))
         if decision.state == State.REACHED:
-            self._finish_reached(decision)
-        else:
-            self._set_state(decision.state.value)
+            self._finish_reached(decision, now)
+            return
+        self._set_state(decision.state.value)
+        self._pending = True
+        self._send_if_allowed(now)
 
     # ------------------------------------------------------------------ scan
 
     def _on_scan(self, msg: LaserScan) -> None:
-        """Keep the latest valid scan; a malformed one is dropped with a warning."""
-        now = self._now_ns()
-        problem = scan_problem(msg)
-        if problem:
-            self._bad_scans += 1
-            self.get_logger().warning(f"scan dropped: {problem}", throttle_duration_sec=1.0)
-            return
-        ranges = np.asarray(msg.ranges, dtype=float)
-        angles = float(msg.angle_min) + np.arange(ranges.size) * float(msg.angle_increment)
-        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-        self._scan = (now, stamp, angles, ranges, float(msg.range_min), float(msg.range_max))
+        """Keep the latest valid scan in the base frame; others are dropped with a warning."""
+        problem = frame_problem(msg.header.frame_id, self._base_frame) or scan_problem(msg)
+        with self._lock:
+            now = self._now_ns()
+            if problem:
+                self._bad_scans += 1
+                self._last_refusal = f"scan: {problem}"
+                self._log("warning", f"scan refused: {problem}", every=2.0, key="scan")
+                return
+            ranges = np.asarray(msg.ranges, dtype=float)
+            angles = float(msg.angle_min) + np.arange(ranges.size) * float(msg.angle_increment)
+            stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+            self._scan = (now, stamp, angles, ranges, float(msg.range_min),
+                          float(msg.range_max))
 
     def _scan_age_problem(self, now_ns: int) -> str:
         """Why the last scan cannot guard the base now ('' when it can)."""
@@ -460,7 +589,7 @@ class HomingNode(Node):
         why = self._scan_age_problem(now_ns)
         return f"no fresh scan ({why})" if why else ""
 
-    def _guard(self, motion: np.ndarray, now_ns: int) -> np.ndarray:
+    def _guard_motion(self, motion: np.ndarray, now_ns: int) -> np.ndarray:
         """Range guard: bend M away from near returns of a fresh scan (else M as is)."""
         if self._scan is None or self._scan_age_problem(now_ns):
             return motion
@@ -470,199 +599,303 @@ class HomingNode(Node):
                                                range_max)
         guarded = keep_clear_motion(motion, bearings, nearest, cfg)
         if not np.all(np.isfinite(guarded)):  # never expected: keep the base still
-            self.get_logger().error(f"range guard gave {guarded}; sending zero",
-                                    throttle_duration_sec=1.0)
+            self._log("error", f"range guard gave {guarded}; sending zero", every=1.0)
             return np.zeros(2)
         return guarded
 
-    def _go_lost(self, reason: str) -> None:
+    # ------------------------------------------------------------------ stops
+
+    def _go_lost(self, reason: str, now: int) -> None:
         """Stop at once and wait for good bearings (the automaton keeps its state)."""
         if self._automaton is None:
             return
-        if not self._lost_reason:
-            self.get_logger().warning(f"lost: {reason}; base stopped until bearings return")
+        if self._lost_reason:  # already stopped: keep the first stop's zero stream
+            self._lost_reason = reason
+            return
+        self._log("warning", f"lost: {reason}; base stopped until bearings return")
         self._lost_reason = reason
         self._automaton.step(None)
         self._decision = None
+        self._pending = False
         self.shaper.reset()
-        self._publish_velocity(Velocity())
+        self._stop_until_ns = now + int(float(self._p["stop_hold"]) * 1e9)
+        self._publish_velocity(Velocity(), now)
         self._set_state(State.LOST.value)
 
-    def _finish_reached(self, decision: Decision) -> None:
-        elapsed = (self._now_ns() - self._homing_started_ns) / 1e9
-        self.get_logger().info(
-            f"goal reached: final error {decision.error:.6f} rad "
-            f"({math.degrees(decision.error):.4f} deg) after {elapsed:.1f} s, "
-            f"states {[s.value for s in self._automaton.history] if self._automaton else []}")
-        self._stop(State.REACHED.value)
+    def _finish_reached(self, decision: Decision, now: int) -> None:
+        elapsed = (now - self._homing_started_ns) / 1e9
+        history = [s.value for s in self._automaton.history] if self._automaton else []
+        self._log("info", f"goal reached: final error {decision.error:.6f} rad "
+                  f"({math.degrees(decision.error):.4f} deg) after {elapsed:.1f} s, states "
+                  f"{history}")
+        self._stop(State.REACHED.value, now)
 
-    def _stop(self, state: str) -> None:
+    def _stop(self, state: str, now: int) -> None:
         self._automaton = None
         self._decision = None
+        self._pending = False
         self._lost_reason = ""
         self.shaper.reset()
-        self._stop_until_ns = self._now_ns() + int(float(self._p["stop_hold"]) * 1e9)
-        self._publish_velocity(Velocity())
+        self._stop_until_ns = now + int(float(self._p["stop_hold"]) * 1e9)
+        self._publish_velocity(Velocity(), now)
         self._set_state(state)
 
-    # ------------------------------------------------------------------ timers
+    # ------------------------------------------------------------------ commands
+
+    def _refill(self, now: int) -> None:
+        """Rate ceiling: a token per period, at most TOKEN_CAPACITY banked."""
+        if self._tokens_ns is not None:
+            gained = max(now - self._tokens_ns, 0) / self._period_ns()
+            self._tokens = min(TOKEN_CAPACITY, self._tokens + gained)
+        self._tokens_ns = now
+
+    def _send_if_allowed(self, now: int) -> None:
+        self._refill(now)
+        if self._pending and self._tokens >= 1.0:
+            self._send_decision(now)
+
+    def _send_decision(self, now: int) -> None:
+        """Shape the current decision into a command and publish it."""
+        decision = self._decision
+        if decision is None:
+            return
+        period = self._period_ns()
+        since = period if self._last_command_ns is None else now - self._last_command_ns
+        dt = min(max(since, 1_000_000), period) / 1e9
+        motion = self._guard_motion(decision.motion, now)
+        self._tokens -= 1.0
+        self._pending = False
+        self._publish_velocity(self.shaper.step(motion, dt, decision.error), now)
 
     def _on_watchdog(self) -> None:
-        if self._automaton is None or self._lost_reason:
-            return
-        now = self._now_ns()
-        fresh, why = self._fresh(now)
-        if not fresh:
-            self._go_lost(why)
-            return
-        why = self._scan_problem(now)
-        if why:
-            self._go_lost(why)
+        with self._lock:
+            if not self._active or self._automaton is None or self._lost_reason:
+                return
+            now = self._now_ns()
+            fresh, why = self._fresh(now)
+            why = why or self._scan_problem(now)
+            if why:
+                self._go_lost(why, now)
+            elif self._pending:
+                self._send_if_allowed(now)
 
     def _on_tick(self) -> None:
-        now = self._now_ns()
-        if self._automaton is not None:
-            fresh, why = self._fresh(now)
-            if fresh:
-                why = self._scan_problem(now)
-            if why and not self._lost_reason:
-                self._go_lost(why)
-            if self._lost_reason or self._decision is None:
-                self.shaper.reset()
-                self._publish_velocity(Velocity())
-            else:
-                period = 1.0 / float(self._p["rate"])
-                decision = self._decision
-                motion = self._guard(decision.motion, now)
-                self._publish_velocity(self.shaper.step(motion, period, decision.error))
-        elif now < self._stop_until_ns:
-            self._publish_velocity(Velocity())
-        self._publish_state()
+        with self._lock:
+            if not self._active:
+                return
+            now = self._now_ns()
+            if self._automaton is not None:
+                fresh, why = self._fresh(now)
+                why = why or self._scan_problem(now)
+                if why and not self._lost_reason:
+                    self._go_lost(why, now)
+                if self._lost_reason:
+                    if now < self._stop_until_ns:
+                        self._publish_velocity(Velocity(), now)
+                elif self._pending:
+                    self._send_if_allowed(now)
+                elif self._decision is not None:
+                    # No fresh bearings for a while: repeat the last decision's command.
+                    last = self._last_command_ns
+                    if last is None or now - last >= REPEAT_PERIODS * self._period_ns():
+                        self._refill(now)
+                        if self._tokens >= 1.0:
+                            self._send_decision(now)
+            elif now < self._stop_until_ns:
+                self._publish_velocity(Velocity(), now)
+            self._publish_state()
 
-    def _publish_velocity(self, command: Velocity) -> None:
-        lim = self.shaper.limits
-        values = (command.vx, command.vy, command.wz)
-        if not all(math.isfinite(v) for v in values) or math.hypot(command.vx, command.vy) \
-                > lim.max_linear or abs(command.wz) > lim.max_angular:
-            self.get_logger().error(f"refusing to publish command {command}: sending zero")
-            command = Velocity()
+    def _publish_velocity(self, command: Velocity, now: int | None = None,
+                          force: bool = False) -> None:
+        """Clamp to the hard limits and publish (only while active, unless ``force``)."""
+        if self._cmd_pub is None or not (self._active or force):
+            return
+        now = self._now_ns() if now is None else now
+        safe = self._guard.clamp(command, now / 1e9, self._period_ns() / 1e9)
         twist = Twist()
-        twist.linear.x = float(command.vx)
-        twist.linear.y = float(command.vy)
-        twist.angular.z = float(command.wz)
+        twist.linear.x = float(safe.vx)
+        twist.linear.y = float(safe.vy)
+        twist.angular.z = float(safe.wz)
         if self._stamped:
             msg = TwistStamped()
             msg.header.stamp = self.get_clock().now().to_msg()
-            msg.header.frame_id = str(self._p["frame_id"])
+            msg.header.frame_id = self._base_frame
             msg.twist = twist
             self._cmd_pub.publish(msg)
         else:
             self._cmd_pub.publish(twist)
+        self._last_command_ns = now
+        self._counts["commands"] += 1
 
     def _set_state(self, state: str) -> None:
         if state != self._state:
-            self.get_logger().info(f"state {self._state} -> {state}")
+            self._log("info", f"state {self._state} -> {state}")
             self._state = state
             self._publish_state()
 
     def _publish_state(self) -> None:
-        self._state_pub.publish(String(data=self._state))
+        if self._entities:
+            self._state_pub.publish(String(data=self._state))
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def _publish_diagnostics(self) -> None:
+        """diagnostic_updater style: one status '<node name>: homing', node-clock rates."""
+        with self._lock:
+            now = self._now_ns()
+            then, counts = self._diag_mark
+            span = (now - then) / 1e9
+            rates = {k: (self._counts[k] - counts[k]) / span if span > 0 else 0.0
+                     for k in counts}
+            self._diag_mark = (now, dict(self._counts))
+            tuned, hard = self.limits_in_force
+            age = "none" if self._last_good_ns is None else \
+                f"{(now - self._last_good_ns) / 1e9:.3f}"
+            values = {
+                "lifecycle": "active" if self._active else "inactive",
+                "state": self._state,
+                "lost_reason": self._lost_reason,
+                "bearings_age_s": age,
+                "bearings_rate_hz": f"{rates['bearings']:.2f}",
+                "commands_rate_hz": f"{rates['commands']:.2f}",
+                "bad_bearings": str(self._bad_messages),
+                "bad_scans": str(self._bad_scans),
+                "last_refusal": self._last_refusal,
+                "goal": str(self._goal_path or ""),
+                "max_linear_in_force": f"{tuned.max_linear:g}",
+                "max_angular_in_force": f"{tuned.max_angular:g}",
+                "max_linear_accel_in_force": f"{tuned.max_linear_accel:g}",
+                "max_angular_accel_in_force": f"{tuned.max_angular_accel:g}",
+                "hard_limits": f"{hard.max_linear:g} m/s, {hard.max_angular:g} rad/s, "
+                               f"{hard.max_linear_accel:g} m/s^2, "
+                               f"{hard.max_angular_accel:g} rad/s^2",
+                "log_lines_dropped": str(self._log.dropped),
+            }
+            if not self._active:
+                level, message = DiagnosticStatus.OK, "inactive: no commands"
+            elif self._lost_reason:
+                level, message = DiagnosticStatus.WARN, f"lost: {self._lost_reason}"
+            elif self._automaton is not None:
+                level, message = DiagnosticStatus.OK, f"homing ({self._state})"
+            else:
+                level, message = DiagnosticStatus.OK, self._state
+            stamp = self.get_clock().now().to_msg()
+        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: homing",
+                                  message=message, hardware_id=self._base_frame,
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = stamp
+        if self._entities:
+            self._diagnostics_pub.publish(array)
 
     # ------------------------------------------------------------------ services
 
-    def _capture_ids(self, latest: dict[str, float]) -> list[str]:
+    def _capture_ids(self, latest: dict[str, float],
+                     samples: list[tuple[int, dict[str, float]]]) -> list[str]:
         ids = list(self._p["landmark_ids"])
         if ids != [ANY_LANDMARKS]:
             return ids
         seen: list[str] = list(latest)
-        for _, sample in self._samples:
+        for _, sample in samples:
             seen += [k for k in sample if k not in seen]
         return seen
 
     def _on_capture(self, request: Trigger.Request, response: Trigger.Response
                     ) -> Trigger.Response:
         response.success = False
-        now = self._now_ns()
-        fresh, why = self._fresh(now)
+        with self._lock:  # copy what is needed; the file is written outside the lock
+            now = self._now_ns()
+            fresh, why = self._fresh(now)
+            samples = list(self._samples)
+            p = dict(self._p)
         if not fresh:
-            response.message = f"capture refused: {why} on {self._topic('bearings')}"
-            return self._answer("capture_snapshot", response)
-        latest = self._samples[-1][1]
-        ids = self._capture_ids(latest)
+            return self._refuse(response, "capture_snapshot",
+                                f"capture refused: {why} on {self._topic('bearings')}")
+        latest = samples[-1][1]
+        ids = self._capture_ids(latest, samples)
         missing = [k for k in ids if k not in latest]
         if missing:
-            response.message = (f"capture refused: landmark(s) {missing} missing from the "
+            return self._refuse(response, "capture_snapshot",
+                                f"capture refused: landmark(s) {missing} missing from the "
                                 f"current bearings (seen: {sorted(latest)})")
-            return self._answer("capture_snapshot", response)
         if len(ids) < 3:
-            response.message = (f"capture refused: a snapshot needs at least 3 landmarks, "
+            return self._refuse(response, "capture_snapshot",
+                                f"capture refused: a snapshot needs at least 3 landmarks, "
                                 f"seen only {ids}")
-            return self._answer("capture_snapshot", response)
-        horizon = now - int(float(self._p["capture_window"]) * 1e9)
-        window = [(t, s) for t, s in self._samples
-                  if t >= horizon and all(k in s for k in ids)] or [self._samples[-1]]
+        horizon = now - int(float(p["capture_window"]) * 1e9)
+        window = [(t, s) for t, s in samples
+                  if t >= horizon and all(k in s for k in ids)] or [samples[-1]]
         try:
             mean = circular_mean([s for _, s in window], ids)
             worst = max(mean.spread, key=lambda k: mean.spread[k])
-            if mean.spread[worst] > float(self._p["capture_max_spread"]):
+            if mean.spread[worst] > float(p["capture_max_spread"]):
                 raise SnapshotError(
                     f"bearing of {worst} varied by {mean.spread[worst]:.3f} rad over the "
-                    f"window (capture_max_spread {self._p['capture_max_spread']:g})")
+                    f"window (capture_max_spread {p['capture_max_spread']:g})")
             snap = Snapshot.from_mapping(mean.bearings, ids)
-            path = snapshot_path(self.snapshot_dir, str(self._p["snapshot_name"]))
+            path = snapshot_path(self.snapshot_dir, str(p["snapshot_name"]))
             span = (window[-1][0] - window[0][0]) / 1e9
             save_snapshot(path, snap, source=f"capture_snapshot service of "
                           f"{self.get_fully_qualified_name()} from "
                           f"{self._topic('bearings')}",
-                          stamp=time.time(), overwrite=bool(self._p["overwrite_snapshots"]),
+                          stamp=time.time(), overwrite=bool(p["overwrite_snapshots"]),
                           extra={"samples": mean.samples, "window_s": round(span, 3),
                                  "max_spread_rad": round(mean.spread[worst], 6),
                                  "ros_time_ns": now})
-        except AnglenavError as exc:
-            response.message = f"capture refused: {exc}"
-            return self._answer("capture_snapshot", response)
-        self._last_captured = path
+        except (AnglenavError, OSError, MemoryError) as exc:
+            return self._refuse(response, "capture_snapshot", f"capture refused: {exc}")
+        with self._lock:
+            self._last_captured = path
         response.success = True
         response.message = (f"saved snapshot '{path.stem}' to {path} ({', '.join(ids)}; "
                             f"{mean.samples} samples over {span:.2f} s)")
         return self._answer("capture_snapshot", response)
 
-    def _resolve_goal(self) -> Path:
-        goal = str(self._p["goal"])
+    def _resolve_goal(self, goal: str) -> Path:
+        """The goal file: a name in goal_dir, else the last captured, else the newest."""
         if goal:
-            if Path(goal).is_absolute():
-                return Path(goal)
-            return snapshot_path(self.snapshot_dir, goal)
-        if self._last_captured is not None:
-            return self._last_captured
-        newest = latest_snapshot(self.snapshot_dir)
+            return snapshot_path(self.goal_dir, goal)
+        with self._lock:
+            captured = self._last_captured
+        if captured is not None and captured.parent == self.goal_dir:
+            return captured
+        newest = latest_snapshot(self.goal_dir)
         if newest is None:
             raise ConfigError(f"no goal: capture a snapshot first or set parameter goal "
-                              f"(no snapshot in {self.snapshot_dir})")
+                              f"(no snapshot in {self.goal_dir})")
         return newest
 
     def _on_start(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
         response.success = False
-        ids = list(self._p["landmark_ids"])
-        try:
-            path = self._resolve_goal()
+        if not self._active:
+            return self._refuse(response, "start_homing",
+                                "start refused: the node is inactive (activate it through "
+                                f"{self.get_fully_qualified_name()}/change_state)")
+        p = dict(self._p)
+        ids = list(p["landmark_ids"])
+        try:  # file work: outside the lock, in the file services' group
+            path = self._resolve_goal(str(p["goal"]))
             stored = read_snapshot_file(path, None if ids == [ANY_LANDMARKS] else ids)
-            config = self._automaton_config(self._p)
-            automaton = HybridAutomaton(stored.snapshot, config)
-        except AnglenavError as exc:
-            response.message = f"start refused: {exc}"
-            return self._answer("start_homing", response)
-        restarted = self._automaton is not None
-        self._automaton = automaton
-        self._solid = bool(self._p["solid_landmarks"])
-        self._goal_path = path
-        self._decision = None
-        self._lost_reason = ""
-        self.shaper.reset()
-        self._homing_started_ns = self._now_ns()
-        self._set_state(automaton.state.value)
-        fresh, why = self._fresh(self._now_ns())
+            automaton = HybridAutomaton(stored.snapshot, automaton_config(p))
+        except (AnglenavError, OSError, MemoryError) as exc:
+            return self._refuse(response, "start_homing", f"start refused: {exc}")
+        with self._lock:
+            if not self._active:
+                return self._refuse(response, "start_homing",
+                                    "start refused: the node was deactivated meanwhile")
+            now = self._now_ns()
+            restarted = self._automaton is not None
+            self._automaton = automaton
+            self._solid = bool(p["solid_landmarks"])
+            self._goal_path = path
+            self._decision = None
+            self._pending = False
+            self._lost_reason = ""
+            self.shaper.reset()
+            self._homing_started_ns = now
+            self._set_state(automaton.state.value)
+            fresh, why = self._fresh(now)
         response.success = True
         response.message = (f"{'restarted' if restarted else 'started'} homing to "
                             f"'{stored.name}' ({path})"
@@ -671,19 +904,25 @@ class HomingNode(Node):
 
     def _on_cancel(self, request: Trigger.Request, response: Trigger.Response
                    ) -> Trigger.Response:
-        was = self._automaton is not None
-        self._stop(State.IDLE.value)
+        with self._lock:
+            was = self._automaton is not None
+            if self._active:
+                self._stop(State.IDLE.value, self._now_ns())
         response.success = True
         response.message = "homing cancelled, base stopped" if was else \
-            "not homing; zero command sent"
+            "not homing; zero command sent" if self._active else "not homing (inactive)"
         return self._answer("cancel_homing", response)
 
+    def _refuse(self, response: Trigger.Response, service: str, message: str
+                ) -> Trigger.Response:
+        response.success = False
+        response.message = message
+        self._last_refusal = f"{service}: {message}"
+        return self._answer(service, response)
+
     def _answer(self, service: str, response: Trigger.Response) -> Trigger.Response:
-        # rclpy ties one severity to each logging call site: two calls, not one.
-        if response.success:
-            self.get_logger().info(f"{service}: {response.message}")
-        else:
-            self.get_logger().warning(f"{service}: {response.message}")
+        self._log("info" if response.success else "warning",
+                  f"{service}: {response.message}")
         return response
 
     def _topic(self, name: str) -> str:
@@ -692,10 +931,17 @@ class HomingNode(Node):
     # ------------------------------------------------------------------ shutdown
 
     def send_shutdown_zeros(self) -> None:
-        """Publish a few zero commands (called on shutdown, before the node is destroyed)."""
-        for _ in range(SHUTDOWN_ZEROS):
-            self._publish_velocity(Velocity())
-        self._automaton = None
+        """Publish a few zero commands (deactivation, shutdown), even mid-transition."""
+        with self._lock:
+            now = self._now_ns()
+            for _ in range(SHUTDOWN_ZEROS):
+                self._publish_velocity(Velocity(), now, force=True)
+            self._automaton = None
+
+
+def make_executor(context: Any = None) -> MultiThreadedExecutor:
+    """The executor the node needs: threads enough that file services never block commands."""
+    return MultiThreadedExecutor(num_threads=EXECUTOR_THREADS, context=context)
 
 
 def _raise_keyboard_interrupt(signum: int, frame: object) -> None:
@@ -703,18 +949,18 @@ def _raise_keyboard_interrupt(signum: int, frame: object) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    lines = [f"  {name} (default {default!r}): {descriptor.description}"
-             for name, (default, descriptor) in PARAMETERS.items()]
+    lines = [f"  {name} (default {default!r}{', read-only' if d.read_only else ''}): "
+             f"{d.description}" for name, (default, d) in PARAMETERS.items()]
     return argparse.ArgumentParser(
         prog="homing",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Angle-based homing (Bekris, Argyros, Kavraki): bearings "
-                    "(sensor_msgs/JointState; velocity = apparent landmark widths) and "
-                    "optionally scan (sensor_msgs/LaserScan, base frame) in, cmd_vel "
-                    "(Twist/TwistStamped) out.\n"
+        description="Angle-based homing (Bekris, Argyros, Kavraki), a managed (lifecycle) "
+                    "node: bearings (sensor_msgs/JointState; velocity = apparent landmark "
+                    "widths) and optionally scan (sensor_msgs/LaserScan, base frame) in, "
+                    "cmd_vel (Twist/TwistStamped) out.\n"
                     "Services (std_srvs/Trigger): capture_snapshot, start_homing, "
-                    "cancel_homing.\nTopics out: homing_state (String), homing_error "
-                    "(Float64).",
+                    "cancel_homing; lifecycle_msgs services under <node>/.\nTopics out: "
+                    "homing_state (String), homing_error (Float64), /diagnostics.",
         epilog="parameters (--ros-args -p name:=value, or --params-file "
                "config/homing.yaml):\n" + "\n".join(lines)
                + "\n\nexample: ros2 run anglenav_ros homing --ros-args -r "
@@ -722,7 +968,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the homing node until Ctrl-C / SIGTERM; a zero command is the last word."""
+    """Run the homing node until Ctrl-C / SIGTERM / lifecycle shutdown; zeros are the last word."""
     argv = list(sys.argv if args is None else args)
     _parser().parse_args(rclpy.utilities.remove_ros_args(argv)[1:])  # --help, typos
     # Our own signal handling keeps the context alive long enough to stop the base.
@@ -730,13 +976,15 @@ def main(args: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node: HomingNode | None = None
+    executor = make_executor()
     status = 0
     try:
         node = HomingNode()
+        executor.add_node(node)
         # spin_once with a timeout, not spin(): under use_sim_time with /clock stopped
         # the wait would block in C forever and SIGINT/SIGTERM would never be handled.
-        while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.1)
+        while rclpy.ok() and not node.finalized:
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
@@ -745,11 +993,13 @@ def main(args: list[str] | None = None) -> int:
     finally:
         if node is not None:
             try:
-                if rclpy.ok():
+                if rclpy.ok() and node._active:
                     node.send_shutdown_zeros()
                     time.sleep(0.05)  # let DDS deliver them before the writer goes away
             except Exception:  # noqa: BLE001 - best effort while shutting down
                 pass
+        executor.shutdown(timeout_sec=1.0)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return status

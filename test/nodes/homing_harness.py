@@ -85,7 +85,7 @@ class Harness:
         from std_msgs.msg import Float64, String
         from std_srvs.srv import Trigger
 
-        from anglenav_ros.nodes.homing_node import HomingNode
+        from anglenav_ros.nodes.homing_node import HomingNode, make_executor
 
         self.context = context
         params = dict(parameters)
@@ -110,26 +110,37 @@ class Harness:
         self.clients = {name: self.probe.create_client(Trigger, name)
                         for name in ("capture_snapshot", "start_homing", "cancel_homing")}
         self.Trigger = Trigger
+        # The probe spins on a thread of its own; the node on its own multi-threaded
+        # executor, as main() runs it.
         self.executor = SingleThreadedExecutor(context=context)
-        if self.node is not None:
-            self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
         self._running = True
-        self._thread.start()
+        self._threads = [threading.Thread(target=self._spin, args=(self.executor,),
+                                          daemon=True)]
+        self.node_executor = None
+        if self.node is not None:
+            self.node_executor = make_executor(context)
+            self.node_executor.add_node(self.node)
+            self._threads.append(threading.Thread(target=self._spin,
+                                                  args=(self.node_executor,), daemon=True))
+        for thread in self._threads:
+            thread.start()
         for client in self.clients.values():
             assert client.wait_for_service(timeout_sec=20.0), "homing services not found"
         self.wait_for(lambda: self.bearings_pub.get_subscription_count() > 0, 10.0,
                       "homing node never subscribed to bearings")
 
-    def _spin(self) -> None:
+    def _spin(self, executor: Any) -> None:
         while self._running and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)
 
     def close(self) -> None:
         self._running = False
-        self._thread.join(timeout=5.0)
+        for thread in self._threads:
+            thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
+        if self.node_executor is not None:
+            self.node_executor.shutdown(timeout_sec=1.0)
         if self.node is not None:
             self.node.destroy_node()
         self.probe.destroy_node()
@@ -223,9 +234,10 @@ class Harness:
         """Publish the same bearings (and widths, and scan) at ``rate`` for ``seconds``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.publish(bearings, widths=widths)
+            # The scan first: the command computed on the bearings' arrival uses it.
             if scan is not None:
                 self.publish_scan(scan, stamp_ns=scan_stamp_ns() if scan_stamp_ns else None)
+            self.publish(bearings, widths=widths)
             time.sleep(1.0 / rate)
 
     def call(self, service: str, timeout: float = 5.0) -> Any:
@@ -242,18 +254,37 @@ class Harness:
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
 
-        client = self.probe.create_client(SetParameters, "/homing/set_parameters")
+        request = SetParameters.Request()
+        request.parameters = [Parameter(k, value=v).to_parameter_msg()
+                              for k, v in values.items()]
+        return list(self.request(SetParameters, "/homing/set_parameters", request).results)
+
+    def change_state(self, label: str) -> bool:
+        """Drive the node's lifecycle (configure, activate, ...) as lifecycle_manager does."""
+        from lifecycle_msgs.srv import ChangeState
+
+        request = ChangeState.Request()
+        request.transition.label = label
+        return bool(self.request(ChangeState, "/homing/change_state", request).success)
+
+    def lifecycle_state(self) -> str:
+        """The node's lifecycle state label, asked through /homing/get_state."""
+        from lifecycle_msgs.srv import GetState
+
+        return str(self.request(GetState, "/homing/get_state",
+                                GetState.Request()).current_state.label)
+
+    def request(self, kind: Any, name: str, request: Any, timeout: float = 5.0) -> Any:
+        """Call service ``name`` of type ``kind`` once and return its response."""
+        client = self.probe.create_client(kind, name)
         try:
-            assert client.wait_for_service(timeout_sec=5.0)
-            request = SetParameters.Request()
-            request.parameters = [Parameter(k, value=v).to_parameter_msg()
-                                  for k, v in values.items()]
+            assert client.wait_for_service(timeout_sec=timeout), f"{name} not found"
             future = client.call_async(request)
-            deadline = time.monotonic() + 5.0
+            deadline = time.monotonic() + timeout
             while not future.done():
-                assert time.monotonic() < deadline, "set_parameters did not answer"
+                assert time.monotonic() < deadline, f"{name} did not answer"
                 time.sleep(0.005)
-            return list(future.result().results)
+            return future.result()
         finally:
             self.probe.destroy_client(client)
 

@@ -63,8 +63,9 @@ def test_capture_writes_the_averaged_snapshot(ros_context, tmp_path: Path) -> No
         again = h.call("capture_snapshot")
         assert not again.success and "already exists" in again.message
         assert path.read_bytes() == before
-        assert h.set_parameters(overwrite_snapshots=True)[0].successful
-        assert h.call("capture_snapshot").success
+        result = h.set_parameters(overwrite_snapshots=True)[0]  # fixed at start-up
+        assert not result.successful and "read-only" in result.reason
+        assert not h.call("capture_snapshot").success
 
 
 def test_capture_refused_when_a_landmark_is_missing(ros_context, tmp_path: Path) -> None:
@@ -208,7 +209,7 @@ def test_start_refused_without_goal_or_with_corrupt_snapshot(ros_context,
         good = path.read_bytes()
         cases = {b"": "truncated|not a mapping",
                  good[: len(good) // 2]: "truncated|corrupt",
-                 good.replace(b"version: 1", b"version: 7"): "version 7",
+                 good.replace(b"version: 1", b"version: 7"): "unsupported snapshot format version",
                  good.replace(b"L3", b"L9"): "L9|configured landmarks|do not match",
                  b"\x00\xff garbage": "cannot read|corrupt"}
         for content, match in cases.items():
@@ -225,7 +226,7 @@ def test_start_refused_without_goal_or_with_corrupt_snapshot(ros_context,
 
 def test_stamped_commands_carry_the_node_clock(ros_context, tmp_path: Path) -> None:
     with harness(ros_context, tmp_path, stamped=True,
-                 parameters={"frame_id": "b21_base"}) as h:
+                 parameters={"base_frame": "b21_base"}) as h:
         _capture_goal(h, "goal_a", (*GOALS["A"], 0.0))
         assert h.call("start_homing").success
         h.stream(bearings_from(9.0, 2.0, 0.0), 0.6)
@@ -248,6 +249,8 @@ def test_bad_parameter_values_are_refused_with_a_reason(ros_context, tmp_path: P
                  ({"max_linear": "fast"}, "type"), ({"reached_count": 0}, "out of range"),
                  ({"landmark_ids": ["L1", "L1", "L2"]}, "landmark_ids"),
                  ({"goal": "../../etc/passwd"}, "goal"),
+                 ({"goal": "/etc/passwd"}, "never a path"),
+                 ({"snapshot_dir": "/tmp"}, "read-only|read_only"),
                  ({"stamped": True}, "read-only|read_only"),
                  ({"align_angle": 3.0}, "out of range")]
         for values, reason in cases:
@@ -363,7 +366,7 @@ def test_capture_while_homing_keeps_homing(ros_context, tmp_path: Path) -> None:
         assert (tmp_path / "snapshots" / "on_the_way.yaml").is_file()
 
 
-def test_goal_by_name_by_path_and_last_captured(ros_context, tmp_path: Path) -> None:
+def test_goal_by_name_and_last_captured(ros_context, tmp_path: Path) -> None:
     with harness(ros_context, tmp_path) as h:
         first = _capture_goal(h, "first", (*GOALS["C"], 0.0))
         second = _capture_goal(h, "second", (*GOALS["D"], 0.0))
@@ -373,7 +376,9 @@ def test_goal_by_name_by_path_and_last_captured(ros_context, tmp_path: Path) -> 
         response = h.call("start_homing")
         assert response.success and "restarted" in response.message
         assert str(first) in response.message
-        assert h.set_parameters(goal=str(second))[0].successful
+        result = h.set_parameters(goal=str(second))[0]  # a path: refused
+        assert not result.successful and "never a path" in result.reason
+        assert h.set_parameters(goal="second")[0].successful
         response = h.call("start_homing")
         assert response.success and str(second) in response.message
         assert h.set_parameters(goal="nonexistent")[0].successful

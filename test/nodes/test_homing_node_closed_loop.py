@@ -7,11 +7,14 @@ Faster than real time with simulated time, at the paper's B21R limits (0.30 m/s,
 1. publish the exact bearings of the lab landmarks seen from the robot's pose, stamped
    with the current simulated time t, and wait until the node has processed them (its
    ``homing_error`` message);
-2. advance ``/clock`` to t + 0.1 s, wait for the TwistStamped command stamped t + 0.1 s;
-3. integrate the unicycle (x, y, yaw) with that command over the 0.1 s period.
+2. take the TwistStamped command the node computed from them at once (stamped t);
+3. advance ``/clock`` to t + 0.1 s and integrate the unicycle (x, y, yaw) with that
+   command over the period.
 
-A goal counts as reached when the node reports ``reached`` and the robot stands within a
-few centimetres of the goal (the automaton's goal test is 0.3 deg on every separation).
+The node runs on its code defaults (nothing but the snapshot directory set), which are
+the packaged config's.  A goal counts as reached when the node reports ``reached`` and
+the robot stands within a centimetre of the goal (the goal test is 0.03 deg on every
+separation).
 With ``ANGLENAV_PLOT_DIR`` set, each run's path is also drawn to
 ``<dir>/homing_closed_loop_<goal>.png``.
 """
@@ -33,8 +36,9 @@ MAX_STEPS = 2500  # 250 s of simulated time per goal
 #: One start per goal, from all around the room, facing anywhere.
 STARTS = {"A": (10.0, 6.5, math.pi), "B": (2.0, 7.0, 0.0), "C": (9.0, 7.0, -math.pi / 2),
           "D": (9.5, 1.0, math.pi / 2), "E": (10.0, 6.0, math.pi), "F": (2.0, 1.5, 0.5)}
-#: Position error allowed at the end, m (F sits where separations change slowly).
-TOLERANCE = {"A": 0.03, "B": 0.06, "C": 0.04, "D": 0.05, "E": 0.06, "F": 0.10}
+#: Position error allowed at the end, m (the packaged config's 0.8 cm on exact bearings).
+TOLERANCE = 0.01
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "homing.yaml"
 
 
 class LockStep:
@@ -67,28 +71,33 @@ class LockStep:
             "homing_error after bearings")
 
     def command(self) -> object:
-        """Advance the clock one period; return the command stamped with the new time."""
+        """Return the command computed from the bearings just observed (stamped now).
+
+        Then advance the clock one period, over which the caller applies it.
+        """
         rx = self.h.rx
-        target = self.t_ns + PERIOD_NS
+        target = self.t_ns
 
         def stamped_at_target() -> bool:
             return any(_stamp(m) == target for _, m in rx.cmd[-5:])
 
-        self.set_clock(target)
         self.h.wait_for(stamped_at_target, 5.0, f"cmd_vel stamped {target} ns")
         with rx.lock:
-            return next(m for _, m in reversed(rx.cmd) if _stamp(m) == target)
+            msg = next(m for _, m in reversed(rx.cmd) if _stamp(m) == target)
+        self.set_clock(target + PERIOD_NS)
+        return msg
 
 
 def _stamp(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-@pytest.mark.parametrize("goal", list(GOALS))
-def test_reaches_every_region_of_the_lab_scene(ros_context, tmp_path: Path, goal: str) -> None:
+def _home(ros_context, tmp_path: Path, goal: str, parameters: dict
+          ) -> tuple[int, float, list[str], list[tuple[float, float]]]:
+    """Capture ``goal``, home from its start in lock-step; (steps, miss, states, path)."""
     gx, gy = GOALS[goal]
-    with harness(ros_context, tmp_path, stamped=True, clock=True,
-                 parameters={"use_sim_time": True, "snapshot_name": f"goal_{goal}"}) as h:
+    params = {**parameters, "use_sim_time": True, "snapshot_name": f"goal_{goal}"}
+    with harness(ros_context, tmp_path, stamped=True, clock=True, parameters=params) as h:
         loop = LockStep(h)
         loop.set_clock(loop.t_ns)
         for _ in range(50):  # capture the goal once the node has seen it
@@ -122,12 +131,35 @@ def test_reaches_every_region_of_the_lab_scene(ros_context, tmp_path: Path, goal
         print(f"goal {goal}: {steps} steps ({steps * PERIOD_NS / 1e9:.1f} s simulated, "
               f"{time.monotonic() - wall:.1f} s wall), final distance {100 * miss:.2f} cm, "
               f"states {list(dict.fromkeys(states))}")
-        if os.environ.get("ANGLENAV_PLOT_DIR"):
-            _plot(Path(os.environ["ANGLENAV_PLOT_DIR"]), goal, path, states)
         assert h.last_state() == "reached", f"goal {goal} not reached in {steps} steps"
-        assert miss < TOLERANCE[goal], f"goal {goal}: {100 * miss:.1f} cm off"
-        # B and E lie outside C and H: only the complementary law reaches them (Sec. III).
-        assert ("complementary" in states) == (goal in ("B", "E")), states
+        return steps, miss, states, path
+
+
+@pytest.mark.parametrize("goal", list(GOALS))
+def test_reaches_every_region_of_the_lab_scene(ros_context, tmp_path: Path, goal: str) -> None:
+    steps, miss, states, path = _home(ros_context, tmp_path, goal, {})
+    if os.environ.get("ANGLENAV_PLOT_DIR"):
+        _plot(Path(os.environ["ANGLENAV_PLOT_DIR"]), goal, path, states)
+    assert miss < TOLERANCE, f"goal {goal}: {100 * miss:.2f} cm off"
+    # B and E lie outside C and H: only the complementary law reaches them (Sec. III).
+    assert ("complementary" in states) == (goal in ("B", "E")), states
+
+
+@pytest.mark.parametrize("goal", ["F", "E"])
+def test_plain_defaults_home_as_the_packaged_config(ros_context, tmp_path: Path,
+                                                    goal: str) -> None:
+    """`homing` with no parameters file takes the same path as with config/homing.yaml."""
+    import yaml
+
+    packaged = yaml.safe_load(CONFIG.read_text())["/homing"]["ros__parameters"]
+    packaged.pop("diagnostic_updater")
+    for name in ("snapshot_dir", "stamped"):  # the test's directory, TwistStamped
+        packaged.pop(name)
+    plain = _home(ros_context, tmp_path / "plain", goal, {})
+    configured = _home(ros_context, tmp_path / "config", goal, packaged)
+    assert plain[0] == configured[0]  # the same number of steps...
+    assert plain[1] == pytest.approx(configured[1], abs=1e-9)  # ...to the same spot
+    assert plain[1] < TOLERANCE
 
 
 def _plot(directory: Path, goal: str, path: list[tuple[float, float]],
@@ -160,10 +192,13 @@ def _plot(directory: Path, goal: str, path: list[tuple[float, float]],
 def test_real_time_robot_with_raised_limits(ros_context, tmp_path: Path) -> None:
     """As a robot would: wall clock, bearings at 20 Hz, the latest Twist applied at 50 Hz.
 
-    The limits are raised through parameters (3 m/s, 2 rad/s) so that it takes seconds.
+    The hard limits are raised at start-up and the run-time limits through parameters
+    (3 m/s, 2 rad/s) so that it takes seconds.
     """
     gx, gy = GOALS["C"]
-    with harness(ros_context, tmp_path) as h:
+    hard = {"base_max_linear": 3.0, "base_max_angular": 2.0, "base_max_linear_accel": 6.0,
+            "base_max_angular_accel": 8.0}
+    with harness(ros_context, tmp_path, parameters=hard) as h:
         h.stream(bearings_from(gx, gy, 0.0), 0.35)
         assert h.call("capture_snapshot").success
         results = h.set_parameters(max_linear=3.0, max_angular=2.0, max_linear_accel=6.0,

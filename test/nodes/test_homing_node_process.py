@@ -26,24 +26,30 @@ pytestmark = pytest.mark.ros
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "homing.yaml"
 
 
-#: Where the packaged config deliberately differs from the code default: the in-process
-#: experiment with the real tracker ends < 1 cm off at 0.03 deg, 3-6 cm at the 0.3 deg
-#: default (which the automaton keeps for the paper's point robot); k_linear 3 takes a
-#: third off the time to the far goals.
-CONFIG_DEVIATIONS = {"goal_tolerance": math.radians(0.03), "k_linear": 3.0}
+def _flatten(params: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
 
 
-def test_packaged_config_holds_every_parameter_at_its_b21r_default() -> None:
+def test_packaged_config_is_the_code_defaults() -> None:
+    """One set of defaults: config/homing.yaml lists exactly what the code holds."""
     doc = yaml.safe_load(CONFIG.read_text())
-    params = doc["/homing"]["ros__parameters"]
+    params = _flatten(doc["/homing"]["ros__parameters"])
     assert set(params) == set(PARAMETERS)
     for name, value in params.items():
-        default = CONFIG_DEVIATIONS.get(name, PARAMETERS[name][0])
+        default = PARAMETERS[name][0]
         if isinstance(default, float):
             assert math.isclose(value, default), name
         else:
             assert value == default, name
-    assert params["max_linear"] == 0.30 and params["max_angular"] == 0.1
+    assert params["base_max_linear"] == 0.30 and params["base_max_angular"] == 0.1
+    assert math.isclose(params["goal_tolerance"], math.radians(0.03))
+    assert params["k_linear"] == 3.0
 
 
 def _start(ros_env: dict[str, str], tmp_path: Path, *extra: str) -> subprocess.Popen:
