@@ -74,7 +74,8 @@ class Harness:
     """A HomingNode and a probe node in one executor thread, talking over DDS."""
 
     def __init__(self, context: Any, parameters: dict[str, Any], stamped: bool = False,
-                 clock: bool = False, external: bool = False) -> None:
+                 clock: bool = False, external: bool = False,
+                 wait_for_services: bool = True) -> None:
         from geometry_msgs.msg import Twist, TwistStamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
@@ -125,10 +126,12 @@ class Harness:
                                                   args=(self.node_executor,), daemon=True))
         for thread in self._threads:
             thread.start()
-        for client in self.clients.values():
-            assert client.wait_for_service(timeout_sec=20.0), "homing services not found"
-        self.wait_for(lambda: self.bearings_pub.get_subscription_count() > 0, 10.0,
-                      "homing node never subscribed to bearings")
+        self.scan_frame = "base_link"  # header.frame_id of the scans published
+        if wait_for_services:
+            for client in self.clients.values():
+                assert client.wait_for_service(timeout_sec=20.0), "homing services not found"
+            self.wait_for(lambda: self.bearings_pub.get_subscription_count() > 0, 10.0,
+                          "homing node never subscribed to bearings")
 
     def _spin(self, executor: Any) -> None:
         while self._running and self.context.ok():
@@ -214,7 +217,7 @@ class Harness:
                      range_max: float = 3.0, stamp_ns: int | None = None) -> None:
         """Publish a LaserScan; by default the beams are spread evenly round from -pi."""
         msg = self.LaserScan()
-        msg.header.frame_id = "base_link"
+        msg.header.frame_id = self.scan_frame
         if stamp_ns is None:
             stamp_ns = self.probe.get_clock().now().nanoseconds
         msg.header.stamp.sec = stamp_ns // 1_000_000_000
