@@ -19,10 +19,13 @@ Safety structure (docs/safety.md):
 - a managed (lifecycle) node: no command unless active, a bounded burst of zeros on
   deactivation; after a stop (reached, cancelled, lost) zeros for ``stop_hold``, then
   silence;
-- the control path (bearings, scan, command timer) and the watchdog run in callback
-  groups of their own on a multi-threaded executor, and never touch a file or wait on
-  the log's output: services that read or write files, parameter and lifecycle
-  services run beside them, so a blocked goal file cannot delay a stop;
+- the control path (bearings, scan, command timer, watchdog), cancel_homing, parameter
+  and lifecycle services run on one executor that never touches a file or waits on the
+  log's output; the services that read or write files (capture_snapshot, start_homing)
+  belong to a helper node, ``<name>_goals``, spun by an executor and thread of its own
+  (:class:`NodeRunner`), so a blocked goal file cannot delay a command or a stop.  (A
+  multi-threaded executor would give the same isolation, but in rclpy it adds tens of
+  milliseconds to the 99th percentile of bearings -> cmd_vel on a loaded machine.)
 - files live in one directory fixed at start-up; goals are names, never paths;
 - hard speed and acceleration limits are read-only; every command is clamped to them.
 """
@@ -46,9 +49,9 @@ import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
@@ -93,14 +96,13 @@ from anglenav_ros.nodes.homing_params import (
     tuned_limits,
 )
 
-__all__ = ["PARAMETERS", "HomingNode", "Observation", "main", "make_executor",
+__all__ = ["PARAMETERS", "HomingNode", "NodeRunner", "Observation", "main",
            "parse_joint_state", "scan_problem"]
 
 WATCHDOG_PERIOD = 0.02  # s: how often staleness is checked, independent of the command rate
 SHUTDOWN_ZEROS = 3  # zero commands on deactivation and shutdown
 REPEAT_PERIODS = 1.5  # without fresh bearings the last command is repeated this late
 TOKEN_CAPACITY = 1.5  # commands: bursts allowed by the rate ceiling (average <= rate)
-EXECUTOR_THREADS = 4
 INACTIVE = "inactive"  # homing_state when the lifecycle state is not active
 
 
@@ -170,15 +172,12 @@ class HomingNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._lock = threading.RLock()
+        self._lock = threading.RLock()  # control state, shared with the goal services
         self._log = _AsyncLog(self.get_logger())
-        # Callback groups: the control path and the watchdog never share a thread with
-        # anything that reads a file, answers a client or changes parameters.
-        self._control_group = MutuallyExclusiveCallbackGroup()
-        self._watchdog_group = MutuallyExclusiveCallbackGroup()
-        self._file_group = MutuallyExclusiveCallbackGroup()  # services doing file I/O
-        self._cancel_group = MutuallyExclusiveCallbackGroup()  # cancel: never behind files
-        self._diagnostics_group = MutuallyExclusiveCallbackGroup()
+        # The services that do file work live on a node of their own, spun apart.
+        self.goal_node = Node(f"{node_name}_goals", context=kwargs.get("context"),
+                              namespace=kwargs.get("namespace"),
+                              start_parameter_services=False)
 
         self._hard = hard_limits(self._p)
         self._guard = HardLimitGuard(self._hard)
@@ -318,34 +317,33 @@ class HomingNode(LifecycleNode):
         sensor = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                             reliability=ReliabilityPolicy.BEST_EFFORT,
                             durability=DurabilityPolicy.VOLATILE)
+        # The scan first: when both are waiting, the executor takes them in this order,
+        # so the command computed on the bearings' arrival has the freshest scan.
         self._entities += [
+            ("subscription", self.create_subscription(LaserScan, "scan", self._on_scan,
+                                                      sensor)),
             ("subscription", self.create_subscription(
                 JointState, "bearings", self._on_bearings, sensor,
-                callback_group=self._control_group,
                 qos_overriding_options=QoSOverridingOptions.with_default_policies())),
-            ("subscription", self.create_subscription(
-                LaserScan, "scan", self._on_scan, sensor, callback_group=self._control_group)),
         ]
         self._create_services()
-        self._command_timer = self.create_timer(1.0 / float(self._p["rate"]), self._on_tick,
-                                                callback_group=self._control_group)
+        self._command_timer = self.create_timer(1.0 / float(self._p["rate"]), self._on_tick)
         self._entities.append(("timer", self._command_timer))
-        self._entities.append(("timer", self.create_timer(
-            WATCHDOG_PERIOD, self._on_watchdog, callback_group=self._watchdog_group)))
+        self._entities.append(("timer", self.create_timer(WATCHDOG_PERIOD,
+                                                          self._on_watchdog)))
         self._diagnostics_timer = self.create_timer(
-            float(self._p["diagnostic_updater.period"]), self._publish_diagnostics,
-            callback_group=self._diagnostics_group)
+            float(self._p["diagnostic_updater.period"]), self._publish_diagnostics)
         self._entities.append(("timer", self._diagnostics_timer))
         self._publish_state()
 
     def _create_services(self) -> None:
-        """The goal services; file work in ``_file_group``, cancel beside it."""
-        for name, callback, group in (
-                ("capture_snapshot", self._on_capture, self._file_group),
-                ("start_homing", self._on_start, self._file_group),
-                ("cancel_homing", self._on_cancel, self._cancel_group)):
-            self._entities.append(("service", self.create_service(
-                Trigger, name, callback, callback_group=group)))
+        """Services: those doing file work on the goal node, cancel on the control path."""
+        for name, callback in (("capture_snapshot", self._on_capture),
+                               ("start_homing", self._on_start)):
+            self._entities.append(("goal_service", self.goal_node.create_service(
+                Trigger, name, callback)))
+        self._entities.append(("service", self.create_service(
+            Trigger, "cancel_homing", self._on_cancel)))
 
     def _destroy_interfaces(self) -> None:
         entities, self._entities = self._entities, []
@@ -362,13 +360,16 @@ class HomingNode(LifecycleNode):
                     self.destroy_subscription(entity)
                 elif kind == "service":
                     self.destroy_service(entity)
+                elif kind == "goal_service":
+                    self.goal_node.destroy_service(entity)
             except Exception:  # noqa: BLE001 - best effort while tearing down
                 pass
         self._cmd_pub = self._command_timer = self._diagnostics_timer = None
 
     def destroy_node(self) -> None:
-        """Stop the log thread, then destroy the node."""
+        """Stop the log thread, then destroy the goal node and this one."""
         self._log.close()
+        self.goal_node.destroy_node()
         super().destroy_node()
 
     # ------------------------------------------------------------------ parameters
@@ -412,17 +413,16 @@ class HomingNode(LifecycleNode):
                       "at " + ", ".join(f"base_{n} {self._p['base_' + n]:g}" for n in capped))
         if "rate" in changed and changed["rate"] != old["rate"] and \
                 self._command_timer is not None:
-            self._replace_timer("_command_timer", 1.0 / float(changed["rate"]), self._on_tick,
-                                self._control_group)
+            self._replace_timer("_command_timer", 1.0 / float(changed["rate"]), self._on_tick)
         period = "diagnostic_updater.period"
         if period in changed and changed[period] != old[period] and \
                 self._diagnostics_timer is not None:
             self._replace_timer("_diagnostics_timer", float(changed[period]),
-                                self._publish_diagnostics, self._diagnostics_group)
+                                self._publish_diagnostics)
 
-    def _replace_timer(self, attribute: str, period: float, callback: Any, group: Any) -> None:
+    def _replace_timer(self, attribute: str, period: float, callback: Any) -> None:
         old = getattr(self, attribute)
-        new = self.create_timer(period, callback, callback_group=group)
+        new = self.create_timer(period, callback)
         setattr(self, attribute, new)
         self._entities = [(k, new if e is old else e) for k, e in self._entities]
         old.cancel()
@@ -540,14 +540,14 @@ class HomingNode(LifecycleNode):
             self._log("info", f"bearings usable again (was: {self._lost_reason}); resuming")
             self._lost_reason = ""
         self._decision = decision
-        if math.isfinite(decision.error):
-            self._error_pub.publish(Float64(data=float(decision.error)))
         if decision.state == State.REACHED:
             self._finish_reached(decision, now)
-            return
-        self._set_state(decision.state.value)
-        self._pending = True
-        self._send_if_allowed(now)
+        else:
+            self._set_state(decision.state.value)
+            self._pending = True
+            self._send_if_allowed(now)  # the command first: the error is for people
+        if math.isfinite(decision.error):
+            self._error_pub.publish(Float64(data=float(decision.error)))
 
     # ------------------------------------------------------------------ scan
 
@@ -874,7 +874,7 @@ class HomingNode(LifecycleNode):
                                 f"{self.get_fully_qualified_name()}/change_state)")
         p = dict(self._p)
         ids = list(p["landmark_ids"])
-        try:  # file work: outside the lock, in the file services' group
+        try:  # file work: outside the lock, on the goal node's own thread
             path = self._resolve_goal(str(p["goal"]))
             stored = read_snapshot_file(path, None if ids == [ANY_LANDMARKS] else ids)
             automaton = HybridAutomaton(stored.snapshot, automaton_config(p))
@@ -939,9 +939,49 @@ class HomingNode(LifecycleNode):
             self._automaton = None
 
 
-def make_executor(context: Any = None) -> MultiThreadedExecutor:
-    """The executor the node needs: threads enough that file services never block commands."""
-    return MultiThreadedExecutor(num_threads=EXECUTOR_THREADS, context=context)
+class NodeRunner:
+    """Spins a HomingNode: the control executor, and the goal node's executor on a thread.
+
+    ``spin_once`` runs the control path (call it from the main thread, so that signals
+    are handled); ``start(background=True)`` spins that one on a thread as well (tests).
+    """
+
+    def __init__(self, node: HomingNode, context: Any = None) -> None:
+        self.node = node
+        self.control = SingleThreadedExecutor(context=context)
+        self.control.add_node(node)
+        self.goals = SingleThreadedExecutor(context=context)
+        self.goals.add_node(node.goal_node)
+        self._context = context
+        self._running = False
+        self._threads: list[threading.Thread] = []
+
+    def _spin(self, executor: SingleThreadedExecutor) -> None:
+        while self._running and (self._context.ok() if self._context else rclpy.ok()):
+            executor.spin_once(timeout_sec=0.05)
+
+    def start(self, background: bool = False) -> NodeRunner:
+        """Start the goal executor's thread (and the control one's with ``background``)."""
+        self._running = True
+        executors = [self.goals, self.control] if background else [self.goals]
+        for executor in executors:
+            thread = threading.Thread(target=self._spin, args=(executor,), daemon=True,
+                                      name="homing-spin")
+            thread.start()
+            self._threads.append(thread)
+        return self
+
+    def spin_once(self, timeout_sec: float = 0.1) -> None:
+        """Run the control path for one callback (or ``timeout_sec``)."""
+        self.control.spin_once(timeout_sec=timeout_sec)
+
+    def stop(self) -> None:
+        """Stop the threads and both executors (a hung goal thread is left to die)."""
+        self._running = False
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        self.control.shutdown(timeout_sec=1.0)
+        self.goals.shutdown(timeout_sec=0.5)
 
 
 def _raise_keyboard_interrupt(signum: int, frame: object) -> None:
@@ -976,15 +1016,15 @@ def main(args: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node: HomingNode | None = None
-    executor = make_executor()
+    runner: NodeRunner | None = None
     status = 0
     try:
         node = HomingNode()
-        executor.add_node(node)
+        runner = NodeRunner(node).start()
         # spin_once with a timeout, not spin(): under use_sim_time with /clock stopped
         # the wait would block in C forever and SIGINT/SIGTERM would never be handled.
         while rclpy.ok() and not node.finalized:
-            executor.spin_once(timeout_sec=0.1)
+            runner.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
@@ -998,7 +1038,8 @@ def main(args: list[str] | None = None) -> int:
                     time.sleep(0.05)  # let DDS deliver them before the writer goes away
             except Exception:  # noqa: BLE001 - best effort while shutting down
                 pass
-        executor.shutdown(timeout_sec=1.0)
+        if runner is not None:
+            runner.stop()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

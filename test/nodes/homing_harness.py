@@ -86,7 +86,7 @@ class Harness:
         from std_msgs.msg import Float64, String
         from std_srvs.srv import Trigger
 
-        from anglenav_ros.nodes.homing_node import HomingNode, make_executor
+        from anglenav_ros.nodes.homing_node import HomingNode, NodeRunner
 
         self.context = context
         params = dict(parameters)
@@ -111,21 +111,17 @@ class Harness:
         self.clients = {name: self.probe.create_client(Trigger, name)
                         for name in ("capture_snapshot", "start_homing", "cancel_homing")}
         self.Trigger = Trigger
-        # The probe spins on a thread of its own; the node on its own multi-threaded
-        # executor, as main() runs it.
+        # The probe spins on a thread of its own; the node on its own executors, as
+        # main() runs it.
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.probe)
         self._running = True
         self._threads = [threading.Thread(target=self._spin, args=(self.executor,),
                                           daemon=True)]
-        self.node_executor = None
-        if self.node is not None:
-            self.node_executor = make_executor(context)
-            self.node_executor.add_node(self.node)
-            self._threads.append(threading.Thread(target=self._spin,
-                                                  args=(self.node_executor,), daemon=True))
         for thread in self._threads:
             thread.start()
+        self.runner = None if self.node is None else \
+            NodeRunner(self.node, context).start(background=True)
         self.scan_frame = "base_link"  # header.frame_id of the scans published
         if wait_for_services:
             for client in self.clients.values():
@@ -142,8 +138,8 @@ class Harness:
         for thread in self._threads:
             thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
-        if self.node_executor is not None:
-            self.node_executor.shutdown(timeout_sec=1.0)
+        if self.runner is not None:
+            self.runner.stop()
         if self.node is not None:
             self.node.destroy_node()
         self.probe.destroy_node()

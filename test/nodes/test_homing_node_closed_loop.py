@@ -116,7 +116,7 @@ def _home(ros_context, tmp_path: Path, goal: str, parameters: dict
         while steps < MAX_STEPS:
             steps += 1
             loop.observe((x, y, yaw))
-            if h.last_state() == "reached":
+            if h.node.state == "reached":  # set before homing_error goes out
                 break
             msg = loop.command()
             assert command_ok(msg), msg
