@@ -16,6 +16,9 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
                  "raw 1024x256 / 2048x512 frames at 30 Hz over DDS to the tracker node: % "
                  "received and image->bearings latency, with and without the Fast DDS "
                  "profile"),
+    "latency": ("anglenav_ros.benchmarks.latency",
+                "bearings -> cmd_vel through the homing node over DDS (and image -> cmd_vel "
+                "with --tracker) vs a bare rclpy relay"),
     "sim": ("anglenav_ros.benchmarks.sim",
             "renderer ms/frame vs a full-resolution ray-cast baseline; in-process loop "
             "real-time factor"),
