@@ -35,6 +35,8 @@
   <!-- mcap, mcap-ros2-support and rosbags have no rosdep keys: install them with
        pip as README.md says (pip install -r .ci/requirements-ros.txt). -->
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 

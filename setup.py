@@ -33,7 +33,7 @@ setup(
     packages=find_packages(exclude=["test", "test.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
-        (f"share/{PACKAGE}", ["package.xml", "README.md"]),
+        (f"share/{PACKAGE}", ["package.xml", "README.md", "LICENSE"]),
         *share_files("config", ("*.yaml", "*.xml")),
         *share_files("launch", ("*.launch.py",)),
         *share_files("bags", ("*.yaml", "*.mcap", "*.md")),
@@ -45,6 +45,7 @@ setup(
     description="Angle-based homing with a panoramic camera (Bekris, Argyros, Kavraki) "
                 "for ROS 2 Jazzy.",
     license="Apache-2.0",
+    license_files=["LICENSE"],
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [

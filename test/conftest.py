@@ -81,3 +81,5 @@ def ros_context(ros_domain: int) -> Iterator[object]:
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "ros: test that talks over DDS (rclpy)")
     config.addinivalue_line("markers", "slow: test that takes more than a few seconds")
+    for name in ("linter", "flake8", "pep257"):  # the ament linter tests' markers
+        config.addinivalue_line("markers", f"{name}: ament {name} test")
