@@ -3,8 +3,12 @@
     ros2 launch anglenav_ros homing.launch.py cmd_vel:=/b21/cmd_vel
     ros2 launch anglenav_ros homing.launch.py stamped:=true cmd_vel:=/diff_drive_controller/cmd_vel
 
+    ros2 launch anglenav_ros homing.launch.py autostart:=false   # for a lifecycle manager
+
 Arguments: params_file (default: the package's config/homing.yaml, B21R limits),
-cmd_vel, bearings and scan (topic remaps), stamped (TwistStamped), use_sim_time, namespace.
+cmd_vel, bearings and scan (topic remaps), stamped (TwistStamped), base_frame (frame of
+TwistStamped and of the scans accepted), autostart (configure and activate at start-up;
+false: wait for the lifecycle services), use_sim_time, namespace.
 """
 
 from launch.actions import DeclareLaunchArgument
@@ -33,6 +37,11 @@ def generate_launch_description() -> LaunchDescription:
                                           "(angles in the base frame)"),
         DeclareLaunchArgument("stamped", default_value="false",
                               description="publish geometry_msgs/TwistStamped"),
+        DeclareLaunchArgument("base_frame", default_value="base_link",
+                              description="the robot's base frame (REP 105)"),
+        DeclareLaunchArgument("autostart", default_value="true",
+                              description="configure and activate at start-up (false: "
+                                          "a lifecycle manager drives the node)"),
         DeclareLaunchArgument("use_sim_time", default_value="false",
                               description="follow /clock (simulator or bag playback)"),
         DeclareLaunchArgument("namespace", default_value="",
@@ -44,6 +53,8 @@ def generate_launch_description() -> LaunchDescription:
         parameters=[
             LaunchConfiguration("params_file"),
             {"stamped": ParameterValue(LaunchConfiguration("stamped"), value_type=bool),
+             "base_frame": LaunchConfiguration("base_frame"),
+             "autostart": ParameterValue(LaunchConfiguration("autostart"), value_type=bool),
              "use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"),
                                             value_type=bool)},
         ],
