@@ -50,6 +50,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -1029,6 +1030,9 @@ def main(args: list[str] | None = None) -> int:
         pass
     except ConfigError as exc:
         print(f"homing: {exc}", flush=True)
+        status = 2
+    except _rclpy.RCLError as exc:  # e.g. security enabled on a DDS built without it
+        print(f"homing: cannot create the node: {exc}", flush=True)
         status = 2
     finally:
         if node is not None:
