@@ -364,11 +364,17 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
     during = [(t, vx, wz) for t, vx, wz in cmds if late <= t <= hidden_to]
     before = [(t, vx, wz) for t, vx, wz in cmds if t < hidden_from - 300_000_000]
     after = [(t, vx, wz) for t, vx, wz in cmds if t > hidden_to + 1_000_000_000]
-    assert len(during) >= 10, len(during)
+    assert len(during) >= 3, len(during)
     assert all(vx == 0.0 and wz == 0.0 for _, vx, wz in during), during
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in before), before
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in after), after
-    assert any(s == "lost" and hidden_from <= t <= hidden_to + 10**9 for t, s in states)
+    lost = [t for t, s in states if s == "lost" and hidden_from <= t <= hidden_to + 10**9]
+    assert lost
+    # Zeros for stop_hold (2 s), then silence until the landmark is back: a mux behind
+    # the node can hand the base over meanwhile.
+    quiet_from = lost[0] + 2_500_000_000
+    assert quiet_from < hidden_to - 1_000_000_000
+    assert not [c for c in cmds if quiet_from <= c[0] <= hidden_to], "not silent"
 
 
 def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
