@@ -125,7 +125,7 @@ class _Probe:
                                       lambda m: self._on_cmd(m, self.cmd), reliable)
         self.node.create_subscription(TwistStamped, "relay/cmd_vel",
                                       lambda m: self._on_cmd(m, self.relay_cmd), reliable)
-        self.bearings_pub = None if tracker else self.node.create_publisher(
+        self.bearings_pub: Any = None if tracker else self.node.create_publisher(
             JointState, "bearings", qos_profile_sensor_data)
         self.relay_pub = self.node.create_publisher(JointState, "relay/bearings",
                                                     qos_profile_sensor_data)
@@ -186,7 +186,7 @@ def _images(transport: str, width: int, height: int, poses: list[tuple[float, fl
     world = load_lab_world()
     renderer = Renderer(world, camera=CylindricalCamera(width, height),
                         effects=Effects.none(), seed=1)
-    out = []
+    out: list[Any] = []
     for pose in poses:
         image = renderer.render(*pose).image
         if transport == "compressed":
