@@ -146,3 +146,55 @@ def test_help_lists_interfaces_and_parameters(ros_env) -> None:
     for word in ("capture_snapshot", "start_homing", "cancel_homing", "homing_state",
                  "max_linear", "cmd_vel:=/b21/cmd_vel"):
         assert word in result.stdout
+
+
+def test_hostile_peer_against_the_executable(ros_context, ros_env, tmp_path: Path) -> None:
+    """What a careless or hostile peer tries against the running ``homing`` executable."""
+    from homing_harness import twist_of
+
+    snapshots = tmp_path / "snapshots"
+    snapshots.mkdir()
+    os.mkfifo(snapshots / "fifo.yaml")
+    (snapshots / "zero.yaml").symlink_to("/dev/zero")
+    env = dict(ros_env)
+    env["ROS_HOME"] = str(tmp_path / "ros_home")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "anglenav_ros", "homing", "--ros-args",
+         "-p", f"snapshot_dir:={snapshots}"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    h = None
+    try:
+        h = Harness(ros_context, {}, external=True)
+        for _ in range(10):
+            h.stream(bearings_from(*GOALS["A"], 0.0), 0.4)
+            if h.call("capture_snapshot").success:
+                break
+        for goal, refusal in (("fifo", "not a regular file"), ("zero", "symbolic link")):
+            assert h.set_parameters(goal=goal)[0].successful
+            t = time.monotonic()
+            response = h.call("start_homing")
+            assert time.monotonic() - t < 1.0
+            assert not response.success and refusal in response.message
+        for values, reason in (({"goal": "/etc/passwd"}, "never a path"),
+                               ({"snapshot_dir": "/tmp"}, "read-only"),
+                               ({"base_max_linear": 5.0}, "read-only"),
+                               ({"use_sim_time": True}, "fixed at start-up")):
+            result = h.set_parameters(**values)[0]
+            assert not result.successful and reason in result.reason, values
+        raised = h.set_parameters(max_linear=5.0, max_angular=3.0, max_linear_accel=50.0,
+                                  max_angular_accel=100.0, k_linear=100.0, k_angular=100.0)
+        assert all(r.successful for r in raised)
+        assert h.set_parameters(goal="snapshot")[0].successful
+        assert h.call("start_homing").success
+        t = time.monotonic()
+        h.stream(bearings_from(9.0, 2.0, 2.3), 3.0)  # roughly facing M: turns and drives
+        commands = [twist_of(c) for c in h.cmds_since(t)]
+        assert commands and max(abs(c.angular.z) for c in commands) == pytest.approx(0.1)
+        assert max(abs(c.linear.x) for c in commands) > 0.05
+        assert all(abs(c.linear.x) <= 0.30 and abs(c.angular.z) <= 0.1 for c in commands)
+    finally:
+        if h is not None:
+            h.close()
+        process.send_signal(signal.SIGINT)
+        output = process.communicate(timeout=10)[0]
+    assert process.returncode == 0 and "Traceback" not in output, output
