@@ -338,7 +338,12 @@ class HomingNode(LifecycleNode):
         self._publish_state()
 
     def _create_services(self) -> None:
-        """Services: those doing file work on the goal node, cancel on the control path."""
+        """Services: those doing file work on the goal node, cancel on the control path.
+
+        More file-backed services (e.g. route teach / repeat) belong on ``goal_node``
+        too: they then run beside the control path, never in front of it; they change
+        control state only under ``self._lock``, briefly, as ``_on_start`` does.
+        """
         for name, callback in (("capture_snapshot", self._on_capture),
                                ("start_homing", self._on_start)):
             self._entities.append(("goal_service", self.goal_node.create_service(
