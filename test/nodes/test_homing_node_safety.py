@@ -118,7 +118,8 @@ def test_goal_files_that_are_not_snapshots_are_refused_at_once(ros_context, tmp_
                                                    "more than a snapshot's")), \
             response.message
         assert took < 1.0
-        assert h.last_state() == "idle" and not h.rx.cmd
+        h.wait_state("idle")  # the latched state may arrive after the services
+        assert not h.rx.cmd
 
 
 def test_goal_refusals_never_quote_the_file(ros_context, tmp_path: Path) -> None:
