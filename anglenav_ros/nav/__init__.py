@@ -28,6 +28,12 @@ from anglenav_ros.nav.automaton import (
     rule4_landmark_loop,
     rule4_unreachable,
 )
+from anglenav_ros.nav.bearing_input import (
+    Observation,
+    frame_problem,
+    parse_joint_state,
+    scan_problem,
+)
 from anglenav_ros.nav.clearance import (
     ClearanceConfig,
     keep_clear_motion,
@@ -36,6 +42,7 @@ from anglenav_ros.nav.clearance import (
 from anglenav_ros.nav.command_shaping import (
     BaseLimits,
     CommandShaper,
+    HardLimitGuard,
     ShaperGains,
     Velocity,
     rate_limit,
@@ -112,11 +119,13 @@ __all__ = [
     "Decision",
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "HardLimitGuard",
     "HybridAutomaton",
     "LAB_EXTENT",
     "LAB_LANDMARKS",
     "LAB_START",
     "MIN_LANDMARKS",
+    "Observation",
     "PathRecord",
     "REGIONS",
     "ReachabilityResult",
@@ -146,6 +155,7 @@ __all__ = [
     "cyclic_separations",
     "default_snapshot_dir",
     "eq1_magnitude",
+    "frame_problem",
     "goal_grid",
     "goal_reached",
     "inside_landmark_goal_circle",
@@ -158,6 +168,7 @@ __all__ = [
     "nearest_landmark_pair",
     "nearest_pair_index",
     "nearest_per_sector",
+    "parse_joint_state",
     "pi_difference",
     "position_error_per_noise",
     "rate_limit",
@@ -172,6 +183,7 @@ __all__ = [
     "rule4_landmark_loop",
     "rule4_unreachable",
     "save_snapshot",
+    "scan_problem",
     "separation_differences",
     "simulate",
     "simulate_fixed_step",
