@@ -235,11 +235,11 @@ class HomingNode(LifecycleNode):
         try:
             self._create_interfaces()
         except Exception as exc:  # noqa: BLE001 - the lifecycle would swallow it unlogged
-            self.get_logger().error(f"configure failed: {exc}")
+            self._log("error", f"configure failed: {exc}")
             self._destroy_interfaces()
             return TransitionCallbackReturn.FAILURE
-        self.get_logger().info(
-            f"homing configured: cmd_vel {'TwistStamped' if self._stamped else 'Twist'} "
+        self._log(
+            "info", f"homing configured: cmd_vel {'TwistStamped' if self._stamped else 'Twist'} "
             f"(frame {self._base_frame}) at most {self._p['rate']:g} Hz, hard limits "
             f"{self._hard.max_linear:g} m/s {self._hard.max_angular:g} rad/s, snapshots in "
             f"{self.snapshot_dir}")
@@ -251,7 +251,7 @@ class HomingNode(LifecycleNode):
         with self._lock:
             self._active = True
             self._set_state(State.IDLE.value)
-        self.get_logger().info("homing ready (active)")
+        self._log("info", "homing ready (active)")
         return result
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -264,7 +264,7 @@ class HomingNode(LifecycleNode):
             self.send_shutdown_zeros()
             self._active = False
             self._set_state(INACTIVE)
-        self.get_logger().info(f"homing deactivated: {SHUTDOWN_ZEROS} zero commands sent")
+        self._log("info", f"homing deactivated: {SHUTDOWN_ZEROS} zero commands sent")
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:

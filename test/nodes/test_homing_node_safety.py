@@ -196,3 +196,36 @@ def test_every_gain_and_limit_raised_at_run_time_stays_within_the_hard_limits(
         tuned, hard = h.node.limits_in_force
         assert (tuned.max_linear, tuned.max_angular) == (0.30, 0.1)
         assert (tuned.max_linear_accel, tuned.max_angular_accel) == (0.3, 0.3)
+
+
+def test_a_blocked_log_never_delays_commands_or_the_stop(ros_context, tmp_path: Path) -> None:
+    """The log's output stuck (a full pipe nobody reads): commands and the stop go on."""
+    release = threading.Event()
+
+    class StuckLogger:
+        def info(self, text: str) -> None:
+            release.wait()
+
+        warning = error = info
+
+    with harness(ros_context, tmp_path) as h:
+        _capture_goal(h)
+        h.node._log._logger = StuckLogger()
+        try:
+            assert h.call("start_homing").success  # logs: the log thread now hangs
+            pose = bearings_from(*START)
+            t = time.monotonic()
+            h.stream(pose, 1.5)
+            with h.rx.lock:
+                times = [when for when, _ in h.rx.cmd if when >= t]
+            assert len(times) >= 10 and _largest_gap(times) <= 0.25
+            assert not is_zero(h.rx.cmd[-1][1])
+            last = time.monotonic()
+            h.publish(pose)
+            h.wait_for(lambda: any(is_zero(c) for when, c in h.rx.cmd if when > last), 2.0,
+                       "zero command after the bearings stopped")
+            first_zero = min(when for when, c in h.rx.cmd if when > last and is_zero(c))
+            assert first_zero - last <= 0.6
+            assert h.call("cancel_homing").success
+        finally:
+            release.set()
