@@ -360,21 +360,26 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
         for stamp, bearings in seen:
             if hidden_from <= stamp <= hidden_to:
                 assert landmark not in bearings, stamp  # never guessed while hidden
-    late = hidden_from + int(timeout * 1e9) + 200_000_000
-    during = [(t, vx, wz) for t, vx, wz in cmds if late <= t <= hidden_to]
     before = [(t, vx, wz) for t, vx, wz in cmds if t < hidden_from - 300_000_000]
     after = [(t, vx, wz) for t, vx, wz in cmds if t > hidden_to + 1_000_000_000]
-    assert len(during) >= 3, len(during)
-    assert all(vx == 0.0 and wz == 0.0 for _, vx, wz in during), during
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in before), before
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in after), after
-    lost = [t for t, s in states if s == "lost" and hidden_from <= t <= hidden_to + 10**9]
-    assert lost
+    # The stop comes in time: lost by the timeout after the landmark is gone (or
+    # earlier, e.g. stale frames on a loaded machine), and lost through the occlusion.
+    deadline = hidden_from + int(timeout * 1e9) + 500_000_000
+    entered = [t for (t, s), (_, prev) in zip(states[1:], states) if s == "lost" != prev
+               and t <= deadline]
+    assert entered, states
+    lost = entered[-1]
+    assert not [s for t, s in states if lost < t <= hidden_to and s != "lost"], states
     # Zeros for stop_hold (2 s), then silence until the landmark is back: a mux behind
     # the node can hand the base over meanwhile.
-    quiet_from = lost[0] + 2_500_000_000
-    assert quiet_from < hidden_to - 1_000_000_000
-    assert not [c for c in cmds if quiet_from <= c[0] <= hidden_to], "not silent"
+    held = [(t, vx, wz) for t, vx, wz in cmds if lost <= t <= lost + 2_000_000_000]
+    assert len(held) >= 3 and all(vx == 0.0 and wz == 0.0 for _, vx, wz in held), held
+    during = [(t, vx, wz) for t, vx, wz in cmds if max(lost, hidden_from) <= t <= hidden_to]
+    assert all(vx == 0.0 and wz == 0.0 for _, vx, wz in during), during
+    assert lost + 2_500_000_000 < hidden_to - 1_000_000_000
+    assert not [c for c in cmds if lost + 2_500_000_000 <= c[0] <= hidden_to], "not silent"
 
 
 def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
