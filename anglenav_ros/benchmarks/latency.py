@@ -10,9 +10,10 @@ latency = its arrival here - the publication of i.  Bearings with no command of 
 own (deferred by the rate ceiling) are counted, not hidden.
 
 With ``--tracker`` the real ``tracker`` executable sits in front: panoramas rendered by
-the simulator are published on ``image`` (``--transport raw``) or ``image/compressed``
-(JPEG), the tracker's bearings (stamped with the image's stamp) feed the homing node,
-and image -> bearings, bearings -> cmd_vel and image -> cmd_vel are reported.
+the simulator are published on ``image`` (``--transport raw``, bgr8, with the package's
+Fast DDS large-image profile) or ``image/compressed`` (JPEG); the tracker's bearings
+(stamped with the image's stamp) feed the homing node, and image -> bearings, bearings
+-> cmd_vel and image -> cmd_vel are reported.
 """
 
 from __future__ import annotations
@@ -203,6 +204,9 @@ def run(seconds: float, rate: float, tracker: bool, transport: str, width: int,
     """Start the processes, measure, return the figures."""
     import rclpy
 
+    from anglenav_ros.common.dds_profile import apply_large_image_profile
+
+    apply_large_image_profile()  # raw frames exceed the default shared-memory segment
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env["PYTHONUNBUFFERED"] = "1"
@@ -218,7 +222,8 @@ def run(seconds: float, rate: float, tracker: bool, transport: str, width: int,
         from anglenav_ros.sim.world import scene_path
 
         children.append(_start(["anglenav_ros", "tracker", "--ros-args", "--params-file",
-                                str(scene_path("tracker"))], env, log))
+                                str(scene_path("tracker")), "-p", f"transport:={transport}"],
+                               env, log))
     rclpy.init()
     probe = _Probe(tracker, transport)
     from rclpy.executors import SingleThreadedExecutor
@@ -375,8 +380,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rate", type=float, default=10.0, help="bearings (or images) per second")
     p.add_argument("--tracker", action="store_true",
                    help="images through the real tracker node in front of homing")
-    p.add_argument("--transport", choices=("raw", "compressed"), default="compressed",
-                   help="with --tracker: image transport of the rendered frames")
+    p.add_argument("--transport", choices=("raw", "compressed"), default="raw",
+                   help="with --tracker: image transport of the rendered frames (raw: "
+                        "bgr8 through the package's Fast DDS large-image profile)")
     p.add_argument("--width", type=int, default=1024,
                    help="with --tracker: image width (the tracker config's camera)")
     p.add_argument("--height", type=int, default=256, help="with --tracker: image height")

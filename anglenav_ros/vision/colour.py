@@ -288,8 +288,6 @@ class ContrastReport:
     image_share: float
 
 
-
-
 def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLike,
                            tolerance: float = 0.01, min_distance: float = 1.0,
                            max_distance: float = 8.0, bins: int = 32,

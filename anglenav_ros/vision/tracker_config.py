@@ -483,5 +483,3 @@ def nest_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
                 raise ConfigError(f"parameter {name!r} clashes with a value at {part!r}")
         node[parts[-1]] = value
     return out
-
-
