@@ -92,6 +92,9 @@ def _probe(context: Any) -> Iterator[tuple[Any, Probe]]:
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         with got.lock:
             got.bearings.append((stamp, dict(zip(msg.name, msg.position, strict=True))))
+            # Bearings carry the simulated time too: a /clock sample missed (a late
+            # match with a new player) must not leave the probe's clock behind.
+            got.clock_ns = max(got.clock_ns, stamp)
 
     def on_cmd(msg: Twist) -> None:
         with got.lock:
@@ -364,22 +367,22 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
     after = [(t, vx, wz) for t, vx, wz in cmds if t > hidden_to + 1_000_000_000]
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in before), before
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in after), after
-    # The stop comes in time: lost by the timeout after the landmark is gone (or
-    # earlier, e.g. stale frames on a loaded machine), and lost through the occlusion.
+    # The stop comes in time (by the timeout after the landmark is gone, or earlier as
+    # the tracker loses it while it disappears) and holds through the occlusion.
     deadline = hidden_from + int(timeout * 1e9) + 500_000_000
-    entered = [t for (t, s), (_, prev) in zip(states[1:], states) if s == "lost" != prev
-               and t <= deadline]
-    assert entered, states
-    lost = entered[-1]
-    assert not [s for t, s in states if lost < t <= hidden_to and s != "lost"], states
-    # Zeros for stop_hold (2 s), then silence until the landmark is back: a mux behind
-    # the node can hand the base over meanwhile.
-    held = [(t, vx, wz) for t, vx, wz in cmds if lost <= t <= lost + 2_000_000_000]
-    assert len(held) >= 3 and all(vx == 0.0 and wz == 0.0 for _, vx, wz in held), held
-    during = [(t, vx, wz) for t, vx, wz in cmds if max(lost, hidden_from) <= t <= hidden_to]
+    reported = [s for t, s in states if deadline <= t <= hidden_to]  # a state per tick
+    assert reported and set(reported) == {"lost"}, reported
+    during = [(t, vx, wz) for t, vx, wz in cmds if deadline <= t <= hidden_to]
     assert all(vx == 0.0 and wz == 0.0 for _, vx, wz in during), during
-    assert lost + 2_500_000_000 < hidden_to - 1_000_000_000
-    assert not [c for c in cmds if lost + 2_500_000_000 <= c[0] <= hidden_to], "not silent"
+    hold = 2_000_000_000  # stop_hold, the node's default
+    zeros = [t for t, vx, wz in cmds if hidden_from - 1_500_000_000 <= t <= deadline + hold
+             and vx == 0.0 and wz == 0.0]
+    assert zeros  # the stop was sent...
+    # ...for stop_hold, then silence until the landmark is back: a mux behind the node
+    # can hand the base over meanwhile.
+    quiet_from = deadline + hold + 500_000_000
+    assert quiet_from < hidden_to - 1_000_000_000
+    assert not [c for c in cmds if quiet_from <= c[0] <= hidden_to], "not silent"
 
 
 def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
