@@ -21,7 +21,6 @@ from homing_harness import (
 
 from anglenav_ros.nav.laws import basic_law
 from anglenav_ros.nav.snapshot import Snapshot
-from anglenav_ros.nodes.homing_node import parse_joint_state
 
 pytestmark = pytest.mark.ros
 
@@ -34,41 +33,6 @@ def _capture_goal(h, name: str = "goal", pose=(6.0, 4.3, 0.3)) -> Path:
     response = h.call("capture_snapshot")
     assert response.success, response.message
     return Path(response.message.split(" to ")[1].split(" (")[0])
-
-
-# ---------------------------------------------------------------- pure helpers
-
-
-def test_parse_joint_state_refuses_whole_malformed_messages() -> None:
-    assert parse_joint_state(["L1", "L2"], [0.1, 0.2], []).bearings == {"L1": 0.1, "L2": 0.2}
-    assert "positions" in parse_joint_state(["L1", "L2"], [0.1], []).problem
-    assert "efforts" in parse_joint_state(["L1"], [0.1], [1.0, 1.0]).problem
-    assert "duplicate" in parse_joint_state(["L1", "L1"], [0.1, 0.2], []).problem
-    assert "non-finite" in parse_joint_state(["L1", "L2"], [0.1, math.nan], []).problem
-    assert "non-finite" in parse_joint_state(["L1"], [0.1], [math.inf]).problem
-    assert "empty" in parse_joint_state([""], [0.1], []).problem
-    low = parse_joint_state(["L1", "L2"], [0.1, 0.2], [0.9, 0.1], min_confidence=0.5)
-    assert low.bearings == {"L1": 0.1} and not low.problem
-
-
-def test_parse_joint_state_widths_from_velocity() -> None:
-    none = parse_joint_state(["L1", "L2"], [0.1, 0.2], [], widths=[])
-    assert none.bearings == {"L1": 0.1, "L2": 0.2} and none.widths == {}
-    both = parse_joint_state(["L1", "L2"], [0.1, 0.2], [], widths=[0.07, 0.3])
-    assert both.widths == {"L1": 0.07, "L2": 0.3} and not both.problem
-    short = parse_joint_state(["L1", "L2"], [0.1, 0.2], [1.0, 1.0], widths=[0.07])
-    assert "widths" in short.problem and short.bearings == {} and short.widths == {}
-    assert "widths" in parse_joint_state(["L1"], [0.1], [], widths=[0.1, 0.2]).problem
-    # A bad width only makes that width unknown: bearings are still good.
-    odd = parse_joint_state(["L1", "L2", "L3"], [0.1, 0.2, 0.3], [],
-                            widths=[math.nan, -0.1, math.inf])
-    assert not odd.problem and odd.bearings == {"L1": 0.1, "L2": 0.2, "L3": 0.3}
-    assert set(odd.widths) == {"L1", "L2", "L3"}
-    assert all(math.isnan(w) for w in odd.widths.values())
-    # Widths follow the bearings kept: a low-confidence landmark is left out of both.
-    low = parse_joint_state(["L1", "L2"], [0.1, 0.2], [0.9, 0.1], min_confidence=0.5,
-                            widths=[0.05, 0.06])
-    assert low.bearings == {"L1": 0.1} and low.widths == {"L1": 0.05}
 
 
 # ---------------------------------------------------------------- capture
@@ -99,8 +63,9 @@ def test_capture_writes_the_averaged_snapshot(ros_context, tmp_path: Path) -> No
         again = h.call("capture_snapshot")
         assert not again.success and "already exists" in again.message
         assert path.read_bytes() == before
-        assert h.set_parameters(overwrite_snapshots=True)[0].successful
-        assert h.call("capture_snapshot").success
+        result = h.set_parameters(overwrite_snapshots=True)[0]  # fixed at start-up
+        assert not result.successful and "read-only" in result.reason
+        assert not h.call("capture_snapshot").success
 
 
 def test_capture_refused_when_a_landmark_is_missing(ros_context, tmp_path: Path) -> None:
@@ -244,7 +209,7 @@ def test_start_refused_without_goal_or_with_corrupt_snapshot(ros_context,
         good = path.read_bytes()
         cases = {b"": "truncated|not a mapping",
                  good[: len(good) // 2]: "truncated|corrupt",
-                 good.replace(b"version: 1", b"version: 7"): "version 7",
+                 good.replace(b"version: 1", b"version: 7"): "unsupported snapshot format version",
                  good.replace(b"L3", b"L9"): "L9|configured landmarks|do not match",
                  b"\x00\xff garbage": "cannot read|corrupt"}
         for content, match in cases.items():
@@ -261,7 +226,7 @@ def test_start_refused_without_goal_or_with_corrupt_snapshot(ros_context,
 
 def test_stamped_commands_carry_the_node_clock(ros_context, tmp_path: Path) -> None:
     with harness(ros_context, tmp_path, stamped=True,
-                 parameters={"frame_id": "b21_base"}) as h:
+                 parameters={"base_frame": "b21_base"}) as h:
         _capture_goal(h, "goal_a", (*GOALS["A"], 0.0))
         assert h.call("start_homing").success
         h.stream(bearings_from(9.0, 2.0, 0.0), 0.6)
@@ -284,6 +249,8 @@ def test_bad_parameter_values_are_refused_with_a_reason(ros_context, tmp_path: P
                  ({"max_linear": "fast"}, "type"), ({"reached_count": 0}, "out of range"),
                  ({"landmark_ids": ["L1", "L1", "L2"]}, "landmark_ids"),
                  ({"goal": "../../etc/passwd"}, "goal"),
+                 ({"goal": "/etc/passwd"}, "never a path"),
+                 ({"snapshot_dir": "/tmp"}, "read-only|read_only"),
                  ({"stamped": True}, "read-only|read_only"),
                  ({"align_angle": 3.0}, "out of range")]
         for values, reason in cases:
@@ -399,7 +366,7 @@ def test_capture_while_homing_keeps_homing(ros_context, tmp_path: Path) -> None:
         assert (tmp_path / "snapshots" / "on_the_way.yaml").is_file()
 
 
-def test_goal_by_name_by_path_and_last_captured(ros_context, tmp_path: Path) -> None:
+def test_goal_by_name_and_last_captured(ros_context, tmp_path: Path) -> None:
     with harness(ros_context, tmp_path) as h:
         first = _capture_goal(h, "first", (*GOALS["C"], 0.0))
         second = _capture_goal(h, "second", (*GOALS["D"], 0.0))
@@ -409,7 +376,9 @@ def test_goal_by_name_by_path_and_last_captured(ros_context, tmp_path: Path) -> 
         response = h.call("start_homing")
         assert response.success and "restarted" in response.message
         assert str(first) in response.message
-        assert h.set_parameters(goal=str(second))[0].successful
+        result = h.set_parameters(goal=str(second))[0]  # a path: refused
+        assert not result.successful and "never a path" in result.reason
+        assert h.set_parameters(goal="second")[0].successful
         response = h.call("start_homing")
         assert response.success and str(second) in response.message
         assert h.set_parameters(goal="nonexistent")[0].successful

@@ -92,6 +92,9 @@ def _probe(context: Any) -> Iterator[tuple[Any, Probe]]:
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         with got.lock:
             got.bearings.append((stamp, dict(zip(msg.name, msg.position, strict=True))))
+            # Bearings carry the simulated time too: a /clock sample missed (a late
+            # match with a new player) must not leave the probe's clock behind.
+            got.clock_ns = max(got.clock_ns, stamp)
 
     def on_cmd(msg: Twist) -> None:
         with got.lock:
@@ -360,15 +363,26 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
         for stamp, bearings in seen:
             if hidden_from <= stamp <= hidden_to:
                 assert landmark not in bearings, stamp  # never guessed while hidden
-    late = hidden_from + int(timeout * 1e9) + 200_000_000
-    during = [(t, vx, wz) for t, vx, wz in cmds if late <= t <= hidden_to]
     before = [(t, vx, wz) for t, vx, wz in cmds if t < hidden_from - 300_000_000]
     after = [(t, vx, wz) for t, vx, wz in cmds if t > hidden_to + 1_000_000_000]
-    assert len(during) >= 10, len(during)
-    assert all(vx == 0.0 and wz == 0.0 for _, vx, wz in during), during
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in before), before
     assert any(abs(vx) > 0 or abs(wz) > 0 for _, vx, wz in after), after
-    assert any(s == "lost" and hidden_from <= t <= hidden_to + 10**9 for t, s in states)
+    # The stop comes in time (by the timeout after the landmark is gone, or earlier as
+    # the tracker loses it while it disappears) and holds through the occlusion.
+    deadline = hidden_from + int(timeout * 1e9) + 500_000_000
+    reported = [s for t, s in states if deadline <= t <= hidden_to]  # a state per tick
+    assert reported and set(reported) == {"lost"}, reported
+    during = [(t, vx, wz) for t, vx, wz in cmds if deadline <= t <= hidden_to]
+    assert all(vx == 0.0 and wz == 0.0 for _, vx, wz in during), during
+    hold = 2_000_000_000  # stop_hold, the node's default
+    zeros = [t for t, vx, wz in cmds if hidden_from - 1_500_000_000 <= t <= deadline + hold
+             and vx == 0.0 and wz == 0.0]
+    assert zeros  # the stop was sent...
+    # ...for stop_hold, then silence until the landmark is back: a mux behind the node
+    # can hand the base over meanwhile.
+    quiet_from = deadline + hold + 500_000_000
+    assert quiet_from < hidden_to - 1_000_000_000
+    assert not [c for c in cmds if quiet_from <= c[0] <= hidden_to], "not silent"
 
 
 def test_corrupt_frames_are_dropped_and_the_tracker_goes_on(tmp_path: Path,
