@@ -13,12 +13,10 @@ route can never leave its directory.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -27,6 +25,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from anglenav_ros.common.durable_files import write_atomically
 from anglenav_ros.common.errors import RouteError, RouteFileError, SnapshotError
 from anglenav_ros.nav.route import Milestone, Route
 from anglenav_ros.nav.snapshot import Snapshot
@@ -75,19 +74,6 @@ def route_digest(milestones: Any, legs: Any) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def save_route(path: str | os.PathLike[str], route: Route, *, source: str = "",
                stamp: float | None = None, overwrite: bool = False) -> Path:
     """Write ``route`` to ``path`` as YAML, atomically and durably; return the path.
@@ -108,42 +94,8 @@ def save_route(path: str | os.PathLike[str], route: Route, *, source: str = "",
         "digest": route_digest(body["milestones"], body["legs"]), _END_KEY: True,
     }
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)
-    if not overwrite and target.exists():
-        raise RouteFileError(f"{target}: a route already exists (overwrite not allowed)")
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                         dir=target.parent)
-    except OSError as exc:
-        raise RouteFileError(f"{target}: cannot write route: {exc}") from exc
-    temp = Path(temp_name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        if overwrite:
-            os.replace(temp, target)
-        else:
-            try:
-                os.link(temp, target)
-            except FileExistsError as exc:
-                raise RouteFileError(
-                    f"{target}: a route already exists (overwrite not allowed)") from exc
-            except OSError:  # no hard links on this file system: best effort
-                if target.exists():
-                    raise RouteFileError(
-                        f"{target}: a route already exists (overwrite not allowed)") from None
-                os.replace(temp, target)
-        _fsync_dir(target.parent)
-    except RouteFileError:
-        raise
-    except OSError as exc:
-        raise RouteFileError(f"{target}: cannot write route: {exc}") from exc
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            temp.unlink()
-    return target
+    return write_atomically(target, text, overwrite=overwrite, error=RouteFileError,
+                            what="a route")
 
 
 def _require(condition: bool, path: Path, what: str) -> None:

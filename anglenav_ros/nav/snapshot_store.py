@@ -11,13 +11,11 @@ naming the file and the fault.
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import math
 import os
 import re
 import stat
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -28,6 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from anglenav_ros.common.durable_files import write_atomically
 from anglenav_ros.common.errors import ConfigError, SnapshotError, SnapshotFileError
 from anglenav_ros.common.share_paths import ros_home
 from anglenav_ros.nav.angles import mean_direction, wrap_to_pi
@@ -170,19 +169,6 @@ def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
     return doc
 
 
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:  # e.g. a platform without directory handles
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: str = "",
                   stamp: float | None = None, overwrite: bool = False,
                   extra: Mapping[str, Any] | None = None) -> Path:
@@ -206,43 +192,8 @@ def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: s
         raise SnapshotFileError(f"{target}: capture time {stamp!r} is not finite")
     text = yaml.safe_dump(_document(snapshot, target.stem, source, when, extra),
                           sort_keys=False, default_flow_style=False)
-    if not overwrite and target.exists():
-        raise SnapshotFileError(f"{target}: a snapshot already exists (overwrite not allowed)")
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                         dir=target.parent)
-    except OSError as exc:
-        raise SnapshotFileError(f"{target}: cannot write snapshot: {exc}") from exc
-    temp = Path(temp_name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        if overwrite:
-            os.replace(temp, target)
-        else:
-            try:
-                os.link(temp, target)
-            except FileExistsError as exc:
-                raise SnapshotFileError(
-                    f"{target}: a snapshot already exists (overwrite not allowed)") from exc
-            except OSError:  # no hard links here (some network/FAT mounts): best effort
-                if target.exists():
-                    raise SnapshotFileError(
-                        f"{target}: a snapshot already exists (overwrite not allowed)"
-                    ) from None
-                os.replace(temp, target)
-        _fsync_dir(target.parent)
-    except SnapshotFileError:
-        raise
-    except OSError as exc:
-        raise SnapshotFileError(f"{target}: cannot write snapshot: {exc}") from exc
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            temp.unlink()
-    return target
+    return write_atomically(target, text, overwrite=overwrite, error=SnapshotFileError,
+                            what="a snapshot")
 
 
 def _require(condition: bool, path: Path, what: str) -> None:
