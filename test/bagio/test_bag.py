@@ -17,6 +17,8 @@ from anglenav_ros.common.errors import BagError
 REPO = Path(__file__).resolve().parents[2]
 BAGS = REPO / "bags"
 LIBRARY = sorted(p for p in BAGS.iterdir() if (p / "metadata.yaml").is_file())
+#: Every bag shipped under bags/, the generated fixtures and recorded runs (bags/routes/) alike.
+SHIPPED = sorted(p.parent for p in BAGS.rglob("metadata.yaml"))
 
 
 def _small_bag(path: Path, frames: int = 5) -> Path:
@@ -291,8 +293,8 @@ def test_library_bag_read_by_mcap_ros2_support(path: Path) -> None:
     assert counts == expected
 
 
-@pytest.mark.parametrize("path", LIBRARY, ids=[p.name for p in LIBRARY])
-def test_library_bag_is_exact_cdr_for_rosbags(path: Path) -> None:
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_shipped_bag_is_exact_cdr_for_rosbags(path: Path) -> None:
     """Every stored message decodes with rosbags and is its canonical CDR (no stray bytes)."""
     from rosbags.typesys import Stores, get_typestore
 
