@@ -21,8 +21,9 @@ Safety structure (docs/safety.md):
   silence;
 - the control path (bearings, scan, command timer, watchdog), cancel_homing, parameter
   and lifecycle services run on one executor that never touches a file or waits on the
-  log's output; the services that read or write files (capture_snapshot, start_homing)
-  belong to a helper node, ``<name>_goals``, spun by an executor and thread of its own
+  log's output; the services that read or write files (capture_snapshot, start_homing,
+  the route services of :mod:`anglenav_ros.nodes.route_services`) belong to a helper
+  node, ``<name>_goals``, spun by an executor and thread of its own
   (:class:`NodeRunner`), so a blocked goal file cannot delay a command or a stop.  (A
   multi-threaded executor would give the same isolation, but in rclpy it adds tens of
   milliseconds to the 99th percentile of bearings -> cmd_vel on a loaded machine.)
@@ -96,6 +97,12 @@ from anglenav_ros.nodes.homing_params import (
     snapshot_directory,
     tuned_limits,
 )
+from anglenav_ros.nodes.route_services import (
+    ROUTE_PARAMETERS,
+    RouteServices,
+    route_descriptor,
+    route_parameter_problem,
+)
 
 __all__ = ["PARAMETERS", "HomingNode", "NodeRunner", "Observation", "main",
            "parse_joint_state", "scan_problem"]
@@ -165,8 +172,13 @@ class HomingNode(LifecycleNode):
         super().__init__(node_name, **kwargs)
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
-        self._p: dict[str, Any] = {name: self.get_parameter(name).value for name in PARAMETERS}
-        problem = check(self._p)
+        for name, (default, _) in ROUTE_PARAMETERS.items():
+            self.declare_parameter(name, default, route_descriptor(name))
+        self._p: dict[str, Any] = {name: self.get_parameter(name).value
+                                   for name in (*PARAMETERS, *ROUTE_PARAMETERS)}
+        problem = check(self._p) or next(
+            (why for name in ROUTE_PARAMETERS
+             if (why := route_parameter_problem(name, self._p[name]))), "")
         if problem:
             raise ConfigError(f"invalid parameters: {problem}")
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
@@ -179,6 +191,7 @@ class HomingNode(LifecycleNode):
         self.goal_node = Node(f"{node_name}_goals", context=kwargs.get("context"),
                               namespace=kwargs.get("namespace"),
                               start_parameter_services=False)
+        self.routes = self._route_services()
 
         self._hard = hard_limits(self._p)
         self._guard = HardLimitGuard(self._hard)
@@ -272,6 +285,7 @@ class HomingNode(LifecycleNode):
         self._destroy_interfaces()
         with self._lock:
             self._reset_run_state()
+        self.routes.reset()
         return super().on_cleanup(state)
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -348,8 +362,30 @@ class HomingNode(LifecycleNode):
                                ("start_homing", self._on_start)):
             self._entities.append(("goal_service", self.goal_node.create_service(
                 Trigger, name, callback)))
+        self._entities += [(f"goal_{kind}", entity) for kind, entity in self.routes.create()]
         self._entities.append(("service", self.create_service(
             Trigger, "cancel_homing", self._on_cancel)))
+
+    def _route_services(self) -> RouteServices:
+        """Route teach / repeat (docs/routes.md), hosted on the goal node like start_homing."""
+        def fresh() -> tuple[bool, str]:
+            with self._lock:
+                return self._fresh(self._now_ns())
+
+        def busy() -> bool:
+            with self._lock:
+                return self._automaton is not None
+
+        return RouteServices(
+            self.goal_node, name=self.get_fully_qualified_name(), log=self._log,
+            param=lambda name: self._p[name], start=self._start_route, busy=busy,
+            fresh=fresh,
+            parse=lambda n, p, e, w: parse_joint_state(n, p, e, float(self._p["min_confidence"]),
+                                                       w),
+            automaton_config=lambda: automaton_config(self._p),
+            snapshot_dir=lambda: self.snapshot_dir,
+            landmark_order=lambda: list(self._p["landmark_ids"]),
+            overwrite=lambda: bool(self._p["overwrite_snapshots"]))
 
     def _destroy_interfaces(self) -> None:
         entities, self._entities = self._entities, []
@@ -368,6 +404,10 @@ class HomingNode(LifecycleNode):
                     self.destroy_service(entity)
                 elif kind == "goal_service":
                     self.goal_node.destroy_service(entity)
+                elif kind == "goal_publisher":
+                    self.goal_node.destroy_publisher(entity)
+                elif kind == "goal_subscription":
+                    self.goal_node.destroy_subscription(entity)
             except Exception:  # noqa: BLE001 - best effort while tearing down
                 pass
         self._cmd_pub = self._command_timer = self._diagnostics_timer = None
@@ -388,9 +428,11 @@ class HomingNode(LifecycleNode):
                 return self._refuse_parameters(
                     "use_sim_time is fixed at start-up (a stopped /clock would freeze the "
                     "watchdog)")
-            if param.name in PARAMETERS:
+            if param.name in PARAMETERS or param.name in ROUTE_PARAMETERS:
                 proposed[param.name] = param.value
-        problem = check(proposed)
+        problem = check(proposed) or next(
+            (why for p in params if p.name in ROUTE_PARAMETERS
+             and (why := route_parameter_problem(p.name, p.value))), "")
         if problem:
             return self._refuse_parameters(problem)
         return SetParametersResult(successful=True)
@@ -402,7 +444,8 @@ class HomingNode(LifecycleNode):
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
         """Apply an accepted change (post-set callback)."""
-        changed = {p.name: p.value for p in params if p.name in PARAMETERS}
+        changed = {p.name: p.value for p in params
+                   if p.name in PARAMETERS or p.name in ROUTE_PARAMETERS}
         if not changed:
             return
         with self._lock:
@@ -908,6 +951,23 @@ class HomingNode(LifecycleNode):
                             + ("" if fresh else f"; waiting for bearings: {why}"))
         return self._answer("start_homing", response)
 
+    def _start_route(self, automaton: Any) -> str:
+        """start_homing's path with a route automaton (the file work is done); '' = started."""
+        with self._lock:
+            if not self._active:
+                return ("the node is inactive (activate it through "
+                        f"{self.get_fully_qualified_name()}/change_state)")
+            self._automaton = automaton
+            self._solid = bool(self._p["solid_landmarks"])
+            self._goal_path = None
+            self._decision = None
+            self._pending = False
+            self._lost_reason = ""
+            self.shaper.reset()
+            self._homing_started_ns = self._now_ns()
+            self._set_state(automaton.state.value)
+        return ""
+
     def _on_cancel(self, request: Trigger.Request, response: Trigger.Response
                    ) -> Trigger.Response:
         with self._lock:
@@ -997,6 +1057,8 @@ def _raise_keyboard_interrupt(signum: int, frame: object) -> None:
 def _parser() -> argparse.ArgumentParser:
     lines = [f"  {name} (default {default!r}{', read-only' if d.read_only else ''}): "
              f"{d.description}" for name, (default, d) in PARAMETERS.items()]
+    lines += [f"  {name} (default {default!r}): {text}"
+              for name, (default, text) in ROUTE_PARAMETERS.items()]
     return argparse.ArgumentParser(
         prog="homing",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -1005,8 +1067,10 @@ def _parser() -> argparse.ArgumentParser:
                     "widths) and optionally scan (sensor_msgs/LaserScan, base frame) in, "
                     "cmd_vel (Twist/TwistStamped) out.\n"
                     "Services (std_srvs/Trigger): capture_snapshot, start_homing, "
-                    "cancel_homing; lifecycle_msgs services under <node>/.\nTopics out: "
-                    "homing_state (String), homing_error (Float64), /diagnostics.",
+                    "cancel_homing, start_teaching, add_milestone, stop_teaching, "
+                    "start_route; lifecycle_msgs services under <node>/.\nTopics out: "
+                    "homing_state (String), homing_error (Float64), route_progress "
+                    "(String), /diagnostics.",
         epilog="parameters (--ros-args -p name:=value, or --params-file "
                "config/homing.yaml):\n" + "\n".join(lines)
                + "\n\nexample: ros2 run anglenav_ros homing --ros-args -r "

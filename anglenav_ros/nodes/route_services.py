@@ -26,14 +26,14 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -51,11 +51,12 @@ from anglenav_ros.nav.route import (
 from anglenav_ros.nav.route_store import load_route, route_path, save_route
 from anglenav_ros.nav.snapshot_store import validate_snapshot_name
 
-__all__ = ["ROUTE_PARAMETERS", "RouteServices"]
+__all__ = ["ROUTE_PARAMETERS", "RouteServices", "route_descriptor",
+           "route_parameter_problem"]
 
 ROUTE_SUBDIR = "routes"
 
-#: name -> (default, description) of the parameters this class declares on the node.
+#: name -> (default, description) of the route parameters the homing node declares.
 ROUTE_PARAMETERS: dict[str, tuple[Any, str]] = {
     "route_name": ("route", "route file name under <snapshot_dir>/routes (no path)"),
     "route_direction": ("reverse", "start_route direction: reverse (back to where teaching "
@@ -65,14 +66,47 @@ ROUTE_PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
+def route_descriptor(name: str) -> ParameterDescriptor:
+    """The descriptor of route parameter ``name`` (type from its default)."""
+    default, text = ROUTE_PARAMETERS[name]
+    kind = ParameterType.PARAMETER_DOUBLE if isinstance(default, float) \
+        else ParameterType.PARAMETER_STRING
+    return ParameterDescriptor(description=text, type=kind)
+
+
+def route_parameter_problem(name: str, value: Any) -> str:
+    """Why ``value`` is unusable for route parameter ``name`` ('' when it is fine)."""
+    if name == "route_name":
+        try:
+            validate_snapshot_name(str(value))
+        except AnglenavError as exc:
+            return f"route_name: {exc}"
+    elif name == "route_direction" and value not in DIRECTIONS:
+        return f"route_direction must be one of {list(DIRECTIONS)}, got {value!r}"
+    elif name == "route_pass_tolerance" and not (
+            isinstance(value, float) and math.isfinite(value) and 0.0 < value < 0.5):
+        return f"route_pass_tolerance must be in (0, 0.5) rad, got {value!r}"
+    return ""
+
+
 class RouteServices:
     """Teach and repeat routes on a node (see the module docstring).
 
+    The owner declares :data:`ROUTE_PARAMETERS` (:func:`route_descriptor`) and checks
+    changes with :func:`route_parameter_problem`; :meth:`create` makes the services,
+    the ``route_progress`` publisher and a ``bearings`` subscription on ``host`` (the
+    homing node's goal node: route files are read and written beside the control path,
+    never in front of it) and returns them for the owner to destroy; :meth:`reset`
+    forgets a teaching in progress.
+
     Parameters
     ----------
-    node : the homing node.
+    host : the node the services, publisher and subscription are created on.
+    name : the homing node's fully qualified name (for the route file's source).
+    log : ``log(level, text)`` with level info, warning or error.
+    param : returns the current value of a parameter of the homing node.
     start : callback that starts driving with an automaton-like object (the node's
-        start_homing path); returns nothing.
+        start_homing path, under its lock); returns '' or why it refused.
     busy : returns True while the node is homing (teaching is refused then).
     fresh : returns (bearings fresh enough to use, why not).
     parse : turns (names, positions, efforts, widths) into an object with ``bearings``,
@@ -83,7 +117,8 @@ class RouteServices:
     overwrite : whether stop_teaching may replace an existing route file.
     """
 
-    def __init__(self, node: Node, *, start: Callable[[Any], None],
+    def __init__(self, host: Node, *, name: str, log: Callable[[str, str], None],
+                 param: Callable[[str], Any], start: Callable[[Any], str],
                  busy: Callable[[], bool], fresh: Callable[[], tuple[bool, str]],
                  parse: Callable[[Sequence[str], Sequence[float], Sequence[float],
                                   Sequence[float]], Any],
@@ -91,59 +126,41 @@ class RouteServices:
                  snapshot_dir: Callable[[], Path],
                  landmark_order: Callable[[], Sequence[str]],
                  overwrite: Callable[[], bool]) -> None:
-        self.node = node
+        self.host, self._name, self._log, self._param = host, name, log, param
         self._start, self._busy, self._fresh, self._parse = start, busy, fresh, parse
         self._automaton_config, self._snapshot_dir = automaton_config, snapshot_dir
         self._landmark_order, self._overwrite = landmark_order, overwrite
-        for name, (default, text) in ROUTE_PARAMETERS.items():
-            kind = ParameterType.PARAMETER_DOUBLE if isinstance(default, float) \
-                else ParameterType.PARAMETER_STRING
-            node.declare_parameter(name, default, ParameterDescriptor(description=text,
-                                                                      type=kind))
-        node.add_on_set_parameters_callback(self._on_set_parameters)
+        self._progress_pub: Any = None
+        self._progress_lock = threading.Lock()  # progress comes from both threads
+        self.reset()
+
+    def create(self) -> list[tuple[str, Any]]:
+        """Create the publisher, subscription and services on ``host``; return them."""
         latched = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._progress_pub = node.create_publisher(String, "route_progress", latched)
         sensor = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                             reliability=ReliabilityPolicy.BEST_EFFORT,
                             durability=DurabilityPolicy.VOLATILE)
-        node.create_subscription(JointState, "bearings", self._on_bearings, sensor)
-        node.create_service(Trigger, "start_teaching", self._on_start_teaching)
-        node.create_service(Trigger, "add_milestone", self._on_add_milestone)
-        node.create_service(Trigger, "stop_teaching", self._on_stop_teaching)
-        node.create_service(Trigger, "start_route", self._on_start_route)
+        host = self.host
+        self._progress_pub = host.create_publisher(String, "route_progress", latched)
+        entities: list[tuple[str, Any]] = [
+            ("publisher", self._progress_pub),
+            ("subscription", host.create_subscription(JointState, "bearings",
+                                                      self._on_bearings, sensor))]
+        for service, callback in (("start_teaching", self._on_start_teaching),
+                                  ("add_milestone", self._on_add_milestone),
+                                  ("stop_teaching", self._on_stop_teaching),
+                                  ("start_route", self._on_start_route)):
+            entities.append(("service", host.create_service(Trigger, service, callback)))
+        return entities
+
+    def reset(self) -> None:
+        """Forget any teaching in progress and the last bearings (lifecycle cleanup)."""
         self.teacher: RouteTeacher | None = None
         self.repeating: RouteAutomaton | None = None
         self._latest: tuple[dict[str, float], dict[str, float]] | None = None
         self._last_progress = ""
-
-    # ------------------------------------------------------------------ parameters
-
-    def _param(self, name: str) -> Any:
-        return self.node.get_parameter(name).value
-
-    @staticmethod
-    def _problem(name: str, value: Any) -> str:
-        if name == "route_name":
-            try:
-                validate_snapshot_name(str(value))
-            except AnglenavError as exc:
-                return f"route_name: {exc}"
-        elif name == "route_direction" and value not in DIRECTIONS:
-            return f"route_direction must be one of {list(DIRECTIONS)}, got {value!r}"
-        elif name == "route_pass_tolerance" and not (
-                isinstance(value, float) and math.isfinite(value) and 0.0 < value < 0.5):
-            return f"route_pass_tolerance must be in (0, 0.5) rad, got {value!r}"
-        return ""
-
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        for param in params:
-            if param.name in ROUTE_PARAMETERS:
-                problem = self._problem(param.name, param.value)
-                if problem:
-                    return SetParametersResult(successful=False, reason=problem)
-        return SetParametersResult(successful=True)
 
     @property
     def route_dir(self) -> Path:
@@ -162,13 +179,13 @@ class RouteServices:
         try:
             made = self.teacher.observe(obs.bearings, obs.widths)
         except AnglenavError as exc:
-            self.node.get_logger().error(f"route teaching stopped: {exc}")
+            self._log("error", f"route teaching stopped: {exc}")
             self.teacher = None
             self._publish({"mode": "failed", "reason": str(exc)})
             return
         if made is not None:
-            self.node.get_logger().info(
-                f"route milestone {len(self.teacher.milestones) - 1} "
+            self._log(
+                "info", f"route milestone {len(self.teacher.milestones) - 1} "
                 f"({self.teacher.reasons[-1]}): {list(made.ids)}")
             self._publish_teaching()
 
@@ -176,7 +193,9 @@ class RouteServices:
 
     def _publish(self, content: Mapping[str, Any]) -> None:
         text = json.dumps(content, sort_keys=True)
-        if text != self._last_progress:
+        with self._progress_lock:
+            if text == self._last_progress or self._progress_pub is None:
+                return
             self._last_progress = text
             self._progress_pub.publish(String(data=text))
 
@@ -203,11 +222,7 @@ class RouteServices:
                 ) -> Trigger.Response:
         response.success = ok
         response.message = message
-        log = self.node.get_logger()
-        if ok:
-            log.info(f"{service}: {message}")
-        else:
-            log.warning(f"{service}: {message}")
+        self._log("info" if ok else "warning", f"{service}: {message}")
         return response
 
     def _on_start_teaching(self, request: Trigger.Request, response: Trigger.Response
@@ -264,10 +279,9 @@ class RouteServices:
         try:
             route = teacher.finish()
             path = save_route(route_path(self.route_dir, teacher.name), route,
-                              source=f"stop_teaching service of "
-                                     f"{self.node.get_fully_qualified_name()}",
+                              source=f"stop_teaching service of {self._name}",
                               stamp=time.time(), overwrite=self._overwrite())
-        except AnglenavError as exc:
+        except (AnglenavError, OSError) as exc:
             self.teacher = None
             self._publish({"mode": "failed", "route": teacher.name, "reason": str(exc)})
             return self._answer("stop_teaching", response, False,
@@ -298,10 +312,13 @@ class RouteServices:
                                      pass_tolerance=float(self._param("route_pass_tolerance")))
             follower.begin(self._latest[0])
             automaton = RouteAutomaton(follower, self._on_progress)
-        except AnglenavError as exc:
+        except (AnglenavError, OSError, MemoryError) as exc:
             return self._answer("start_route", response, False, f"refused: {exc}")
         self.repeating = automaton
-        self._start(automaton)
+        problem = self._start(automaton)
+        if problem:
+            self.repeating = None
+            return self._answer("start_route", response, False, f"refused: {problem}")
         first, leg = follower.plan[0]
         self._publish({"mode": "repeating", "route": route.name, "direction": direction,
                        "k": 1, "n": len(follower.plan), "milestone": first,

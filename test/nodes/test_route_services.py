@@ -144,3 +144,34 @@ def test_route_refusals_name_the_fault(ros_context, tmp_path: Path) -> None:
         assert h.call("add_milestone").success is False
         assert h.call("stop_teaching").success is False
         assert all(is_zero(c) for c in h.cmds_since(0.0))  # the node never drove
+
+
+def test_route_services_follow_the_lifecycle(ros_context, tmp_path: Path) -> None:
+    """Created on configure, refused to drive while inactive, gone after cleanup."""
+    with harness(ros_context, tmp_path, parameters={"autostart": False},
+                 wait_for_services=False) as h:
+        client = h.probe.create_client(h.Trigger, "start_route")
+        assert not client.wait_for_service(timeout_sec=0.5)  # unconfigured: none
+        assert h.change_state("configure")
+        progress = _attach(h)
+        _teach(h)  # teaching drives nothing: allowed while inactive
+        _pose_stream(h, [(7.45, 2.85, 0.0)], 0.3)
+        refused = h.call("start_route")
+        assert not refused.success and "inactive" in refused.message
+        assert all(is_zero(c) for c in h.cmds_since(0.0))
+        assert h.change_state("activate")
+        _pose_stream(h, [(7.45, 2.85, 0.0)], 0.3)
+        assert h.call("start_route").success
+        _pose_stream(h, [(7.45, 2.85, 0.0)], 0.6)
+        assert h.last_state() != "idle" and not is_zero(h.rx.cmd[-1][1])
+        h.wait_for(lambda: progress and progress[-1]["mode"] == "repeating", 2.0,
+                   "repeating progress")
+        route_services = {f"/{s}" for s in SERVICES}
+
+        def offered() -> set[str]:  # the goal node hosts them (file work off the control path)
+            names = h.probe.get_service_names_and_types_by_node("homing_goals", "/")
+            return {n for n, _ in names} & route_services
+
+        assert offered() == route_services
+        assert h.change_state("deactivate") and h.change_state("cleanup")
+        h.wait_for(lambda: not offered(), 10.0, "route services destroyed on cleanup")
