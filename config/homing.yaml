@@ -31,7 +31,9 @@
     # Safety
     bearings_timeout: 0.5      # older bearings stop the base (state lost)
     use_header_stamp: true     # age bearings by header stamp as well as arrival
-    min_confidence: 0.0        # JointState effort under this = landmark unseen
+    min_confidence: 0.2        # JointState effort under this = landmark unseen (0.2 drops
+                               # the tracker's reports of other objects on real frames,
+                               # none of the 720 detections of the packaged bags)
     # Solid landmarks (read at start_homing): bend M around landmarks that look wide
     # (JointState velocity = apparent width, rad) and carry one landmark hidden behind
     # a nearer, wider one at its bearing; false: any missing landmark stops the base

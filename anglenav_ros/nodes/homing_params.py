@@ -134,8 +134,10 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
         ParameterType.PARAMETER_STRING_ARRAY,
         "landmark ids of a snapshot, in order (pairs are cyclic neighbours); ['*'] = the "
         "landmarks seen")),
-    "min_confidence": (0.0, _double(
-        "bearings with a confidence (JointState effort) under this count as unseen", 0.0, 1.0)),
+    "min_confidence": (0.2, _double(
+        "bearings with a confidence (JointState effort) under this count as unseen (0.2 "
+        "drops the tracker's reports of other objects on real frames, docs/camera_setup.md)",
+        0.0, 1.0)),
     "snapshot_dir": ("", _plain(
         _STRING, "directory of goal snapshots ('' = <ROS home>/anglenav_ros/snapshots); "
         "capture_snapshot writes only here", read_only=True)),

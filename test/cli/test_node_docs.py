@@ -39,19 +39,26 @@ def test_docs_nodes_md_is_what_the_nodes_declare(generated: str) -> None:
 
 def test_every_homing_parameter_has_a_row_with_its_code_default(generated: str) -> None:
     from anglenav_ros.nodes.homing_node import PARAMETERS
+    from anglenav_ros.nodes.route_services import ROUTE_PARAMETERS
 
     section = generated.split("## `homing`", 1)[1].split("\n## ", 1)[0]
     rows = {line.split("|")[1].strip(): line for line in section.splitlines()
             if line.startswith("| `")}
-    assert set(rows) == {f"`{name}`" for name in PARAMETERS}
+    qos = {r for r in rows if r.startswith("`qos_overrides.")}  # declared by rclpy
+    assert {"`qos_overrides./bearings.subscription.depth`",
+            "`qos_overrides./cmd_vel.publisher.reliability`"} <= qos
+    assert set(rows) - qos == {f"`{name}`" for name in (*PARAMETERS, *ROUTE_PARAMETERS)}
     for name, (default, descriptor) in PARAMETERS.items():
         row = rows[f"`{name}`"]
         assert f"`{_value(default).replace('|', chr(92) + '|')}`" in row, name
         assert ("(read-only)" in row) == bool(descriptor.read_only), name
+    for name, (default, _) in ROUTE_PARAMETERS.items():
+        assert f"`{_value(default)}`" in rows[f"`{name}`"], name
 
 
 def test_packaged_value_is_shown_where_it_differs(generated: str) -> None:
     from anglenav_ros.nodes.homing_node import PARAMETERS
+    from anglenav_ros.nodes.route_services import ROUTE_PARAMETERS
 
     packaged = packaged_params("homing", REPO / "config")
     assert packaged is not None and packaged[0] == "homing.yaml"
@@ -59,7 +66,7 @@ def test_packaged_value_is_shown_where_it_differs(generated: str) -> None:
         row = next(line for line in generated.splitlines()
                    if line.startswith(f"| `{name}` |"))
         cell = [c.strip() for c in row.split("|")[1:-1]][3]
-        default = PARAMETERS[name][0]
+        default = {**PARAMETERS, **ROUTE_PARAMETERS}[name][0]
         same = value == default or (isinstance(value, float) and math.isclose(value, default))
         assert cell == ("" if same else f"`{_value(value)}`"), name
 
