@@ -2,7 +2,10 @@
 
 A stored snapshot holds what the paper's homing needs from the goal T (Sec. II-A): the
 landmark ids in their configured order, their bearings and the angular separations
-theta'_ij, plus a format version, the capture time and where it came from.  Writes are
+theta'_ij, plus a format version, the capture time and where it came from, and
+optionally each landmark's apparent angular width at the goal (``widths``, used by the
+body-mode keep-out so that a goal near a landmark can be approached; files without it
+still load).  Writes are
 atomic (temporary file in the same directory, fsync, rename, directory fsync), so a
 crash leaves the old file or the new one, never half of one; an existing snapshot is
 not replaced unless asked.  Loading checks everything and raises SnapshotFileError
@@ -144,10 +147,21 @@ class StoredSnapshot:
     stamp: float
     source: str
     name: str
+    widths: dict[str, float] | None = None  # apparent widths at the goal (rad), if stored
+
+
+def _checked_widths(snapshot: Snapshot, widths: Mapping[str, float]) -> dict[str, float]:
+    """The finite, non-negative widths of the snapshot's landmarks (others left out)."""
+    unknown = [k for k in widths if k not in snapshot.ids]
+    if unknown:
+        raise SnapshotError(f"widths of landmark(s) {unknown} not in the snapshot")
+    return {k: float(widths[k]) for k in snapshot.ids
+            if k in widths and math.isfinite(float(widths[k])) and float(widths[k]) >= 0.0}
 
 
 def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
-              extra: Mapping[str, Any] | None) -> dict[str, Any]:
+              extra: Mapping[str, Any] | None,
+              widths: Mapping[str, float] | None = None) -> dict[str, Any]:
     ids = list(snapshot.ids)
     separations = snapshot.separations()
     doc: dict[str, Any] = {
@@ -164,6 +178,8 @@ def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
         "time": datetime.fromtimestamp(stamp, UTC).isoformat(timespec="milliseconds"),
         "source": str(source),
     }
+    if widths:
+        doc["widths"] = dict(widths)
     if extra:
         doc["capture"] = {str(k): v for k, v in extra.items()}
     doc[END_KEY] = True  # written last: a truncated file lacks it
@@ -185,14 +201,17 @@ def _fsync_dir(directory: Path) -> None:
 
 def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: str = "",
                   stamp: float | None = None, overwrite: bool = False,
-                  extra: Mapping[str, Any] | None = None) -> Path:
+                  extra: Mapping[str, Any] | None = None,
+                  widths: Mapping[str, float] | None = None) -> Path:
     """Write ``snapshot`` to ``path`` as YAML, atomically and durably; return the path.
 
     The directory is created if needed.  The document is written to a temporary file
     in the same directory, flushed and fsynced, then linked (``overwrite=False``: fails
     if ``path`` exists, with no window for a race) or renamed over ``path``
     (``overwrite=True``), and the directory is fsynced.  ``stamp`` is seconds since the
-    epoch (default: now); ``extra`` adds a ``capture`` mapping (e.g. sample count).
+    epoch (default: now); ``extra`` adds a ``capture`` mapping (e.g. sample count);
+    ``widths`` (id -> apparent angular width, rad) adds an optional ``widths`` mapping
+    of the finite, non-negative ones (an id not in the snapshot raises SnapshotError).
 
     Raises
     ------
@@ -204,7 +223,8 @@ def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: s
     when = time.time() if stamp is None else float(stamp)
     if not math.isfinite(when):
         raise SnapshotFileError(f"{target}: capture time {stamp!r} is not finite")
-    text = yaml.safe_dump(_document(snapshot, target.stem, source, when, extra),
+    kept = _checked_widths(snapshot, widths) if widths else None
+    text = yaml.safe_dump(_document(snapshot, target.stem, source, when, extra, kept),
                           sort_keys=False, default_flow_style=False)
     if not overwrite and target.exists():
         raise SnapshotFileError(f"{target}: a snapshot already exists (overwrite not allowed)")
@@ -406,10 +426,19 @@ def _check_document(p: Path, doc: Any, expected_ids: Sequence[str] | None
         expected = list(expected_ids)
         _require(set(expected) == set(ids) and len(expected) == len(ids), p,
                  f"its landmarks do not match the configured landmarks {expected}")
+    widths = doc.get("widths")
+    if widths is not None:
+        _require(isinstance(widths, dict) and all(k in ids for k in widths), p,
+                 "'widths' must map landmarks of 'landmarks' -> radians")
+        for k, value in widths.items():
+            _require(_is_number(value) and value >= 0.0, p,
+                     f"width of landmark {ids.index(k) + 1} of {len(ids)} is not a finite "
+                     f"non-negative number (a {_kind(value)})")
+        widths = {k: float(widths[k]) for k in ids if k in widths}
     name = doc.get("name", p.stem)
     return StoredSnapshot(p, snapshot, float(stamp), str(doc.get("source", ""))[:512],
                           name if isinstance(name, str) and _NAME_PATTERN.fullmatch(name)
-                          else p.stem)
+                          else p.stem, widths)
 
 
 def load_snapshot(path: str | os.PathLike[str],

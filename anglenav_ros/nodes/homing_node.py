@@ -222,6 +222,7 @@ class HomingNode(LifecycleNode):
 
     def _reset_run_state(self) -> None:
         self._samples: deque[tuple[int, dict[str, float]]] = deque()
+        self._width_samples: deque[dict[str, float]] = deque()  # widths of each sample
         self._last_good_ns: int | None = None  # arrival (node clock) of the last valid msg
         self._last_stamp_ns = 0  # header stamp of that message (0 = none)
         self._bad_messages = 0
@@ -546,9 +547,11 @@ class HomingNode(LifecycleNode):
             self._last_good_ns = now
             self._last_stamp_ns = stamp
             self._samples.append((now, obs.bearings))
+            self._width_samples.append(obs.widths)
             horizon = now - int(float(self._p["capture_window"]) * 1e9)
             while len(self._samples) > 1 and self._samples[0][0] < horizon:
                 self._samples.popleft()
+                self._width_samples.popleft()
             if self._automaton is not None and self._active:
                 self._step(obs, now)
 
@@ -856,6 +859,7 @@ class HomingNode(LifecycleNode):
             now = self._now_ns()
             fresh, why = self._fresh(now)
             samples = list(self._samples)
+            width_samples = list(self._width_samples)
             p = dict(self._p)
         if not fresh:
             return self._refuse(response, "capture_snapshot",
@@ -872,8 +876,10 @@ class HomingNode(LifecycleNode):
                                 f"capture refused: a snapshot needs at least 3 landmarks, "
                                 f"seen only {ids}")
         horizon = now - int(float(p["capture_window"]) * 1e9)
-        window = [(t, s) for t, s in samples
-                  if t >= horizon and all(k in s for k in ids)] or [samples[-1]]
+        used = [k for k, (t, s) in enumerate(samples)
+                if t >= horizon and all(k in s for k in ids)] or [len(samples) - 1]
+        window = [samples[k] for k in used]
+        widths = mean_widths([width_samples[k] for k in used], ids)
         try:
             mean = circular_mean([s for _, s in window], ids)
             worst = max(mean.spread, key=lambda k: mean.spread[k])
@@ -888,6 +894,7 @@ class HomingNode(LifecycleNode):
                           f"{self.get_fully_qualified_name()} from "
                           f"{self._topic('bearings')}",
                           stamp=time.time(), overwrite=bool(p["overwrite_snapshots"]),
+                          widths=widths,
                           extra={"samples": mean.samples, "window_s": round(span, 3),
                                  "max_spread_rad": round(mean.spread[worst], 6),
                                  "ros_time_ns": now})
@@ -926,7 +933,9 @@ class HomingNode(LifecycleNode):
         try:  # file work: outside the lock, on the goal node's own thread
             path = self._resolve_goal(str(p["goal"]))
             stored = read_snapshot_file(path, None if ids == [ANY_LANDMARKS] else ids)
-            automaton = HybridAutomaton(stored.snapshot, automaton_config(p))
+            # The goal's own widths let the keep-out admit a goal near a landmark.
+            automaton = HybridAutomaton(stored.snapshot, automaton_config(p),
+                                        goal_widths=stored.widths)
         except (AnglenavError, OSError, MemoryError) as exc:
             return self._refuse(response, "start_homing", f"start refused: {exc}")
         with self._lock:
@@ -1048,6 +1057,16 @@ class NodeRunner:
             thread.join(timeout=2.0)
         self.control.shutdown(timeout_sec=1.0)
         self.goals.shutdown(timeout_sec=0.5)
+
+
+def mean_widths(samples: list[dict[str, float]], ids: list[str]) -> dict[str, float]:
+    """Mean apparent width of each landmark over the samples that report a finite one."""
+    out: dict[str, float] = {}
+    for k in ids:
+        values = [w[k] for w in samples if math.isfinite(w.get(k, math.nan))]
+        if values:
+            out[k] = float(np.mean(values))
+    return out
 
 
 def _raise_keyboard_interrupt(signum: int, frame: object) -> None:

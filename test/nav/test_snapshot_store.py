@@ -236,3 +236,36 @@ def test_latest_snapshot_and_default_dir(tmp_path: Path, snap, monkeypatch) -> N
     assert store.latest_snapshot(tmp_path) == second
     monkeypatch.setenv("ROS_HOME", str(tmp_path / "rh"))
     assert store.default_snapshot_dir() == tmp_path / "rh" / "anglenav_ros" / "snapshots"
+
+
+def test_widths_are_stored_and_optional(tmp_path: Path, snap) -> None:
+    """Apparent widths at the goal round-trip; files without them (older ones) still load."""
+    path = store.save_snapshot(tmp_path / "wide.yaml", snap, stamp=1.0,
+                               widths={"L1": 0.31, "L2": math.nan, "L3": 0.05})
+    stored = store.read_snapshot_file(path)
+    assert stored.widths == {"L1": 0.31, "L3": 0.05}  # the unknown (NaN) one is left out
+    assert yaml.safe_load(path.read_text())["widths"] == {"L1": 0.31, "L3": 0.05}
+    old = store.save_snapshot(tmp_path / "old.yaml", snap, stamp=1.0)
+    assert "widths" not in yaml.safe_load(old.read_text())
+    assert store.read_snapshot_file(old).widths is None
+    with pytest.raises(SnapshotError, match="L9"):
+        store.save_snapshot(tmp_path / "bad.yaml", snap, widths={"L9": 0.1})
+    assert not (tmp_path / "bad.yaml").exists()
+
+
+@pytest.mark.parametrize("widths, match", [
+    ({"L1": -0.1}, "width of landmark 1 of 3"),
+    ({"L2": "wide"}, "a str"),
+    ({"L7": 0.1}, "'widths' must map"),
+    ([0.1, 0.2, 0.3], "'widths' must map"),
+])
+def test_damaged_widths_are_refused_by_name(tmp_path: Path, snap, widths, match) -> None:
+    path = store.save_snapshot(tmp_path / "goal.yaml", snap, stamp=1.0)
+    doc = yaml.safe_load(path.read_text())
+    doc.pop(store.END_KEY)
+    doc["widths"] = widths
+    doc[store.END_KEY] = True
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    with pytest.raises(SnapshotFileError, match=match) as info:
+        store.read_snapshot_file(path)
+    assert str(path) in str(info.value)

@@ -17,6 +17,7 @@ from homing_harness import (
     harness,
     is_zero,
     twist_of,
+    widths_from,
 )
 
 from anglenav_ros.nav.laws import basic_law
@@ -66,6 +67,38 @@ def test_capture_writes_the_averaged_snapshot(ros_context, tmp_path: Path) -> No
         result = h.set_parameters(overwrite_snapshots=True)[0]  # fixed at start-up
         assert not result.successful and "read-only" in result.reason
         assert not h.call("capture_snapshot").success
+
+
+def test_capture_stores_the_goal_widths_and_homing_uses_them(ros_context,
+                                                             tmp_path: Path) -> None:
+    """Widths (velocity) averaged over the window go in the file and to the keep-out."""
+    with harness(ros_context, tmp_path, parameters={"snapshot_name": "near"}) as h:
+        pose = (6.0, 4.3, 0.3)
+        truth = widths_from(*pose[:2])
+        rng = np.random.default_rng(2)
+        for _ in range(10):
+            h.publish(bearings_from(*pose),
+                      widths={k: w + rng.normal(0.0, 0.002) for k, w in truth.items()})
+            time.sleep(0.03)
+        response = h.call("capture_snapshot")
+        assert response.success, response.message
+        doc = yaml.safe_load((tmp_path / "snapshots" / "near.yaml").read_text())
+        assert set(doc["widths"]) == set(IDS)
+        for k in IDS:
+            assert doc["widths"][k] == pytest.approx(truth[k], abs=0.0015)
+        assert h.call("start_homing").success
+        automaton = h.node._automaton
+        assert automaton is not None
+        np.testing.assert_allclose(automaton.goal_widths, [doc["widths"][k] for k in IDS])
+        assert h.call("cancel_homing").success
+        # bearings without widths: the file has none, and neither has the keep-out
+        h.set_parameters(snapshot_name="plain")
+        h.stream(bearings_from(*pose), 0.35)
+        assert h.call("capture_snapshot").success
+        doc = yaml.safe_load((tmp_path / "snapshots" / "plain.yaml").read_text())
+        assert "widths" not in doc
+        assert h.call("start_homing").success
+        assert h.node._automaton is not None and h.node._automaton.goal_widths is None
 
 
 def test_capture_refused_when_a_landmark_is_missing(ros_context, tmp_path: Path) -> None:
