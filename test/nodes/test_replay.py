@@ -213,6 +213,26 @@ def _play(name: str, env: dict[str, str], *args: str, source: str, clock_readers
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+class _Player(threading.Thread):
+    """Run ``_play`` in the background; ``join`` re-raises what it raised."""
+
+    def __init__(self, play: Any) -> None:
+        super().__init__(daemon=True)
+        self._play, self.error = play, None
+        self.start()
+
+    def run(self) -> None:
+        try:
+            self._play()
+        except BaseException as exc:  # noqa: BLE001 - handed to the test thread by join
+            self.error = exc
+
+    def join(self, timeout: float | None = None) -> None:
+        super().join(timeout)
+        if self.error is not None:
+            raise self.error
+
+
 def _wait_for(predicate: Any, timeout: float) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -279,13 +299,19 @@ def test_homing_run_capture_then_cmd_vel_toward_goal(source: str, tmp_path: Path
         for k, b in zip(snapshot.ids, snapshot.bearings, strict=True):
             assert abs(math.remainder(b - truth[t0][k][0], 2 * math.pi)) <= \
                 max(_bearing_tolerance(source), 1e-9), k
-        assert _call(node, "/start_homing").success
-        # 2. the run from the start pose: the node's commands at each recorded pose
+        # 2. the run from the start pose: the node's commands at each recorded pose.
+        # Homing starts once the run's bearings flow, as an operator starts it with the
+        # camera running: started while the bag is paused, the first /clock of the run
+        # would age the last goal-view bearings past bearings_timeout (a correct stop).
         with got.lock:
             got.cmd.clear()
-        _play("homing_run", ros_env, "--start-offset", str(goal_view_end), "--rate", "3",
-              source=source,
-              clock_readers=1 + len(procs))
+        run_start = t0 + int(goal_view_end * 1e9)
+        player = _Player(lambda: _play("homing_run", ros_env, "--start-offset",
+                                       str(goal_view_end), "--rate", "3", source=source,
+                                       clock_readers=1 + len(procs)))
+        assert _wait_for(lambda: any(s >= run_start for s, _ in got.bearings), 15.0), procs
+        assert _call(node, "/start_homing").success
+        player.join()
         time.sleep(0.3)
     with got.lock:
         cmds = list(got.cmd)
