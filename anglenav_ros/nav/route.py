@@ -68,7 +68,6 @@ DIRECTIONS = ("reverse", "forward")
 PRECISION_HYSTERESIS = 0.5
 
 
-
 @dataclass(frozen=True, eq=False)
 class Milestone:
     """One place on a route: every landmark seen there and, if known, their widths (rad)."""

@@ -258,7 +258,6 @@ def _midpoint_stats(lefts: list[float], rights: list[float],
     return mids[quarter:n - quarter], spread
 
 
-
 def _quantile(values: list[float], q: float) -> float:
     """The ``q`` quantile of ``values`` (linear between order statistics)."""
     ordered = sorted(values)

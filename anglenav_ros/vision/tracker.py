@@ -81,7 +81,6 @@ __all__ = [
 ]
 
 
-
 @dataclass(frozen=True)
 class Detection:
     """One landmark seen in one frame.
