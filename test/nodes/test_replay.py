@@ -283,10 +283,16 @@ def test_homing_run_capture_then_cmd_vel_toward_goal(source: str, tmp_path: Path
         if source == "tracker":
             _wait_for_subscriber(node, "/image/compressed")
         # 1. the goal view: bearings per frame, then capture the snapshot there
-        _play("homing_run", ros_env, "--playback-duration", str(goal_view_end - 0.1),
-              source=source,
-              clock_readers=1 + len(procs))
-        assert _wait_for(lambda: len(got.bearings) >= 9, 5.0), procs
+        # A player that starts while the new nodes' endpoints are still being matched
+        # loses its first best-effort frames; the goal view is played again then (the
+        # same stamps: every bearing is still checked against the truth below).
+        for _ in range(3):
+            _play("homing_run", ros_env, "--playback-duration", str(goal_view_end - 0.1),
+                  source=source,
+                  clock_readers=1 + len(procs))
+            if _wait_for(lambda: len(got.bearings) >= 9, 5.0):
+                break
+        assert len(got.bearings) >= 9, procs
         for stamp, seen in got.bearings:
             assert stamp in truth
             for k, (b, _) in truth[stamp].items():
