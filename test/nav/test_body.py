@@ -168,6 +168,8 @@ def test_goals_hidden_at_the_goal_or_inside_contact_are_excluded() -> None:
 
 
 def test_cli_body_mode_writes_the_body_figures(tmp_path: Path) -> None:
+    # The command draws with matplotlib, which the core's Python 3.12 run does not have.
+    pytest.importorskip("matplotlib")
     from anglenav_ros.cli.reachability import main
 
     out = tmp_path / "body"
