@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import os
 import re
+import shutil
 import sys
 import time
 import zlib
@@ -21,6 +22,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path, PurePath
+from tempfile import TemporaryDirectory
 from types import TracebackType
 from typing import Any, NamedTuple
 
@@ -783,6 +785,15 @@ def read_serialized(path: str | os.PathLike[str], topics: Iterable[str] | None =
         reader.close()
 
 
+def _zstd() -> Any:
+    """The zstd module ``rosbags`` itself decompresses with (stdlib from Python 3.14)."""
+    try:
+        from compression import zstd
+    except ImportError:
+        from backports import zstd
+    return zstd
+
+
 def _message_sources(bag: Path, reader: Any, connections: list[Any], start_ns: int | None,
                      stop_ns: int | None) -> Iterator[tuple[Path, Iterator[Any]]]:
     """Yield (file, message iterator) for each storage file of the bag, in order.
@@ -790,24 +801,45 @@ def _message_sources(bag: Path, reader: Any, connections: list[Any], start_ns: i
     A rosbag2 directory is read file by file, matching channels by topic name: the
     directory reader of ``rosbags`` also demands that the QoS in metadata.yaml equal
     those in each file, which bags written by older rosbag2 versions do not satisfy.
-    Whole-file or per-message compression is left to the directory reader.
+    rosbag2's compression modes are undone here for the same reason: ``file`` (each
+    ``.mcap.zstd`` / ``.db3.zstd`` is decompressed to a temporary file while it is read)
+    and ``message`` (each message's data is decompressed).  MCAP chunk compression (zstd,
+    lz4) is the storage reader's.
     """
-    meta = _metadata(bag) if bag.is_dir() else {}
-    if bag.is_file() or str(meta.get("compression_mode") or "").lower() not in ("", "none"):
+    if bag.is_file():
         yield bag, iter(reader.messages(connections=connections, start=start_ns,
                                         stop=stop_ns))
         return
+    meta = _metadata(bag)
+    mode = str(meta.get("compression_mode") or "").lower()
+    mode = "" if mode == "none" else mode
+    if mode and (mode not in ("file", "message") or meta.get("compression_format") != "zstd"):
+        raise BagError(f"{bag}: compression {meta.get('compression_format')!r} in mode "
+                       f"{mode!r} is not supported (rosbag2 writes zstd, file or message)")
     topics = {c.topic for c in connections}
     for name in meta.get("relative_file_paths") or []:
         file = bag / PurePath(str(name)).name
-        part = _open_reader(file)
-        try:
-            wanted = [c for c in part.connections if c.topic in topics]
-            if wanted:
-                yield file, iter(part.messages(connections=wanted, start=start_ns,
-                                               stop=stop_ns))
-        finally:
-            part.close()
+        with TemporaryDirectory(prefix="anglenav_bag_") as scratch:
+            storage = file
+            if mode == "file":
+                storage = Path(scratch) / (file.stem if file.suffix == ".zstd" else file.name)
+                try:
+                    with file.open("rb") as packed, _zstd().open(packed, "rb") as infile, \
+                            storage.open("wb") as outfile:
+                        shutil.copyfileobj(infile, outfile, 1 << 20)
+                except Exception as exc:  # noqa: BLE001 - ZstdError, OSError, EOFError
+                    raise BagError(f"{file}: cannot decompress: {_describe(exc)}") from None
+            part = _open_reader(storage)
+            try:
+                wanted = [c for c in part.connections if c.topic in topics]
+                if wanted:
+                    messages = part.messages(connections=wanted, start=start_ns, stop=stop_ns)
+                    if mode == "message":
+                        decompress = _zstd().decompress
+                        messages = ((c, t, decompress(data)) for c, t, data in messages)
+                    yield file, iter(messages)
+            finally:
+                part.close()
 
 
 def iter_decoded(path: str | os.PathLike[str], topics: Iterable[str] | None = None,

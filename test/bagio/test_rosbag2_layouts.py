@@ -5,7 +5,10 @@ compression fields from v3, ``offered_qos_profiles`` as a YAML *string* of integ
 policies from v4, ``files`` from v5, ``custom_data`` from v6, ``type_description_hash``
 from v7, ``ros_distro`` from v8, and from v9 the profiles as a YAML list with policy
 names.  Bags are MCAP or SQLite 3, possibly split in several files, and topic names are
-stored as given (its ``wbag`` test bag has ``AAA``...``HHH``, without a slash).  A bag can
+stored as given (its ``wbag`` test bag has ``AAA``...``HHH``, without a slash).  Its MCAP
+writer compresses chunks with zstd unless told otherwise (``McapWriterOptions``), and
+``--compression-mode file|message --compression-format zstd`` compresses whole files
+(``.mcap.zstd``, ``.db3.zstd``) or each message, naming both in the metadata.  A bag can
 hold a topic whose package is not installed (``/events/write_split``, of
 ``rosbag2_interfaces/msg/WriteSplitEvent``): ``ros2 bag play`` warns and plays the rest.
 
@@ -22,6 +25,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass
+from io import BytesIO
 from pathlib import Path
 from typing import Any
 
@@ -45,16 +49,28 @@ class Layout:
     storage: str  # "mcap" or "sqlite3"
     version: int
     files: int  # split into this many storage files
+    # "" none; "file" / "message": rosbag2's zstd compression modes; "zstd" / "lz4":
+    # MCAP chunk compression (rosbag2's MCAP default is zstd chunks)
+    compression: str = ""
 
     @property
     def name(self) -> str:
-        return f"{self.storage}_v{self.version}_{self.files}f"
+        return f"{self.storage}_v{self.version}_{self.files}f" + (
+            f"_{self.compression}" if self.compression else "")
+
+    @property
+    def mode(self) -> str:
+        """``compression_mode`` as metadata.yaml holds it."""
+        return self.compression.upper() if self.compression in ("file", "message") else ""
 
 
 LAYOUTS = [Layout("mcap", 9, 2), Layout("mcap", 8, 1), Layout("mcap", 7, 1),
            Layout("mcap", 6, 2), Layout("mcap", 5, 1), Layout("mcap", 4, 3),
            Layout("sqlite3", 9, 1), Layout("sqlite3", 8, 2), Layout("sqlite3", 7, 1),
-           Layout("sqlite3", 6, 1), Layout("sqlite3", 5, 2), Layout("sqlite3", 4, 3)]
+           Layout("sqlite3", 6, 1), Layout("sqlite3", 5, 2), Layout("sqlite3", 4, 3),
+           Layout("mcap", 9, 2, "zstd"), Layout("mcap", 8, 1, "lz4"),
+           Layout("mcap", 9, 1, "file"), Layout("mcap", 8, 2, "message"),
+           Layout("sqlite3", 9, 2, "file"), Layout("sqlite3", 7, 1, "message")]
 
 # rmw enum values, as versions before 9 store them: history 3 = unknown (what the graph
 # reports), reliability 1 = reliable, durability 2 = volatile, liveliness 1 = automatic
@@ -75,10 +91,45 @@ def _store() -> Any:
     return get_typestore(Stores.ROS2_JAZZY)
 
 
+def _compress_chunks(file: Path, compression: str) -> None:
+    """Rewrite an MCAP file with its chunks compressed, records otherwise as they were."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType
+    from mcap.writer import Writer as McapFileWriter
+
+    kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}[compression]
+    data = file.read_bytes()
+    reader = make_reader(BytesIO(data))
+    header = reader.get_header()
+    with file.open("wb") as out:
+        # a small chunk size, so that a bag holds several compressed chunks
+        writer = McapFileWriter(out, chunk_size=256, compression=kind)
+        writer.start(header.profile, header.library)
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if schema is not None and schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding,
+                                                            schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schemas.get(channel.schema_id, 0),
+                    dict(channel.metadata))
+            writer.add_message(channels[channel.id], message.log_time, message.data,
+                               message.publish_time, message.sequence)
+        for record in make_reader(BytesIO(data)).iter_metadata():
+            writer.add_metadata(record.name, dict(record.metadata))
+        writer.finish()
+    with file.open("rb") as check:
+        summary = make_reader(check).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 1
+    assert {c.compression for c in summary.chunk_indexes} == {compression}
+
+
 def make_layout(root: Path, layout: Layout) -> Path:
     """Write a bag of ``layout``: AAA and /chatter strings, a split event per split."""
     from rosbags.rosbag2 import Writer
-    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
     store = _store()
     String = store.types["std_msgs/msg/String"]  # noqa: N806 - a message class
@@ -92,7 +143,10 @@ def make_layout(root: Path, layout: Layout) -> Path:
     for part in range(layout.files):
         part_dir = root / f"{layout.name}_{part}"
         times: list[int] = []
-        with Writer(part_dir, version=9, storage_plugin=plugin) as writer:
+        writer = Writer(part_dir, version=9, storage_plugin=plugin)
+        if layout.mode:
+            writer.set_compression(CompressionMode[layout.mode], CompressionFormat.ZSTD)
+        with writer:
             conns = {topic: writer.add_connection(topic, msgtype, typestore=store)
                      for topic, msgtype in ((PLAIN, "std_msgs/msg/String"),
                                             (CHATTER, "std_msgs/msg/String"),
@@ -114,11 +168,12 @@ def make_layout(root: Path, layout: Layout) -> Path:
                              store.serialize_cdr(event, UNINSTALLED))
                 times.insert(0, times[0] - 1)
                 counts[SPLIT_EVENTS] += 1
-        for file in part_dir.iterdir():
-            if file.suffix == suffix:
-                file.rename(out / file.name)
+        name = f"{layout.name}_{part}{suffix}" + (".zstd" if layout.mode == "FILE" else "")
+        (part_dir / name).rename(out / name)
         shutil.rmtree(part_dir)
-        files.append({"path": f"{layout.name}_{part}{suffix}",
+        if layout.compression in ("zstd", "lz4"):
+            _compress_chunks(out / name, layout.compression)
+        files.append({"path": name,
                       "starting_time": {"nanoseconds_since_epoch": min(times)},
                       "duration": {"nanoseconds": max(times) - min(times)},
                       "message_count": len(times)})
@@ -151,7 +206,8 @@ def _metadata(layout: Layout, files: list[dict[str, Any]], counts: dict[str, int
         "duration": {"nanoseconds": end - start},
         "starting_time": {"nanoseconds_since_epoch": start},
         "message_count": sum(counts.values()), "topics_with_message_count": topics,
-        "compression_format": "", "compression_mode": "",
+        "compression_format": "zstd" if layout.mode else "",
+        "compression_mode": layout.mode,
         "relative_file_paths": [f["path"] for f in files]}
     if v >= 5:
         info["files"] = files
