@@ -24,7 +24,7 @@ from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.nav.angles import circular_mean
 from anglenav_ros.nav.automaton import AutomatonConfig, Decision, HybridAutomaton, State
 from anglenav_ros.nav.clearance import ClearanceConfig, keep_clear_motion
-from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains
+from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains, Velocity
 from anglenav_ros.nav.snapshot import Snapshot
 from anglenav_ros.sim.kinematics import Pose2D, UnicycleBase
 from anglenav_ros.sim.render import Effects, Renderer
@@ -235,6 +235,29 @@ class _Loop:
         ranges = self.world.ranges(x, y, yaw, self.beam_angles, self.config.range_max)
         return keep_clear_motion(motion, self.beam_angles, ranges, self.config.clearance)
 
+    def drive(self, command: Velocity, substeps: int, h: float) -> str | None:
+        """Apply one control period's command as ``substeps`` physics steps of ``h`` s.
+
+        With collision checks on, stops at the first contact and returns what was
+        touched (a landmark id, "wall"); None otherwise.
+        """
+        for _ in range(substeps):
+            self.base.step(command.vx, command.wz, h, vy=command.vy)
+            if self.config.check_collisions:
+                touched = self.world.collides(self.base.pose.x, self.base.pose.y)
+                if touched:
+                    return touched
+        return None
+
+    def settle(self, shaper: CommandShaper, dt: float, substeps: int) -> None:
+        """Ramp the base to a stop, for at most ``settle_time``: errors are taken at rest."""
+        waited = 0.0
+        while waited < self.config.settle_time and any(self.base.velocity):
+            command = shaper.stop(dt)
+            for _ in range(substeps):
+                self.base.step(command.vx, command.wz, dt / substeps, vy=command.vy)
+            waited += dt
+
 
 def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
                 renderer: Renderer | None = None, sensor: Sensor | None = None,
@@ -338,13 +361,7 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
         # the same): under the complementary law |M| nearly cancels far from the goal.
         command = (shaper.stop(dt) if stopped
                    else shaper.step(loop.guard(decision.motion), dt, decision.error))
-        touched = None
-        for _ in range(substeps):
-            base.step(command.vx, command.wz, h, vy=command.vy)
-            if cfg.check_collisions:
-                touched = world.collides(base.pose.x, base.pose.y)
-                if touched:
-                    break
+        touched = loop.drive(command, substeps, h)
         loop.t += dt
         if touched:
             failure = f"collision with {touched}"
@@ -352,13 +369,7 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     if failure == "timeout" and automaton.state == State.LOST:
         failure = "timeout while lost (a landmark unseen)"
     if reached:  # the base ramps to a stop before the error is measured
-        settle = 0.0
-        while settle < cfg.settle_time and (base.velocity.vx or base.velocity.wz
-                                            or base.velocity.vy):
-            command = shaper.stop(dt)
-            for _ in range(substeps):
-                base.step(command.vx, command.wz, h, vy=command.vy)
-            settle += dt
+        loop.settle(shaper, dt, substeps)
         x, y, yaw = base.pose
         path.append((x, y, yaw, STATE_CODES[State.REACHED.value]))
     return result(reached, failure, automaton, laws, rules, path, frames, lost)

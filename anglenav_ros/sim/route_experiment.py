@@ -272,24 +272,13 @@ def repeat_route(world: World, taught: TaughtRoute, start: Sequence[float],
         lost += stopped
         command = shaper.stop(dt) if stopped else shaper.step(
             loop.guard(step.decision.motion), dt, step.decision.error)
-        touched = None
-        for _ in range(substeps):
-            base.step(command.vx, command.wz, h, vy=command.vy)
-            if cfg.check_collisions:
-                touched = world.collides(base.pose.x, base.pose.y)
-                if touched:
-                    break
+        touched = loop.drive(command, substeps, h)
         loop.t += dt
         if touched:
             failure = f"collision with {touched}"
             break
     if done:
-        settle = 0.0
-        while settle < cfg.settle_time and (base.velocity.vx or base.velocity.wz):
-            command = shaper.stop(dt)
-            for _ in range(substeps):
-                base.step(command.vx, command.wz, h, vy=command.vy)
-            settle += dt
+        loop.settle(shaper, dt, substeps)
     if failure == "timeout" and follower.automaton is not None \
             and follower.automaton.state == State.LOST:
         failure = "timeout while lost (a leg landmark unseen)"
