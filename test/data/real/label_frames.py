@@ -58,7 +58,7 @@ BOXES_NOTE = (
     "hand-drawn boxes (x0,y0,x1,y1, x1/y1 exclusive) around each object, read off the "
     "images by eye; Y = yellow goal, B = blue goal, O = orange ball; absent objects omitted"
 )
-OVERLAY_TILE_WIDTH = 400
+OVERLAY_TILE_WIDTH = 520
 OVERLAY_MAX_BYTES = 300_000
 POSTERISE_STEP = 16
 ID_COLOURS_BGR = {"Y": (0, 220, 255), "B": (255, 120, 0), "O": (0, 100, 255)}
@@ -210,7 +210,7 @@ def draw_tile(image_bgr: np.ndarray, frame: str, centre: tuple[float, float],
     return tile
 
 
-def tile_overlay(tiles: list[np.ndarray], columns: int = 3) -> np.ndarray:
+def tile_overlay(tiles: list[np.ndarray], columns: int = 2) -> np.ndarray:
     """Tile equal-width images into a grid, padding with black."""
     height = max(t.shape[0] for t in tiles)
     padded = [np.pad(t, ((0, height - t.shape[0]), (0, 0), (0, 0))) for t in tiles]
