@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import queue
 import signal
 import sys
 import threading
@@ -50,7 +49,7 @@ import rclpy.utilities
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
@@ -97,6 +96,7 @@ from anglenav_ros.nodes.homing_params import (
     snapshot_directory,
     tuned_limits,
 )
+from anglenav_ros.nodes.node_threads import AsyncLog, NodeRunner
 from anglenav_ros.nodes.route_services import (
     ROUTE_PARAMETERS,
     RouteServices,
@@ -112,57 +112,6 @@ SHUTDOWN_ZEROS = 3  # zero commands on deactivation and shutdown
 REPEAT_PERIODS = 1.5  # without fresh bearings the last command is repeated this late
 TOKEN_CAPACITY = 1.5  # commands: bursts allowed by the rate ceiling (average <= rate)
 INACTIVE = "inactive"  # homing_state when the lifecycle state is not active
-
-
-class _AsyncLog:
-    """Log lines without waiting on the log's output (a full pipe, a slow terminal).
-
-    Lines go through a bounded queue to a thread of their own; when the queue is full a
-    line is dropped and counted.  ``every`` throttles by ``key`` (default: the text).
-    """
-
-    def __init__(self, logger: Any, size: int = 256) -> None:
-        self._logger = logger
-        self._queue: queue.Queue[tuple[str, str] | None] = queue.Queue(size)
-        self._last: dict[str, float] = {}
-        self.dropped = 0
-        self._thread = threading.Thread(target=self._run, name="homing-log", daemon=True)
-        self._thread.start()
-
-    def __call__(self, level: str, text: str, every: float = 0.0, key: str = "") -> None:
-        if every > 0.0:
-            now = time.monotonic()
-            k = key or text
-            if now - self._last.get(k, -math.inf) < every:
-                return
-            self._last[k] = now
-        try:
-            self._queue.put_nowait((level, text))
-        except queue.Full:
-            self.dropped += 1
-
-    def _run(self) -> None:
-        while True:
-            item = self._queue.get()
-            if item is None:
-                return
-            level, text = item
-            try:  # rclpy ties one severity to each call site: one call per level
-                if level == "error":
-                    self._logger.error(text)
-                elif level == "warning":
-                    self._logger.warning(text)
-                else:
-                    self._logger.info(text)
-            except Exception:  # noqa: BLE001 - a broken log must not end the node
-                pass
-
-    def close(self) -> None:
-        try:
-            self._queue.put(None, timeout=1.0)
-        except queue.Full:
-            return
-        self._thread.join(timeout=1.0)
 
 
 class HomingNode(LifecycleNode):
@@ -186,7 +135,7 @@ class HomingNode(LifecycleNode):
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._lock = threading.RLock()  # control state, shared with the goal services
-        self._log = _AsyncLog(self.get_logger())
+        self._log = AsyncLog(self.get_logger(), "homing-log")
         # The services that do file work live on a node of their own, spun apart.
         self.goal_node = Node(f"{node_name}_goals", context=kwargs.get("context"),
                               namespace=kwargs.get("namespace"),
@@ -1012,51 +961,6 @@ class HomingNode(LifecycleNode):
             for _ in range(SHUTDOWN_ZEROS):
                 self._publish_velocity(Velocity(), now, force=True)
             self._automaton = None
-
-
-class NodeRunner:
-    """Spins a HomingNode: the control executor, and the goal node's executor on a thread.
-
-    ``spin_once`` runs the control path (call it from the main thread, so that signals
-    are handled); ``start(background=True)`` spins that one on a thread as well (tests).
-    """
-
-    def __init__(self, node: HomingNode, context: Any = None) -> None:
-        self.node = node
-        self.control = SingleThreadedExecutor(context=context)
-        self.control.add_node(node)
-        self.goals = SingleThreadedExecutor(context=context)
-        self.goals.add_node(node.goal_node)
-        self._context = context
-        self._running = False
-        self._threads: list[threading.Thread] = []
-
-    def _spin(self, executor: SingleThreadedExecutor) -> None:
-        while self._running and (self._context.ok() if self._context else rclpy.ok()):
-            executor.spin_once(timeout_sec=0.05)
-
-    def start(self, background: bool = False) -> NodeRunner:
-        """Start the goal executor's thread (and the control one's with ``background``)."""
-        self._running = True
-        executors = [self.goals, self.control] if background else [self.goals]
-        for executor in executors:
-            thread = threading.Thread(target=self._spin, args=(executor,), daemon=True,
-                                      name="homing-spin")
-            thread.start()
-            self._threads.append(thread)
-        return self
-
-    def spin_once(self, timeout_sec: float = 0.1) -> None:
-        """Run the control path for one callback (or ``timeout_sec``)."""
-        self.control.spin_once(timeout_sec=timeout_sec)
-
-    def stop(self) -> None:
-        """Stop the threads and both executors (a hung goal thread is left to die)."""
-        self._running = False
-        for thread in self._threads:
-            thread.join(timeout=2.0)
-        self.control.shutdown(timeout_sec=1.0)
-        self.goals.shutdown(timeout_sec=0.5)
 
 
 def mean_widths(samples: list[dict[str, float]], ids: list[str]) -> dict[str, float]:
