@@ -1,19 +1,25 @@
 r"""Score the tracker on labelled real ring frames: calibrate on each, track the others.
 
-    python docs/results/camera/evaluate_real_frames.py test/data/real/omicron \
+    python docs/results/camera/evaluate_real_frames.py test/data/real/omicron [GROUP ...] \
         --out docs/results/camera
 
-For every frame F of the data set (``boxes.json``, ``truth.json``; see its NOTICE.md):
-``calibrate F --camera catadioptric --center auto --radii auto --region ID:box ...``
-(the boxes of F only, nothing else set), then ``track`` the other frames with
-``--independent`` (configs in a temporary directory).  A report is *right* within
-2 deg of the hand label, *wrong* otherwise (another object); a report of an object
-not in the frame is a *ghost*; a labelled object not reported is *missed*.
-Confidence is scored by the area under the ROC curve of right against wrong-or-ghost
-reports, and of right against reports of another object (ghosts, or over 10 deg
-off); given too are the ``min_confidence`` keeping the most right reports (a bad one
-counted twice) and the least ones dropping every bad report, and every report of
-another object.  Writes ``real_frames.json`` and ``real_frames.md``.
+Each GROUP directory holds the frames of one camera with ``boxes.json`` and
+``truth.json`` (see test/data/real/omicron/NOTICE.md; ``truth.json`` may give
+``centres`` per frame, overriding ``centre``, and ``negatives``: look-alike regions,
+``{frame: [{"kind": ..., "box": [x0, y0, x1, y1]}]}``, where no report may land).
+For every frame F of a group: ``calibrate F --camera catadioptric --center auto
+--radii auto --region ID:box ...`` (the boxes of F only, nothing else set), then
+``track`` the group's other frames with ``--independent`` (configs in a temporary
+directory).  A report is *right* within 2 deg of the hand label, *wrong* otherwise; a
+report of an object not in the frame is a *ghost*; a labelled object not reported is
+*missed*; a report that is not right and whose bearing falls inside a negative box's
+span of bearings (seen from the labelled centre) *lands on a negative*.  A wrong
+report over 10 deg off, or a ghost, is *another object*.  Confidence is scored by the
+area under the ROC curve of right against wrong-or-ghost reports, and of right against
+other objects; given too are the ``min_confidence`` keeping the most right reports (a
+bad one counted twice) and the least ones dropping every bad report, and every report
+of another object.  Figures per group and over all groups; writes ``real_frames.json``
+and ``real_frames.md``.
 """
 
 from __future__ import annotations
@@ -27,18 +33,22 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from anglenav_ros.cli import calibrate, track
 
 RIGHT_DEG = 2.0
 OTHER_OBJECT_DEG = 10.0  # a wrong report this far off is another object
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
 
 
 def _auc(right: list[float], wrong: list[float]) -> float | None:
     if not right or not wrong:
         return None
     wins = sum((r > w) + 0.5 * (r == w) for r in right for w in wrong)
-    return wins / (len(right) * len(wrong))
+    return round(wins / (len(right) * len(wrong)), 4)
 
 
 def _quiet(function, args: list[str]) -> tuple[int, str]:  # type: ignore[no-untyped-def]
@@ -48,65 +58,114 @@ def _quiet(function, args: list[str]) -> tuple[int, str]:  # type: ignore[no-unt
     return code, out.getvalue()
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the evaluation; writes the results and prints the summary."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("data", type=Path)
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args(argv)
-    boxes = json.loads((args.data / "boxes.json").read_text())
-    truth = json.loads((args.data / "truth.json").read_text())
-    labels, centre = truth["labels"], truth["centre"]
-    frames = sorted(k for k in boxes if k.endswith(".jpg"))
-    args.out.mkdir(parents=True, exist_ok=True)
-    folds, reports = [], []
-    work = Path(tempfile.mkdtemp(prefix="real_frames_"))
+def box_bearing_span(box: list[int], centre: list[float]) -> tuple[float, float]:
+    """(start, width) in deg, CCW as displayed, of a box's pixels seen from ``centre``."""
+    x0, y0, x1, y1 = box
+    v, u = np.mgrid[y0:y1, x0:x1]
+    angles = np.degrees(np.arctan2(centre[1] - v, u - centre[0])).ravel()
+    mid = math.degrees(math.atan2(np.sin(np.radians(angles)).mean(),
+                                  np.cos(np.radians(angles)).mean()))
+    rel = np.remainder(angles - mid + 180.0, 360.0) - 180.0
+    return float(mid + rel.min()), float(rel.max() - rel.min())
+
+
+def _in_span(bearing: float, span: tuple[float, float]) -> bool:
+    return float(np.remainder(bearing - span[0], 360.0)) <= span[1]
+
+
+def load_group(data: Path) -> dict[str, Any]:
+    """A group's frames, boxes, labels, per-frame centres and negative spans."""
+    boxes = json.loads((data / "boxes.json").read_text())
+    truth = json.loads((data / "truth.json").read_text())
+    frames = sorted(k for k in boxes if k.lower().endswith(IMAGE_SUFFIXES))
+    centres = {f: truth.get("centres", {}).get(f, truth.get("centre")) for f in frames}
+    missing = [f for f in frames if centres[f] is None]
+    if missing:
+        raise SystemExit(f"{data}: no labelled centre for {missing}")
+    negatives = {f: [(n["kind"], box_bearing_span(n["box"], centres[f]))
+                     for n in truth.get("negatives", {}).get(f, [])] for f in frames}
+    return {"name": data.name, "path": data, "frames": frames, "boxes": boxes,
+            "labels": truth["labels"], "centres": centres, "negatives": negatives}
+
+
+def _score(group: dict[str, Any], cal: str, frame: str, ident: str,
+           got: dict[str, Any] | None) -> dict[str, Any] | None:
+    want = group["labels"].get(frame, {}).get(ident)
+    row: dict[str, Any] = {"frame": frame, "id": ident,
+                           "kind": "ball" if ident == "O" else "goal"}
+    if got is None:
+        if want is None:
+            return None
+        row["result"] = "missed"
+        return row
+    bearing = math.degrees(got["bearing"])
+    row.update(bearing_deg=round(bearing, 2), confidence=got["confidence"])
+    if want is None:
+        row["result"] = "ghost"
+    else:
+        err = math.remainder(bearing - want["bearing_deg"], 360.0)
+        row["error_deg"] = round(err, 2)
+        row["result"] = "right" if abs(err) <= RIGHT_DEG else "wrong"
+    if row["result"] != "right":
+        hit = [kind for kind, span in group["negatives"][frame] if _in_span(bearing, span)]
+        if hit:
+            row["negative"] = hit[0]
+    return row
+
+
+def evaluate_group(group: dict[str, Any], work: Path) -> list[dict[str, Any]]:
+    """Calibrate on each frame of ``group`` through the CLI, track the others; the folds."""
+    folds = []
+    data, frames, boxes = group["path"], group["frames"], group["boxes"]
     for cal in frames:
-        config = work / f"tracker_{Path(cal).stem}.yaml"
-        command = [str(args.data / cal), "--camera", "catadioptric", "--center", "auto",
+        config = work / f"tracker_{group['name']}_{Path(cal).stem}.yaml"
+        command = [str(data / cal), "--camera", "catadioptric", "--center", "auto",
                    "--radii", "auto", "--out", str(config)]
         for ident, box in boxes[cal].items():
             command += ["--region", f"{ident}:" + ",".join(map(str, box))]
         code, text = _quiet(calibrate.main, command)
-        if code != 0:
-            raise SystemExit(f"calibrate failed on {cal}")
-        found = json.loads(text)
-        fold = {"calibration_frame": cal, "centre": found["camera"].get("centre"),
-                "centre_error_px": round(math.hypot(found["camera"]["centre"]["cx"] - centre[0],
-                                                    found["camera"]["centre"]["cy"] - centre[1]),
-                                         2),
-                "mirror_rim": found["camera"].get("mirror_rim"),
-                "image_share": found["image_share"], "reports": []}
+        fold: dict[str, Any] = {"group": group["name"], "calibration_frame": cal,
+                                "reports": []}
         others = [f for f in frames if f != cal]
-        code, text = _quiet(track.main, [*(str(args.data / f) for f in others), "--config",
+        if code != 0:
+            fold["calibrate_failed"] = True
+            for frame in others:
+                for ident in boxes[cal]:
+                    row = _score(group, cal, frame, ident, None)
+                    if row is not None:
+                        fold["reports"].append(row)
+            folds.append(fold)
+            continue
+        found = json.loads(text)
+        centre = group["centres"][cal]
+        got_centre = found["camera"]["centre"]
+        fold.update(centre=got_centre,
+                    centre_error_px=round(math.hypot(got_centre["cx"] - centre[0],
+                                                     got_centre["cy"] - centre[1]), 2),
+                    radii=found["camera"].get("radii"),
+                    calibration_landmarks=found["landmarks"],
+                    image_share=found["image_share"])
+        code, text = _quiet(track.main, [*(str(data / f) for f in others), "--config",
                                          str(config), "--out", "-", "--independent",
                                          "--quiet"])
         for frame, entry in zip(others, json.loads(text)):
             for ident in boxes[cal]:
-                got = entry.get("landmarks", {}).get(ident)
-                want = labels[frame].get(ident)
-                row = {"frame": frame, "id": ident, "kind": "goal" if ident != "O" else "ball"}
-                if got is None:
-                    if want is None:
-                        continue
-                    row["result"] = "missed"
-                else:
-                    bearing = math.degrees(got["bearing"])
-                    row.update(bearing_deg=round(bearing, 2), confidence=got["confidence"])
-                    if want is None:
-                        row["result"] = "ghost"
-                    else:
-                        err = math.remainder(bearing - want["bearing_deg"], 360.0)
-                        row["error_deg"] = round(err, 2)
-                        row["result"] = "right" if abs(err) <= RIGHT_DEG else "wrong"
-                fold["reports"].append(row)
-                reports.append(row)
+                row = _score(group, cal, frame, ident,
+                             entry.get("landmarks", {}).get(ident))
+                if row is not None:
+                    fold["reports"].append(row)
         folds.append(fold)
+    return folds
+
+
+def summarise(reports: list[dict[str, Any]], folds: list[dict[str, Any]]) -> dict[str, Any]:
+    """The figures of a set of reports (one group's, or all)."""
     right = [r["confidence"] for r in reports if r["result"] == "right"]
     bad = [r["confidence"] for r in reports if r["result"] in ("wrong", "ghost")]
     other = [r["confidence"] for r in reports if r["result"] == "ghost"
              or (r["result"] == "wrong" and abs(r["error_deg"]) > OTHER_OBJECT_DEG)]
     thresholds = sorted({0.0, *right, *bad})
+
     def kept(t: float) -> tuple[int, int]:
         return sum(c >= t for c in right), sum(c >= t for c in bad)
 
@@ -115,16 +174,35 @@ def main(argv: list[str] | None = None) -> int:
     no_other = min((t for t in sorted({0.0, *right, *other})
                     if not any(c >= t for c in other)), default=None)
     goals = [r for r in reports if r["kind"] == "goal"]
-    summary = {
+    balls = [r for r in reports if r["kind"] == "ball"]
+    errors = [abs(r["error_deg"]) for r in reports if "error_deg" in r]
+    goal_errors = [abs(r["error_deg"]) for r in goals if "error_deg" in r]
+    centre_errors = [f["centre_error_px"] for f in folds if "centre_error_px" in f]
+    return {
+        "folds": len(folds),
+        "calibrations_failed": sum(bool(f.get("calibrate_failed")) for f in folds),
+        "centre_error_px_median": round(statistics.median(centre_errors), 2)
+        if centre_errors else None,
+        "centre_error_px_max": max(centre_errors, default=None),
         "reports": len(reports),
         "right": sum(r["result"] == "right" for r in reports),
         "wrong": sum(r["result"] == "wrong" for r in reports),
         "ghost": sum(r["result"] == "ghost" for r in reports),
         "missed": sum(r["result"] == "missed" for r in reports),
+        "other_objects": len(other),
+        "on_negatives": sum("negative" in r for r in reports),
         "goals_labelled": sum(r["result"] != "ghost" for r in goals),
         "goals_right": sum(r["result"] == "right" for r in goals),
-        "median_error_deg_right_or_wrong": round(statistics.median(
-            abs(r["error_deg"]) for r in reports if "error_deg" in r), 3),
+        "goals_wrong": sum(r["result"] == "wrong" for r in goals),
+        "goals_missed": sum(r["result"] == "missed" for r in goals),
+        "goal_ghosts": sum(r["result"] == "ghost" for r in goals),
+        "balls_labelled": sum(r["result"] != "ghost" for r in balls),
+        "balls_right": sum(r["result"] == "right" for r in balls),
+        "ball_ghosts": sum(r["result"] == "ghost" for r in balls),
+        "median_error_deg_goals": round(statistics.median(goal_errors), 3)
+        if goal_errors else None,
+        "median_error_deg_right_or_wrong": round(statistics.median(errors), 3)
+        if errors else None,
         "confidence_auc": _auc(right, bad),
         "confidence_auc_against_other_objects": _auc(right, other),
         "suggested_min_confidence": round(best, 3),
@@ -136,30 +214,65 @@ def main(argv: list[str] | None = None) -> int:
         "right_kept_without_other_objects": kept(no_other)[0] if no_other is not None
         else None,
     }
-    (args.out / "real_frames.json").write_text(
-        json.dumps({"summary": summary, "folds": folds}, indent=1) + "\n", encoding="utf-8")
+
+
+def _markdown(groups: list[dict[str, Any]], folds: list[dict[str, Any]],
+              summaries: dict[str, dict[str, Any]], command: str) -> list[str]:
     lines = ["# Tracker on real ring frames (calibrate on one, track the others)", "",
-             "Made by `python docs/results/camera/evaluate_real_frames.py "
-             "test/data/real/omicron --out docs/results/camera`.", "",
-             "| calibration frame | centre error (px) | right | wrong | ghost | missed |",
-             "|---|---|---|---|---|---|"]
+             f"Made by `{command}`.", "",
+             "Per calibration frame:", "",
+             ("| group | calibration frame | centre error (px) | right | wrong | ghost "
+              "| missed | on negatives |"), "|---|---|---|---|---|---|---|---|"]
     for fold in folds:
         rs = [r["result"] for r in fold["reports"]]
-        lines.append(f"| {fold['calibration_frame']} | {fold['centre_error_px']} | "
+        centre = "calibrate failed" if fold.get("calibrate_failed") \
+            else fold["centre_error_px"]
+        lines.append(f"| {fold['group']} | {fold['calibration_frame']} | {centre} | "
                      f"{rs.count('right')} | {rs.count('wrong')} | {rs.count('ghost')} | "
-                     f"{rs.count('missed')} |")
-    lines += ["", "| figure | value |", "|---|---|"]
-    lines += [f"| {k} | {v} |" for k, v in summary.items()]
-    lines += ["", "Every report (frame, id, bearing, error, confidence):", ""]
+                     f"{rs.count('missed')} | {sum('negative' in r for r in fold['reports'])} |")
+    names = [g["name"] for g in groups] + (["all"] if len(groups) > 1 else [])
+    lines += ["", "| figure | " + " | ".join(names) + " |",
+              "|---|" + "---|" * len(names)]
+    for key in summaries[names[0]]:
+        lines.append(f"| {key} | " + " | ".join(str(summaries[n][key]) for n in names) + " |")
+    lines += ["", "Every report (frame, id, result, bearing, error, confidence):", ""]
     for fold in folds:
-        lines.append(f"- calibrated on {fold['calibration_frame']}:")
+        lines.append(f"- {fold['group']}, calibrated on {fold['calibration_frame']}"
+                     + (" (calibrate failed)" if fold.get("calibrate_failed") else "") + ":")
         for r in fold["reports"]:
             lines.append(f"  - {r['frame']} {r['id']}: {r['result']}"
                          + (f", {r['bearing_deg']} deg" if "bearing_deg" in r else "")
                          + (f", error {r['error_deg']} deg" if "error_deg" in r else "")
-                         + (f", confidence {r['confidence']}" if "confidence" in r else ""))
-    (args.out / "real_frames.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print(json.dumps(summary, indent=1))
+                         + (f", confidence {r['confidence']}" if "confidence" in r else "")
+                         + (f", on a negative ({r['negative']})" if "negative" in r else ""))
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the evaluation; writes the results and prints the summary."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("data", type=Path, nargs="+", help="group directories")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    groups = [load_group(d) for d in args.data]
+    args.out.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="real_frames_"))
+    folds: list[dict[str, Any]] = []
+    summaries = {}
+    for group in groups:
+        own = evaluate_group(group, work)
+        folds += own
+        summaries[group["name"]] = summarise([r for f in own for r in f["reports"]], own)
+    if len(groups) > 1:
+        summaries["all"] = summarise([r for f in folds for r in f["reports"]], folds)
+    command = "python docs/results/camera/evaluate_real_frames.py " \
+        + " ".join(f"test/data/real/{g['name']}" for g in groups) + " --out docs/results/camera"
+    (args.out / "real_frames.json").write_text(
+        json.dumps({"command": command, "summary": summaries, "folds": folds}, indent=1)
+        + "\n", encoding="utf-8")
+    (args.out / "real_frames.md").write_text(
+        "\n".join(_markdown(groups, folds, summaries, command)) + "\n", encoding="utf-8")
+    print(json.dumps(summaries, indent=1))
     return 0
 
 
