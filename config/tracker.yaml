@@ -53,6 +53,7 @@
       strip_rows: 48           # rows sampled to measure a blob's shape
       min_aspect: 1.0          # least height / width of a landmark blob
       min_fill: 0.45           # least fill of its bounding box
+      reference_brightness: 0.0  # median brightness each panorama is scaled to (calibrate sets it; 0 = off)
     tracking:
       frame_period: 0.1        # s between frames without time stamps
       gate_margin: 0.05        # rad, search gate around the prediction ...

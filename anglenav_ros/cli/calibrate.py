@@ -13,7 +13,8 @@ order is the order of the ``--region`` options.
   mirror; ``--center auto`` finds the optical centre from the lens reflection at the
   mirror apex (:func:`anglenav_ros.vision.ring_calibration.find_lens_centre`),
   ``--radii auto`` the useful ring (outside the lens reflection, inside the mirror rim
-  and the image).  ``--camera cylindrical``: an unwrapped panorama of the image's
+  and the image; a rim that does not enclose the centre, as against a bright wall, is
+  left out).  ``--camera cylindrical``: an unwrapped panorama of the image's
   size.  Without ``--camera`` the camera of ``--base`` is kept (a cylindrical one
   resized to the image).  The image size is recorded: other sizes are refused.
 * Robot frame.  ``--mirrored``: the camera looks up into the mirror and sees the world
@@ -25,7 +26,9 @@ order is the order of the ``--region`` options.
 * Colours (:func:`anglenav_ros.vision.colour.learn_contrasted_model`, the default for
   a catadioptric camera): each landmark's colour is learned from its region against
   the rest of the image (the other regions, everything outside them and, weighted four
-  times, the ``--background`` rectangles), with its own gate.  ``--colour plain`` (the
+  times, the ``--background`` rectangles), with its own gate; the frame's median
+  brightness is recorded (``detection.reference_brightness``) and every frame tracked is
+  scaled to it first (:mod:`anglenav_ros.vision.exposure`).  ``--colour plain`` (the
   default for a cylindrical camera, whose regions are drawn on the landmark alone)
   fits the region's pixels with ``--tolerance`` added: on the package's clean renders
   it keeps bearings within 0.1 deg where the contrasted gate gives 0.3 deg.
@@ -58,6 +61,7 @@ from anglenav_ros.common.errors import AnglenavError, ConfigError, ImageError
 from anglenav_ros.vision.annotate import annotate_frame
 from anglenav_ros.vision.camera import CatadioptricCamera, CylindricalCamera, PanoramicCamera
 from anglenav_ros.vision.colour import ColourModel, learn_colour_model, learn_contrasted_model
+from anglenav_ros.vision.exposure import median_brightness
 from anglenav_ros.vision.frame_calibration import (
     Box,
     learned_limits,
@@ -71,6 +75,7 @@ from anglenav_ros.vision.ring_calibration import (
     find_mirror_rim,
     landmark_radii,
     landmark_rows,
+    plausible_rim,
 )
 from anglenav_ros.vision.tracker import BlobTracker
 from anglenav_ros.vision.tracker_config import (
@@ -237,6 +242,13 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
         else:
             raise ImageError("no ring centre found (give --center CX,CY)")
     cx, cy = centre
+    fitted, rim = rim, plausible_rim(rim, cx, cy, (w, h), lens.radius if lens else 0.0)
+    if fitted is not None and rim is None:
+        found["mirror_rim"] = {"rejected": "the bright area's edge does not enclose the "
+                                           "centre (a bright surround?); the ring is "
+                                           "bounded by the image",
+                               "cx": round(fitted.cx, 1), "cy": round(fitted.cy, 1),
+                               "radius": round(fitted.radius, 1)}
     radii = args.radii
     if radii is None:
         radii = auto_radii((w, h), cx, cy, lens, rim)
@@ -349,6 +361,11 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
             search.append(LandmarkSettings(ident, rows=band, band_vote=vote))
     if own_bands:
         detection = replace(detection, band_rows=max(detection.band_rows, 32))
+    if args.colour == "contrast":
+        # Later frames are scaled to this frame's brightness before classification.
+        panorama, _ = camera.to_panorama(image)
+        detection = replace(detection, reference_brightness=round(
+            median_brightness(panorama), 1))
     config = TrackerConfig(landmark_ids=tuple(ids), models=tuple(models), camera=camera,
                            detection=detection, tracking=base.tracking, search=tuple(search))
     config = learned_limits(config, image, pixels)

@@ -51,6 +51,7 @@ from anglenav_ros.vision.ring_calibration import (
     find_mirror_rim,
     landmark_radii,
     landmark_rows,
+    plausible_rim,
 )
 from anglenav_ros.vision.synthetic_panorama import (
     LAB_BGR,
@@ -77,6 +78,11 @@ from anglenav_ros.vision.tracker_config import (
 
 __all__ = [
     "BITS",
+    "LAB_BGR",
+    "LANDMARK_PARAMETER_KINDS",
+    "LANDMARK_SEARCH_KEYS",
+    "NODE_KEYS",
+    "SUPPORTED_ENCODINGS",
     "BandDetector",
     "Bar",
     "BlobTracker",
@@ -90,13 +96,8 @@ __all__ = [
     "Detection",
     "DetectionSettings",
     "Effects",
-    "LAB_BGR",
-    "LANDMARK_PARAMETER_KINDS",
-    "LANDMARK_SEARCH_KEYS",
     "LandmarkSettings",
-    "NODE_KEYS",
     "PanoramicCamera",
-    "SUPPORTED_ENCODINGS",
     "Shape",
     "TrackerConfig",
     "TrackingSettings",
@@ -127,6 +128,7 @@ __all__ = [
     "learned_limits",
     "measure_shape",
     "nest_parameters",
+    "plausible_rim",
     "region_bearings",
     "region_masks",
     "render_bars",

@@ -71,7 +71,9 @@ class DetectionSettings:
     ``max_gap_px`` / ``min_width_px``: run clean-up; ``edge_window``: pixels taken on
     each side of an edge into the coverage sum (at least half the motion blur);
     ``strip_rows``: rows sampled over the image height to measure a blob's shape;
-    ``min_aspect`` / ``min_fill``: least height/width and fill ratio of a landmark blob.
+    ``min_aspect`` / ``min_fill``: least height/width and fill ratio of a landmark blob;
+    ``reference_brightness``: the median brightness each panorama is scaled to before it
+    is classified (:mod:`anglenav_ros.vision.exposure`; set by ``calibrate``), 0 = off.
     """
 
     band_half_height: float = 0.03
@@ -84,6 +86,7 @@ class DetectionSettings:
     strip_rows: int = 48
     min_aspect: float = 1.0
     min_fill: float = 0.45
+    reference_brightness: float = 0.0
 
     def __post_init__(self) -> None:
         for name, low, high, integer in (
@@ -92,7 +95,7 @@ class DetectionSettings:
                 ("band_vote", 0.05, 1.0, False), ("max_gap_px", 0, 16, True),
                 ("min_width_px", 1.0, 1000.0, False), ("edge_window", 1, 16, True),
                 ("strip_rows", 4, 1024, True), ("min_aspect", 0.0, 100.0, False),
-                ("min_fill", 0.0, 1.0, False)):
+                ("min_fill", 0.0, 1.0, False), ("reference_brightness", 0.0, 255.0, False)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                     not math.isfinite(float(value)) or \

@@ -348,14 +348,17 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
         keep = inside
     mu = sample[keep].mean(axis=0)
     cov = np.cov(sample[keep].T) + tolerance ** 2 * np.eye(2)
-    d_in = np.sort(_mahalanobis(sample, mu, cov, open_saturation))
-    d_out = np.sort(_mahalanobis(rg_out, mu, cov, open_saturation))
+    bright = region[landmark].max(axis=1)
+    min_brightness = max(10.0, 0.4 * float(np.median(bright)))
+    # The gate weighs only the pixels the brightness floor lets through.
+    lit_in = bright >= min_brightness
+    lit_out = other.max(axis=1) >= min_brightness
+    d_in = np.sort(_mahalanobis(sample[lit_in], mu, cov, open_saturation))
+    d_out = np.sort(_mahalanobis(rg_out[lit_out], mu, cov, open_saturation))
     gates = np.arange(min_distance, max_distance + 1e-9, 0.125)
     score = np.searchsorted(d_in, gates, side="right") \
         - false_cost * np.searchsorted(d_out, gates, side="right")
     gate = float(gates[int(np.argmax(score))])
-    bright = region[landmark].max(axis=1)
-    min_brightness = max(10.0, 0.2 * float(np.percentile(bright, 2)))
     mean_bgr = np.clip(np.median(region[landmark], axis=0), 0, 255)
     model = ColourModel(ident=ident, chromaticity=(float(mu[0]), float(mu[1])),
                         covariance=(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),

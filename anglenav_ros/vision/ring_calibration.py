@@ -6,14 +6,20 @@ Used by ``calibrate`` (:mod:`anglenav_ros.cli.calibrate`); ROS-free.
   looking at a convex mirror sees its own lens reflected at the mirror's apex, a dark
   disc ringed by the lens barrel, concentric with the optical axis.  The Hough circle
   transform (OpenCV ``HOUGH_GRADIENT`` on the median-filtered grey image) proposes
-  circles of radius 4-20 % of the image's smaller side centred within 15 % of it from
-  the image centre; the strongest 20 are clustered (centres within 4 px) and the
-  biggest cluster's mean centre is returned.  The barrel's inner and outer edges
-  propose the same centre, so the cluster is the lens and not a wheel or a ball.
+  circles of radius 4-12 % of the image's smaller side centred within 15 % of it from
+  the image centre (larger circles are the robot's or the camera's own body: a
+  camera board, a hand holding the mirror); the strongest 60 are grouped by centre
+  (within 4 px), each group of three or more is refined by a least-squares circle fit
+  to the edge points near it, and the fit with the most edge points is returned.  The
+  lens edges propose the same centre, so the group is the lens and not a wheel or a
+  ball; on the robot cameras' frames the fit agrees within 1 px from frame to frame.
 * :func:`find_mirror_rim`: the circle fitted (least squares) to the mirror's outer edge
   (bright mirror against the dark surround), leaving out edge points on the image
   border.  The rim need not be centred on the optical axis (a mirror mounted off-axis
-  or tilted): it gives the outer limit of the useful ring, not its centre.
+  or tilted): it gives the outer limit of the useful ring, not its centre.  Against a
+  bright surround (a white wall, a window) the largest bright area is not the mirror:
+  :func:`plausible_rim` keeps a rim only when it encloses the lens reflection well
+  inside it, centred near it.
 * :func:`auto_radii`: the useful ring about a centre: outside the lens reflection,
   inside the mirror rim and the image.
 * :func:`landmark_radii` (ring) and :func:`landmark_rows` (panorama): a landmark's own
@@ -39,6 +45,7 @@ __all__ = [
     "find_mirror_rim",
     "landmark_radii",
     "landmark_rows",
+    "plausible_rim",
 ]
 
 
@@ -59,20 +66,24 @@ def _grey(image: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
 
 
-def find_lens_centre(image: np.ndarray, proposals: int = 20,
-                     cluster_px: float = 4.0) -> Circle:
+def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float = 4.0,
+                     max_radius: float = 0.12, min_circles: int = 3) -> Circle:
     """Centre of the lens reflection at the mirror apex (see the module docstring).
 
-    ``radius`` is the cluster's smallest circle (the lens opening; the barrel's outer
-    edge is not always found).  Raises ImageError when no circle is found near the
-    image centre.
+    The strongest ``proposals`` Hough circles (radius 4 % to ``max_radius`` of the
+    image's smaller side) are grouped by centre (within ``cluster_px``); each group of
+    at least ``min_circles`` is refined by a least-squares fit to its edge points and
+    the fit with the most edge points wins (the most complete circle: a lens edge all
+    round, not arcs of the robot's parts).  ``radius`` is the fitted circle's,
+    ``support`` the number of circles of its group.  Raises ImageError when no circle
+    is found near the image centre.
     """
     grey = cv2.medianBlur(_grey(image), 5)
     h, w = grey.shape
     side = min(h, w)
     found = cv2.HoughCircles(grey, cv2.HOUGH_GRADIENT, dp=1, minDist=1, param1=80,
                              param2=20, minRadius=int(0.04 * side),
-                             maxRadius=int(0.2 * side))
+                             maxRadius=int(max_radius * side))
     if found is None:
         raise ImageError("no lens reflection found: no circle near the image centre "
                          "(give --center CX,CY)")
@@ -82,13 +93,66 @@ def find_lens_centre(image: np.ndarray, proposals: int = 20,
     if circles.shape[0] == 0:
         raise ImageError("no lens reflection found near the image centre "
                          "(give --center CX,CY)")
-    apart = np.hypot(circles[:, None, 0] - circles[None, :, 0],
-                     circles[:, None, 1] - circles[None, :, 1])
-    members = apart <= cluster_px
-    best = int(members.sum(axis=1).argmax())
-    cluster = circles[members[best]]
-    return Circle(float(cluster[:, 0].mean()), float(cluster[:, 1].mean()),
-                  float(cluster[:, 2].min()), int(cluster.shape[0]))
+    edges = cv2.Canny(grey, 40, 100)
+    v, u = np.nonzero(edges)
+    edge_points = np.column_stack([u, v]).astype(float)
+    best: tuple[tuple[bool, int, int], Circle] | None = None
+    for group in _centre_groups(circles, cluster_px):
+        cx, cy = float(group[:, 0].mean()), float(group[:, 1].mean())
+        radius = float(np.median(group[:, 2]))
+        fit = _refine_circle(edge_points, cx, cy, radius)
+        points, circle = fit if fit is not None else (0, (cx, cy, radius))
+        score = (bool(group.shape[0] >= min_circles), points, int(group.shape[0]))
+        if best is None or score > best[0]:
+            best = (score, Circle(*circle, int(group.shape[0])))
+    assert best is not None
+    return best[1]
+
+
+def _centre_groups(circles: NDArray[np.float32], cluster_px: float) -> list[np.ndarray]:
+    """Circles grouped greedily by centre: the largest group within ``cluster_px`` first."""
+    groups = []
+    left = np.arange(circles.shape[0])
+    while left.size:
+        rest = circles[left]
+        apart = np.hypot(rest[:, None, 0] - rest[None, :, 0],
+                         rest[:, None, 1] - rest[None, :, 1]) <= cluster_px
+        members = apart[int(apart.sum(axis=1).argmax())]
+        groups.append(rest[members])
+        left = left[~members]
+    return groups
+
+
+def _fit_circle(points: NDArray[np.float64]) -> tuple[float, float, float]:
+    """Least-squares (algebraic) circle through points shaped (N, 2)."""
+    a = np.column_stack([2.0 * points, np.ones(points.shape[0])])
+    b = (points ** 2).sum(axis=1)
+    (cx, cy, c), *_ = np.linalg.lstsq(a, b, rcond=None)
+    return float(cx), float(cy), float(math.sqrt(max(c + cx * cx + cy * cy, 0.0)))
+
+
+def _refine_circle(edge_points: NDArray[np.float64], cx: float, cy: float, radius: float,
+                   band: float = 0.1) -> tuple[int, tuple[float, float, float]] | None:
+    """(inlier count, circle) fitted to the edge points within ``band`` of a proposal.
+
+    The Hough accumulator is quantised to whole pixels and votes of nearby edges blur
+    it; a least-squares fit to the edge's own points, refitted on those within
+    6, 4, 3, 2, 2 px of the last fit, is sub-pixel.  None when fewer than 20 edge points
+    support the fit or it drifts off the proposal (to another edge).
+    """
+    d = np.hypot(edge_points[:, 0] - cx, edge_points[:, 1] - cy)
+    points = edge_points[(d > (1.0 - band) * radius) & (d < (1.0 + band) * radius)]
+    fit = (cx, cy, radius)
+    inliers = points
+    for tolerance in (6.0, 4.0, 3.0, 2.0, 2.0):
+        residual = np.abs(np.hypot(points[:, 0] - fit[0], points[:, 1] - fit[1]) - fit[2])
+        inliers = points[residual < tolerance]
+        if inliers.shape[0] < 20:
+            return None
+        fit = _fit_circle(inliers)
+    if math.hypot(fit[0] - cx, fit[1] - cy) > band * radius:
+        return None
+    return int(inliers.shape[0]), fit
 
 
 def find_mirror_rim(image: np.ndarray, dark: float = 40.0) -> Circle:
@@ -109,11 +173,27 @@ def find_mirror_rim(image: np.ndarray, dark: float = 40.0) -> Circle:
     points = points[inside]
     if points.shape[0] < 20:
         raise ImageError("mirror rim not found inside the image (give --radii R_IN,R_OUT)")
-    a = np.column_stack([2.0 * points, np.ones(points.shape[0])])
-    b = (points ** 2).sum(axis=1)
-    (cx, cy, c), *_ = np.linalg.lstsq(a, b, rcond=None)
-    return Circle(float(cx), float(cy), float(math.sqrt(c + cx * cx + cy * cy)),
-                  int(points.shape[0]))
+    cx, cy, radius = _fit_circle(points)
+    return Circle(cx, cy, radius, int(points.shape[0]))
+
+
+
+def plausible_rim(rim: Circle | None, cx: float, cy: float, image_size: tuple[int, int],
+                  inner: float = 0.0) -> Circle | None:
+    """``rim`` when it can be the mirror about the centre ``(cx, cy)``, else None.
+
+    The mirror's rim encloses the centre with room for the ring: its centre lies within
+    15 % of the image's smaller side of ``(cx, cy)`` and it reaches at least twice
+    ``inner`` (the lens reflection's radius) and a quarter of that side beyond it all
+    round.  A rim fitted to a bright wall or window fails this.
+    """
+    if rim is None:
+        return None
+    side = min(image_size)
+    off = math.hypot(rim.cx - cx, rim.cy - cy)
+    if off > 0.15 * side or rim.radius - off < max(2.0 * inner, 0.25 * side):
+        return None
+    return rim
 
 
 def auto_radii(image_size: tuple[int, int], cx: float, cy: float,

@@ -53,6 +53,7 @@ from anglenav_ros.vision.annotate import draw_detections
 from anglenav_ros.vision.blobs import BandDetector, Candidate
 from anglenav_ros.vision.camera import CatadioptricCamera
 from anglenav_ros.vision.colour import ColourClassifier
+from anglenav_ros.vision.exposure import normalise_exposure
 from anglenav_ros.vision.tracker_config import (
     NODE_KEYS,
     LandmarkSettings,
@@ -178,6 +179,7 @@ class BlobTracker:
         if not isinstance(image_bgr, np.ndarray):
             raise ImageError(f"expected a numpy image, got {type(image_bgr).__name__}")
         panorama, _ = self.config.camera.to_panorama(image_bgr)
+        panorama = normalise_exposure(panorama, self.config.detection.reference_brightness)
         settings = self.config.tracking
         if stamp is None:
             now = 0.0 if self._time is None else self._time + settings.frame_period

@@ -220,11 +220,13 @@ def test_real_ring_handedness_and_forward_axis(ring_calibration, tmp_path) -> No
     image_frame = _track(tmp_path, plain, frames)
     robot_frame = _track(tmp_path, robot, frames)
     offset = math.radians(report["camera"]["offset_deg"])
-    for a, b in zip(image_frame, robot_frame):
-        # A marginal blob (the far ball of frame07) may be found in one sampling only.
+    for frame, a, b in zip(frames, image_frame, robot_frame):
+        # A marginal blob (the far ball of frame07) may be found in one sampling only;
+        # a report of another object (frame06 has no ball, a red cable may be taken for
+        # it) has no landmark edge to pin it, so only the labelled objects are compared.
         common = set(a["landmarks"]) & set(b["landmarks"])
         assert {"Y"} <= common and len(common) >= 2
-        for ident in common:
+        for ident in common & set(REAL_TRUTH[frame]):
             expected = -a["landmarks"][ident]["bearing"] + offset
             got = b["landmarks"][ident]["bearing"]
             assert abs(math.remainder(got - expected, 2 * math.pi)) < 0.3 * DEG

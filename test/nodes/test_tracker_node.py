@@ -773,7 +773,9 @@ def test_calibrated_ring_config_gives_the_bearings_track_gives(ros_context, tmp_
     assert track.main([str(frame), "--config", str(config), "--out", str(out),
                        "--independent", "--quiet"]) == 0
     expected = json.loads(out.read_text())[0]["landmarks"]
-    assert set(expected) == {"Y", "B", "O"}  # the own bands and open gates find all three
+    # The own bands and open gates find both goals; frame05 has no ball, and none is
+    # reported (the orange connector on the robot is not taken for it).
+    assert set(expected) == {"Y", "B"}
 
     h = Harness(ros_context, cli_args=["--ros-args", "--params-file", str(config)])
     try:

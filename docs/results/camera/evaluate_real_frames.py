@@ -12,8 +12,9 @@ For every frame F of a group: ``calibrate F --camera catadioptric --center auto
 ``track`` the group's other frames with ``--independent`` (configs in a temporary
 directory).  A report is *right* within 2 deg of the hand label, *wrong* otherwise; a
 report of an object not in the frame is a *ghost*; a labelled object not reported is
-*missed*; a report that is not right and whose bearing falls inside a negative box's
-span of bearings (seen from the labelled centre) *lands on a negative*.  A wrong
+*missed*; a report that is not right, outside the object's own labelled extent, and
+whose bearing falls inside a negative box's span of bearings (seen from the labelled
+centre) *lands on a negative*.  A wrong
 report over 10 deg off, or a ghost, is *another object*.  Confidence is scored by the
 area under the ROC curve of right against wrong-or-ghost reports, and of right against
 other objects; given too are the ``min_confidence`` keeping the most right reports (a
@@ -106,7 +107,9 @@ def _score(group: dict[str, Any], cal: str, frame: str, ident: str,
         err = math.remainder(bearing - want["bearing_deg"], 360.0)
         row["error_deg"] = round(err, 2)
         row["result"] = "right" if abs(err) <= RIGHT_DEG else "wrong"
-    if row["result"] != "right":
+    own = None if want is None else (want["bearing_deg"] - want.get("extent_deg", 0.0) / 2,
+                                     want.get("extent_deg", 0.0))
+    if row["result"] != "right" and not (own is not None and _in_span(bearing, own)):
         hit = [kind for kind, span in group["negatives"][frame] if _in_span(bearing, span)]
         if hit:
             row["negative"] = hit[0]
