@@ -75,6 +75,8 @@ _DESCRIPTIONS = {
     "display_bgr": "colour (B, G, R) of the landmark in debug images and markers",
     "open_saturation": "gate one-sided along saturation: a more saturated colour of the "
                        "same hue counts as the mean (unset: false)",
+    "false_claims": "calibration frame's pixels off the landmark its colour takes, per "
+                    "landmark pixel; confidence is scaled by 1 / (1 + it) (unset: 0)",
     "radii": "catadioptric: the landmark's own band [low, high] (px from the ring centre; "
              "unset: the common band)",
     "rows": "cylindrical: the landmark's own band [top, bottom] (image rows; unset: the "

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import cv2
@@ -43,7 +43,8 @@ __all__ = [
 ]
 
 #: Keys of ``landmarks.<id>`` a colour model may leave out (defaults apply).
-_OPTIONAL_KEYS = ("max_distance", "min_brightness", "display_bgr", "open_saturation")
+_OPTIONAL_KEYS = ("max_distance", "min_brightness", "display_bgr", "open_saturation",
+                  "false_claims")
 
 #: Bits kept per channel in the lookup table (64 levels: table of 2**18 labels).
 BITS = 6
@@ -107,7 +108,11 @@ class ColourModel:
     to draw the landmark in debug images and RViz markers.  With ``open_saturation`` the
     gate is one-sided along saturation: a colour of the same hue but further from
     neutral (1/3, 1/3) than the mean counts as the mean (a painted goal under stronger
-    light looks more saturated, grey and white mirror areas less).
+    light looks more saturated, grey and white mirror areas less).  ``false_claims``:
+    pixels of the calibration frame off the landmark that the gate takes, per landmark
+    pixel (set by ``calibrate``; 0 = unknown): a colour shared with much of the scene
+    (skin, cardboard) makes a report of it less sure, and the tracker scales the
+    landmark's confidence by ``1 / (1 + false_claims)``.
     """
 
     ident: str
@@ -117,6 +122,7 @@ class ColourModel:
     min_brightness: float = 25.0
     display_bgr: tuple[int, int, int] = (255, 255, 255)
     open_saturation: bool = False
+    false_claims: float = 0.0
 
     def __post_init__(self) -> None:
         where = f"landmarks.{self.ident}"
@@ -140,6 +146,8 @@ class ColourModel:
         if not all(0 <= c <= 255 for c in bgr):
             raise ConfigError(f"{where}.display_bgr: values must lie in 0..255, got {list(bgr)}")
         object.__setattr__(self, "display_bgr", tuple(int(round(c)) for c in bgr))
+        object.__setattr__(self, "false_claims",
+                           _number(self.false_claims, f"{where}.false_claims", 0.0, 1e6))
         if not isinstance(self.open_saturation, bool):
             raise ConfigError(f"{where}.open_saturation: expected true or false, got "
                               f"{self.open_saturation!r}")
@@ -175,6 +183,8 @@ class ColourModel:
                "display_bgr": list(self.display_bgr)}
         if self.open_saturation:
             out["open_saturation"] = True
+        if self.false_claims > 0:
+            out["false_claims"] = float(f"{self.false_claims:.4g}")
         return out
 
     @classmethod
@@ -183,7 +193,7 @@ class ColourModel:
         if not isinstance(data, Mapping):
             raise ConfigError(f"landmarks.{ident}: expected a mapping, got {data!r}")
         allowed = {"chromaticity", "covariance", "max_distance", "min_brightness",
-                   "display_bgr", "open_saturation"}
+                   "display_bgr", "open_saturation", "false_claims"}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise ConfigError(f"landmarks.{ident}: unknown key(s) {unknown} "
@@ -313,8 +323,13 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
        on the landmark's band, and the gate must reach colours under other light).
        With ``open_saturation`` (default) the gate is one-sided along saturation
        (:class:`ColourModel`).
-    4. *Brightness floor*: a fifth of the 2nd percentile of the kept pixels' brightest
-       channel (dark mirror and shadow have no reliable colour), at least 10.
+    4. *Brightness floor*: 0.4 of the median of the kept pixels' brightest channel
+       (dark mirror and shadow have no reliable colour; the landmark 2.5 times darker
+       still passes, and frames are first scaled to the calibration frame's brightness,
+       :mod:`anglenav_ros.vision.exposure`), at least 10; the gate of step 3 weighs
+       only the pixels above it.
+    5. *False claims*: the other pixels the model takes, per landmark pixel, are kept
+       in the model (``false_claims``) to temper the tracker's confidence.
 
     Raises ConfigError when fewer than 20 region pixels stand out from the rest.
     """
@@ -367,9 +382,11 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
                         open_saturation=open_saturation)
     claimed_in = model.matches(region[landmark])
     claimed_out = model.matches(other)
+    false_claims = float(claimed_out.sum()) / float(landmark.sum())
+    model = replace(model, false_claims=false_claims)
     report = ContrastReport(
         kept=int(landmark.sum()), recall=float(claimed_in.mean()),
-        false_claims=float(claimed_out.sum()) / float(landmark.sum()),
+        false_claims=false_claims,
         image_share=float(claimed_out.sum() + model.matches(region).sum())
         / float(region.shape[0] + other.shape[0]))
     return model, report

@@ -141,6 +141,8 @@ class BlobTracker:
         # Colour vote and edge support are scored against twice the vote a column needs
         # (1 for the common band's 0.5): a wide band's object covers only part of it.
         self._vote_scale = [1.0 / min(1.0, 2.0 * v) for v in self.detector.label_votes]
+        # A colour that also took much of the calibration frame is a less sure report.
+        self._reliability = [1.0 / (1.0 + m.false_claims) for m in config.models]
         d = config.detection
         self._shape_limits = [
             (d.min_aspect if s.min_aspect is None else s.min_aspect,
@@ -272,7 +274,7 @@ class BlobTracker:
             if len(scored) > 1 and scored[1][0] >= settings.ambiguity * best_score:
                 return None  # two equally good blobs of this colour: do not guess
             ambiguity = scored[1][0] / best_score if len(scored) > 1 and best_score > 0 else 0.0
-            confidence = best_score * (1.0 - ambiguity)
+            confidence = best_score * (1.0 - ambiguity) * self._reliability[label - 1]
             if confidence < settings.min_confidence:
                 return None
             self._tracks[label] = _Track(best.bearing, 0.0, best.width, now, bearing_var=(
@@ -310,7 +312,7 @@ class BlobTracker:
                 return None
         in_gate.sort(key=lambda item: -(item[0] * item[1]))
         quality, near, best = in_gate[0]
-        confidence = quality * (0.5 + 0.5 * near)
+        confidence = quality * (0.5 + 0.5 * near) * self._reliability[label - 1]
         if len(in_gate) > 1:
             second = in_gate[1][0] * in_gate[1][1]
             confidence *= 1.0 - 0.5 * second / max(quality * near, 1e-12)
