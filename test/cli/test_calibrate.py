@@ -172,9 +172,10 @@ def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
     """Calibrated on one frame with the documented command, tracked on the other four.
 
     Every frame takes its turn as the calibration frame (no frame is the tuned one).
-    Figures on these frames (docs/results/camera/real_frames.md): 35 of 40 labelled
-    goals within 2 deg (one more at 2.01 deg, 3 missed), median 0.5 deg, 3 wrong
-    reports of 47.
+    Figures on these frames (docs/results/camera/real_frames.md): 37 of 40 labelled
+    goals within 2 deg (2 missed), median 0.75 deg, 2 wrong reports of 47 (frame07's
+    yellow goal taken at -75 deg when calibrated on frame09, and a ball reported in
+    frame06, which has none).
     """
     goals_labelled = goals_right = wrong = 0
     goal_errors = []
@@ -201,9 +202,9 @@ def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
                         goal_errors.append(error)
                         goals_right += error <= 2.0
     assert goals_labelled == 40
-    assert goals_right >= 35
+    assert goals_right >= 37
     assert float(np.median(goal_errors)) < 0.8
-    assert wrong <= 3
+    assert wrong <= 2
 
 
 def test_real_ring_handedness_and_forward_axis(ring_calibration, tmp_path) -> None:

@@ -187,3 +187,18 @@ def test_ids_a_params_file_would_misread_are_quoted(tmp_path) -> None:
         assert f"- '{ident}'" in text and f"'{ident}':" in text
     assert "- B\n" in text  # a plain id stays plain
     assert TrackerConfig.from_yaml(tmp_path / "t.yaml") == config
+
+
+def test_a_rim_that_does_not_enclose_the_centre_is_left_out() -> None:
+    """Against a bright wall the largest bright area's edge is not the mirror's."""
+    from anglenav_ros.vision.ring_calibration import Circle, plausible_rim
+
+    size = (1280, 720)
+    mirror = Circle(650.0, 360.0, 380.0, 2000)
+    wall = Circle(1306.0, 565.0, 289.0, 1000)  # fitted to a window beside the mirror
+    assert plausible_rim(mirror, 643.0, 343.0, size, inner=67.0) is mirror
+    assert plausible_rim(wall, 643.0, 343.0, size, inner=67.0) is None
+    assert plausible_rim(None, 643.0, 343.0, size) is None
+    # Without the rim the ring is bounded by the image.
+    _, outer = auto_radii(size, 643.0, 343.0, None, None)
+    assert outer == pytest.approx(343.0 - 2.0)

@@ -1,0 +1,118 @@
+"""Real frames of three catadioptric cameras: calibrate on each frame, track the others.
+
+Every group of test/data/real (see its README and each group's NOTICE.md) is run
+through docs/results/camera/evaluate_real_frames.py, the script that makes
+docs/results/camera/real_frames.md: for each frame ``calibrate --camera catadioptric
+--center auto --radii auto --region ...`` with that frame's boxes and nothing else,
+then ``track --independent`` on the group's other frames, scored against the hand
+labels.  The figures asserted are the ones achieved (real_frames.md lists every
+report); where the issue's target (every goal within 2 deg, no wrong object) is
+missed, the test holds the measured figure so that it cannot get worse unnoticed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+REAL = REPO / "test" / "data" / "real"
+GROUPS = ("omicron", "omicron_more", "omicron_robot_b", "omicron_handheld")
+
+
+def _evaluator() -> Any:
+    path = REPO / "docs" / "results" / "camera" / "evaluate_real_frames.py"
+    spec = importlib.util.spec_from_file_location("evaluate_real_frames", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def results() -> dict[str, tuple[list[dict[str, Any]], dict[str, Any]]]:
+    evaluator = _evaluator()
+    out = {}
+    with tempfile.TemporaryDirectory() as work:
+        for name in GROUPS:
+            group = evaluator.load_group(REAL / name)
+            folds = evaluator.evaluate_group(group, Path(work))
+            reports = [r for f in folds for r in f["reports"]]
+            out[name] = (folds, evaluator.summarise(reports, folds))
+        every = [f for folds, _ in out.values() for f in folds]
+        out["all"] = (every, evaluator.summarise([r for f in every for r in f["reports"]],
+                                                 every))
+    return out
+
+
+def test_every_group_is_here() -> None:
+    for name in GROUPS:
+        frames = sorted((REAL / name).glob("*.jpg"))
+        assert len(frames) >= 2 and (REAL / name / "truth.json").is_file(), name
+
+
+# Achieved per group: goals labelled, least within 2 deg, most wrong, largest median
+# error (deg) of the goals reported, largest auto-centre error (px).
+ACHIEVED = {
+    "omicron": (40, 37, 1, 0.8, 3.0),
+    "omicron_more": (12, 11, 0, 0.3, 3.0),
+    "omicron_robot_b": (4, 3, 1, 1.1, 3.0),
+    "omicron_handheld": (24, 12, 3, 1.3, 10.0),
+}
+
+
+@pytest.mark.parametrize("name", GROUPS)
+def test_goals_within_2_deg_and_the_auto_centre(results, name: str) -> None:
+    _, summary = results[name]
+    labelled, right, wrong, median, centre = ACHIEVED[name]
+    assert summary["calibrations_failed"] == 0
+    assert summary["centre_error_px_max"] <= centre
+    assert summary["goals_labelled"] == labelled
+    assert summary["goals_right"] >= right
+    assert summary["goals_wrong"] <= wrong
+    assert summary["goal_ghosts"] == 0
+    assert summary["median_error_deg_goals"] <= median
+
+
+@pytest.mark.parametrize("name", GROUPS)
+def test_no_report_lands_on_a_look_alike(results, name: str) -> None:
+    """Skin, cardboard, dark mirror, LEDs, cables: no report where the labels put one."""
+    _, summary = results[name]
+    assert summary["on_negatives"] == 0
+    assert summary["other_objects"] <= (2 if name == "omicron" else 0)
+
+
+def test_the_handheld_rig_has_look_alikes_to_reject() -> None:
+    import json
+
+    truth = json.loads((REAL / "omicron_handheld" / "truth.json").read_text())
+    kinds = {n["kind"] for frame in truth["negatives"].values() for n in frame}
+    assert {"skin", "cardboard", "dark mirror"} <= kinds
+
+
+def test_balls_where_they_are_found(results) -> None:
+    # The robot camera's ball: 2 of the 6 labelled sightings (the far, small ones are
+    # missed); one report of another orange object.  The hand-held rig's small pale
+    # ball shares its colour with the hand: every report of it is left out (its colour
+    # takes over 60 times its own pixels elsewhere in the calibration frame).
+    _, robot = results["omicron"]
+    assert robot["balls_labelled"] == 6 and robot["balls_right"] >= 2
+    assert robot["ball_ghosts"] <= 1
+    _, handheld = results["omicron_handheld"]
+    assert handheld["balls_labelled"] == 12
+    assert handheld["ball_ghosts"] == 0
+
+
+def test_confidence_separates_right_from_wrong(results) -> None:
+    _, summary = results["all"]
+    assert summary["confidence_auc"] >= 0.9
+    assert summary["confidence_auc_against_other_objects"] >= 0.95
+    # At the homing node's default min_confidence (0.2) nearly every bad report goes.
+    reports = [r for f in results["all"][0] for r in f["reports"]]
+    bad = [r for r in reports if r["result"] in ("wrong", "ghost") and r["confidence"] >= 0.2]
+    right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
+    assert len(bad) <= 1 and len(right) >= 55
