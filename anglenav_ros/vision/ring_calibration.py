@@ -13,6 +13,9 @@ Used by ``calibrate`` (:mod:`anglenav_ros.cli.calibrate`); ROS-free.
   to the edge points near it, and the fit with the most edge points is returned.  The
   lens edges propose the same centre, so the group is the lens and not a wheel or a
   ball; on the robot cameras' frames the fit agrees within 1 px from frame to frame.
+  That circle may be the camera mount's opening round a much smaller lens, several
+  pixels off the axis: a complete circle 0.2-0.5 of its radius across and concentric
+  with it to 0.15 of its radius (the lens pupil) then gives the centre instead.
 * :func:`find_mirror_rim`: the circle fitted (least squares) to the mirror's outer edge
   (bright mirror against the dark surround), leaving out edge points on the image
   border.  The rim need not be centred on the optical axis (a mirror mounted off-axis
@@ -106,7 +109,47 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
         if best is None or score > best[0]:
             best = (score, Circle(*circle, int(group.shape[0])))
     assert best is not None
-    return best[1]
+    pupil = _inner_pupil(grey, edge_points, best[1])
+    if pupil is None:
+        return best[1]
+    return Circle(pupil[0], pupil[1], best[1].radius, best[1].support)
+
+
+def _inner_pupil(grey: np.ndarray, edge_points: NDArray[np.float64], outer: Circle,
+                 sizes: tuple[float, float] = (0.2, 0.5), near: float = 0.15,
+                 completeness: float = 0.45) -> tuple[float, float] | None:
+    """Centre of the lens pupil inside the circle found (the camera mount's opening).
+
+    A small lens seen through a wide mount (a hand-held rig) shows as a complete circle
+    ``sizes`` (fractions of ``outer``'s radius) across, concentric with the opening to
+    within ``near`` of its radius; the opening itself may sit several pixels off the
+    optical axis.  Hough circles of that size near ``outer``'s centre (the strongest 20)
+    are each refined like the outer ones and kept when their edge points cover ``completeness`` of the
+    circumference; the best-supported one's centre is returned, None when there is none
+    (the robot cameras: the opening is the lens barrel's own rim).
+    """
+    low, high = (round(f * outer.radius) for f in sizes)
+    if low < 6:
+        return None
+    found = cv2.HoughCircles(grey, cv2.HOUGH_GRADIENT, dp=1, minDist=1, param1=80,
+                             param2=20, minRadius=low, maxRadius=high)
+    if found is None:
+        return None
+    circles = found[0]
+    circles = circles[np.hypot(circles[:, 0] - outer.cx, circles[:, 1] - outer.cy)
+                      < near * outer.radius][:20]
+    best: tuple[float, tuple[float, float]] | None = None
+    for cx0, cy0, r0 in circles.tolist():  # each on its own: they differ in radius
+        fit = _refine_circle(edge_points, cx0, cy0, r0)
+        if fit is None:
+            continue
+        points, (cx, cy, radius) = fit
+        if points < completeness * 2.0 * math.pi * radius or not low <= radius <= high \
+                or math.hypot(cx - outer.cx, cy - outer.cy) > near * outer.radius:
+            continue
+        if best is None or points > best[0]:
+            best = (points / radius, (cx, cy))
+    return None if best is None else best[1]
 
 
 def _centre_groups(circles: NDArray[np.float32], cluster_px: float) -> list[np.ndarray]:

@@ -61,7 +61,7 @@ ACHIEVED = {
     "omicron": (40, 37, 1, 0.8, 3.0),
     "omicron_more": (12, 11, 0, 0.3, 3.0),
     "omicron_robot_b": (4, 3, 1, 1.1, 3.0),
-    "omicron_handheld": (24, 12, 3, 1.3, 10.0),
+    "omicron_handheld": (24, 14, 1, 0.4, 6.0),
 }
 
 
@@ -112,7 +112,10 @@ def test_confidence_separates_right_from_wrong(results) -> None:
     assert summary["confidence_auc"] >= 0.9
     assert summary["confidence_auc_against_other_objects"] >= 0.95
     # At the homing node's default min_confidence (0.2) nearly every bad report goes.
+    # (53 of the 67 right reports stay; 55 of 65 before the hand-held rig's centre came
+    # from its lens pupil: two more of its goals right, two fewer wrong, but lower
+    # confidences on the rig's frames.)
     reports = [r for f in results["all"][0] for r in f["reports"]]
     bad = [r for r in reports if r["result"] in ("wrong", "ghost") and r["confidence"] >= 0.2]
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
-    assert len(bad) <= 1 and len(right) >= 55
+    assert len(bad) <= 1 and len(right) >= 53

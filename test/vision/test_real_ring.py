@@ -45,6 +45,33 @@ def test_lens_reflection_gives_the_optical_centre(name: str) -> None:
     assert 40 < lens.radius < 140
 
 
+HANDHELD = DATA.parent / "omicron_handheld"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in HANDHELD.glob("*.jpg")))
+def test_lens_pupil_inside_a_wide_mount_gives_the_centre(name: str) -> None:
+    """Hand-held rig: the lens pupil (~52 px across), not the mount's opening (6.5-9.6 px
+    off), gives the centre: within 5.5 px of the label (good to about 4 px) on every frame."""
+    image = cv2.imread(str(HANDHELD / name))
+    cx, cy = json.loads((HANDHELD / "truth.json").read_text())["centre"]
+    lens = find_lens_centre(image)
+    assert math.hypot(lens.cx - cx, lens.cy - cy) <= 5.5
+    assert 60 < lens.radius < 120  # the opening's radius still bounds the ring inside
+
+
+def test_a_pupil_concentric_with_the_opening_moves_the_centre_to_it() -> None:
+    """A dark mount opening (r 90) drawn 8 px off a small lens pupil (r 28): the pupil's
+    centre is returned; without a pupil the opening's own centre is."""
+    image = np.full((1000, 1200, 3), 170, np.uint8)
+    cv2.circle(image, (600, 508), 90, (40, 40, 40), -1, cv2.LINE_AA)
+    bare = find_lens_centre(image)
+    assert math.hypot(bare.cx - 600, bare.cy - 508) < 1.0
+    cv2.circle(image, (600, 500), 28, (120, 120, 120), -1, cv2.LINE_AA)
+    lens = find_lens_centre(image)
+    assert math.hypot(lens.cx - 600, lens.cy - 500) < 1.0
+    assert abs(lens.radius - 90) < 2.0  # the opening's radius: the ring starts outside it
+
+
 def test_mirror_rim_is_off_the_optical_axis_so_only_bounds_the_ring() -> None:
     image = _image("frame06.jpg")
     rim = find_mirror_rim(image)
