@@ -231,6 +231,10 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
             found["centre"] = {"method": "lens reflection", "cx": round(lens.cx, 1),
                                "cy": round(lens.cy, 1), "lens_radius": round(lens.radius, 1),
                                "circles": lens.support}
+            if lens.pupil_radius is not None:
+                # The circle found is a mount's opening round a smaller lens: its pupil.
+                found["centre"].update(method="lens pupil (inside the circle found)",
+                                       pupil_radius=round(lens.pupil_radius, 1))
         elif rim is not None:
             # No lens reflection: the rim's centre, good only for a mirror on the axis.
             centre = (rim.cx, rim.cy)

@@ -54,12 +54,17 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Circle:
-    """A circle in image pixels; ``support``: how many votes or edge points made it."""
+    """A circle in image pixels; ``support``: how many votes or edge points made it.
+
+    ``pupil_radius``: for a lens centre taken from the lens pupil inside a wider circle
+    (:func:`find_lens_centre`), the pupil's radius; None otherwise.
+    """
 
     cx: float
     cy: float
     radius: float
     support: int
+    pupil_radius: float | None = None
 
 
 def _grey(image: np.ndarray) -> np.ndarray:
@@ -112,20 +117,21 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
     pupil = _inner_pupil(grey, edge_points, best[1])
     if pupil is None:
         return best[1]
-    return Circle(pupil[0], pupil[1], best[1].radius, best[1].support)
+    return Circle(pupil[0], pupil[1], best[1].radius, best[1].support, pupil[2])
 
 
 def _inner_pupil(grey: np.ndarray, edge_points: NDArray[np.float64], outer: Circle,
                  sizes: tuple[float, float] = (0.2, 0.5), near: float = 0.15,
-                 completeness: float = 0.45) -> tuple[float, float] | None:
+                 completeness: float = 0.45) -> tuple[float, float, float] | None:
     """Centre of the lens pupil inside the circle found (the camera mount's opening).
 
     A small lens seen through a wide mount (a hand-held rig) shows as a complete circle
     ``sizes`` (fractions of ``outer``'s radius) across, concentric with the opening to
     within ``near`` of its radius; the opening itself may sit several pixels off the
     optical axis.  Hough circles of that size near ``outer``'s centre (the strongest 20)
-    are each refined like the outer ones and kept when their edge points cover ``completeness`` of the
-    circumference; the best-supported one's centre is returned, None when there is none
+    are each refined like the outer ones and kept when their edge points cover
+    ``completeness`` of the circumference; the most complete one (edge points per unit
+    radius) is returned as (cx, cy, radius), None when there is none
     (the robot cameras: the opening is the lens barrel's own rim).
     """
     low, high = (round(f * outer.radius) for f in sizes)
@@ -138,7 +144,7 @@ def _inner_pupil(grey: np.ndarray, edge_points: NDArray[np.float64], outer: Circ
     circles = found[0]
     circles = circles[np.hypot(circles[:, 0] - outer.cx, circles[:, 1] - outer.cy)
                       < near * outer.radius][:20]
-    best: tuple[float, tuple[float, float]] | None = None
+    best: tuple[float, tuple[float, float, float]] | None = None
     for cx0, cy0, r0 in circles.tolist():  # each on its own: they differ in radius
         fit = _refine_circle(edge_points, cx0, cy0, r0)
         if fit is None:
@@ -148,7 +154,7 @@ def _inner_pupil(grey: np.ndarray, edge_points: NDArray[np.float64], outer: Circ
                 or math.hypot(cx - outer.cx, cy - outer.cy) > near * outer.radius:
             continue
         if best is None or points > best[0]:
-            best = (points / radius, (cx, cy))
+            best = (points / radius, (cx, cy, radius))
     return None if best is None else best[1]
 
 

@@ -43,6 +43,7 @@ def test_lens_reflection_gives_the_optical_centre(name: str) -> None:
     cx, cy = TRUTH["centre"]
     assert math.hypot(lens.cx - cx, lens.cy - cy) <= 3.0
     assert 40 < lens.radius < 140
+    assert lens.pupil_radius is None  # the robot camera's opening is its lens barrel
 
 
 HANDHELD = DATA.parent / "omicron_handheld"
@@ -57,6 +58,7 @@ def test_lens_pupil_inside_a_wide_mount_gives_the_centre(name: str) -> None:
     lens = find_lens_centre(image)
     assert math.hypot(lens.cx - cx, lens.cy - cy) <= 5.5
     assert 60 < lens.radius < 120  # the opening's radius still bounds the ring inside
+    assert lens.pupil_radius is not None and 15 < lens.pupil_radius < 45
 
 
 def test_a_pupil_concentric_with_the_opening_moves_the_centre_to_it() -> None:
@@ -70,6 +72,7 @@ def test_a_pupil_concentric_with_the_opening_moves_the_centre_to_it() -> None:
     lens = find_lens_centre(image)
     assert math.hypot(lens.cx - 600, lens.cy - 500) < 1.0
     assert abs(lens.radius - 90) < 2.0  # the opening's radius: the ring starts outside it
+    assert bare.pupil_radius is None and abs(lens.pupil_radius - 28) < 2.0
 
 
 def test_mirror_rim_is_off_the_optical_axis_so_only_bounds_the_ring() -> None:
