@@ -15,7 +15,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
-    "wrap_angle",
     "TWO_PI",
     "ccw_separation",
     "circular_mean",
@@ -23,6 +22,7 @@ __all__ = [
     "largest_gap",
     "mean_direction",
     "smallest_angle",
+    "wrap_angle",
     "wrap_pi_array",
     "wrap_to_2pi",
     "wrap_to_pi",

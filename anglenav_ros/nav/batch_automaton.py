@@ -140,12 +140,16 @@ class BatchAutomaton:
         else:
             self.fresh[np.asarray(rows, dtype=np.intp)] = True
 
-    def step(self, bearings: ArrayLike, goal_test: bool | ArrayLike = True) -> FloatArray:
+    def step(self, bearings: ArrayLike, goal_test: bool | ArrayLike = True,
+             extra_error: ArrayLike | None = None) -> FloatArray:
         """Advance every row by one observation; return motion vectors (G, 2).
 
         ``goal_test`` (bool or (G,) bools): where False, this observation cannot count
         toward the goal test (Sec. II-B) and restarts its streak, e.g. an observation in
-        which a hidden landmark's bearing was filled in.
+        which a hidden landmark's bearing was filled in.  ``extra_error`` (G,),
+        optional: a further error the goal test needs under the tolerance, kept in
+        ``error`` (the width match of a goal recorded with a landmark bridged,
+        :func:`anglenav_ros.nav.solid_landmarks.width_match_motion`).
         """
         cfg = self.config
         b = np.asarray(bearings, dtype=float)
@@ -160,6 +164,8 @@ class BatchAutomaton:
         upd = wrap_pi_array(raw - self.error_f)
         self.error_f = wrap_pi_array(self.error_f + cfg.filter_alpha * upd)
         self.error = np.abs(self.error_f).max(axis=-1)
+        if extra_error is not None:
+            self.error = np.maximum(self.error, np.asarray(extra_error, dtype=float))
 
         state = self.state
         idle = state == IDLE

@@ -26,6 +26,7 @@ from anglenav_ros.nav.solid_landmarks import (
     KeepOut,
     apparent_widths,
     silhouettes,
+    width_match_motion,
 )
 
 __all__ = ["BodyConfig", "BodyView"]
@@ -91,11 +92,20 @@ class BodyView:
     """What G robot bodies see, and their keep-out, one observation at a time."""
 
     def __init__(self, body: BodyConfig, landmarks: FloatArray, count: int,
-                 goal_widths: FloatArray | None, config: AutomatonConfig) -> None:
-        """``goal_widths`` (count, n): the landmarks' widths as the goal snapshots saw them."""
+                 goal_widths: FloatArray | None, config: AutomatonConfig,
+                 goal_occluders: NDArray[np.intp] | None = None) -> None:
+        """``goal_widths`` (count, n): the landmarks' widths as the goal snapshots saw them.
+
+        ``goal_occluders`` (count, n): the landmark each goal snapshot bridged a wholly
+        hidden one at (-1 = seen at the goal; :func:`goal_view` in the study).
+        """
         self.body = body
         self.landmarks = landmarks
         n, g = landmarks.shape[0], count
+        self.goal_widths = np.full((g, n), np.nan) if goal_widths is None else goal_widths
+        self.goal_occluders = np.full((g, n), -1, dtype=np.intp) if goal_occluders is None \
+            else np.asarray(goal_occluders, dtype=np.intp)
+        self.goal_bridged: BoolArray = np.asarray((self.goal_occluders >= 0).any(axis=-1))
         self.keep_out: KeepOut | None = None
         if body.landmark_radius > 0 and goal_widths is not None:
             self.keep_out = KeepOut(
@@ -111,6 +121,9 @@ class BodyView:
             self.keep_out.select(keep)
         self.bridge.select(keep)
         self.cost = self.cost[keep]
+        self.goal_widths = self.goal_widths[keep]
+        self.goal_occluders = self.goal_occluders[keep]
+        self.goal_bridged = self.goal_bridged[keep]
 
     def distances(self, positions: FloatArray) -> FloatArray:
         """Centre distances (G, n) from the robots to the landmarks."""
@@ -123,21 +136,39 @@ class BodyView:
 
     def observe(self, bearings: FloatArray, distances: FloatArray
                 ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray]:
-        """Bearings for the law, widths seen, bridged rows, lost rows (from true bearings).
+        """Bearings for the law, widths seen, rows whose goal test may pass, lost rows.
 
-        Lost rows (a landmark hidden and not bridged) get the true bearings, only so
-        the caller can step the automaton before ending them: a robot that cannot
-        see a goal landmark stops.
+        The goal test may pass on a complete view against a goal recorded complete,
+        or on a view bridged exactly as the goal was (same hidden landmarks, same
+        occluders), never otherwise.  Lost rows (a landmark hidden and not bridged) get
+        the true bearings, only so the caller can step the automaton before ending
+        them: a robot that cannot see a goal landmark stops.
         """
         r = self.body.landmark_radius
         if r <= 0:
             none = np.zeros(bearings.shape[0], dtype=bool)
-            return bearings, np.full(bearings.shape, np.nan), none, none
+            return bearings, np.full(bearings.shape, np.nan), ~none, none
         seen, widths = silhouettes(bearings, distances, r, self.body.min_visible_width)
         cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
-        filled, bridged, lost = self.bridge.fill(seen, widths, cost)
+        filled, _, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
         filled[lost] = bearings[lost]
-        return filled, widths, bridged, lost
+        as_goal = np.all(self.bridge.occluder == self.goal_occluders, axis=-1) & ~lost
+        return filled, widths, as_goal, lost
+
+    def width_match(self, bearings: FloatArray, widths: FloatArray, as_goal: BoolArray
+                    ) -> tuple[FloatArray, FloatArray | None]:
+        """Width-matching motion (G, 2) and error (G,) for goals recorded bridged.
+
+        :func:`~anglenav_ros.nav.solid_landmarks.width_match_motion`, its motion only on
+        rows whose view is bridged as their goal's (``as_goal``, in the goal's shadow:
+        outside it the bearings lead the robot into the shadow); zero motion and no
+        error (None) when no goal was recorded bridged.
+        """
+        if not self.goal_bridged.any():
+            return np.zeros((bearings.shape[0], 2)), None
+        motion, error = width_match_motion(bearings, widths, self.goal_widths,
+                                           self.goal_occluders)
+        return np.where((as_goal & self.goal_bridged)[:, None], motion, 0.0), error
 
     def bend(self, motion: FloatArray, bearings: FloatArray, widths: FloatArray,
              uncertain: NDArray[np.bool_]) -> FloatArray:

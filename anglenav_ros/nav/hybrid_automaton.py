@@ -18,7 +18,12 @@ from anglenav_ros.nav.automaton_config import AutomatonConfig
 from anglenav_ros.nav.batch_automaton import IDLE, STATES, BatchAutomaton, State
 from anglenav_ros.nav.rules import RuleId
 from anglenav_ros.nav.snapshot import Snapshot, check_compatible
-from anglenav_ros.nav.solid_landmarks import KeepOut, OcclusionBridge
+from anglenav_ros.nav.solid_landmarks import (
+    KeepOut,
+    OcclusionBridge,
+    goal_shadow_motion,
+    width_match_motion,
+)
 from anglenav_ros.nav.triple_automaton import BatchTripleAutomaton
 
 __all__ = ["Decision", "HybridAutomaton"]
@@ -46,13 +51,34 @@ class HybridAutomaton:
     and the next full snapshot resumes where it left off).  No clock inside:
     the caller handles time and staleness.  Raises SnapshotError when the
     current snapshot holds other landmarks than the goal.
+
+    ``goal_occluders`` ``{hidden id: occluder id}``, optional: the goal snapshot was
+    taken where those landmarks were wholly hidden, and holds each at its occluder's
+    bearing (as the occlusion bridge carries it).  Such a goal is reached only on a view
+    bridged the same way (:meth:`step_partial`), and in that view the occluder's width
+    is matched to the goal's (``goal_widths`` must hold it;
+    :func:`~anglenav_ros.nav.solid_landmarks.width_match_motion`): the bearings alone
+    fix only a circle there.
     """
 
     def __init__(self, goal: Snapshot, config: AutomatonConfig | None = None,
-                 law: str = "hybrid", goal_widths: Mapping[str, float] | None = None) -> None:
+                 law: str = "hybrid", goal_widths: Mapping[str, float] | None = None,
+                 goal_occluders: Mapping[str, str] | None = None) -> None:
         self.goal = goal
         self.goal_widths = None if goal_widths is None else np.array(
             [float(goal_widths.get(i, np.nan)) for i in goal.ids])
+        index = {name: k for k, name in enumerate(goal.ids)}
+        self.goal_occluders = np.full(goal.n, -1, dtype=np.intp)
+        for hidden, occluder in (goal_occluders or {}).items():
+            if hidden not in index or occluder not in index or hidden == occluder:
+                raise ValueError(f"goal occluder {hidden!r} -> {occluder!r}: both must be "
+                                 f"other goal landmarks of {goal.ids}")
+            self.goal_occluders[index[hidden]] = index[occluder]
+        self.goal_bridged = bool((self.goal_occluders >= 0).any())
+        if self.goal_bridged and (self.goal_widths is None or not np.all(np.isfinite(
+                self.goal_widths[self.goal_occluders[self.goal_occluders >= 0]]))):
+            raise ValueError("a goal recorded with a landmark bridged needs its occluder's "
+                             "width in goal_widths")
         self.config = config or AutomatonConfig()
         self.law = law
         self._goal_separations = goal.separations()
@@ -93,7 +119,8 @@ class HybridAutomaton:
             self.history.append(state)
 
     def step(self, current: Snapshot | None,
-             widths: Mapping[str, float] | None = None, goal_test: bool = True) -> Decision:
+             widths: Mapping[str, float] | None = None, goal_test: bool = True,
+             bridged_as_goal: bool = False) -> Decision:
         """Process one observation; return the state, motion vector and error.
 
         ``widths`` (optional): apparent angular width (rad) of each landmark, e.g. the
@@ -101,6 +128,9 @@ class HybridAutomaton:
         around landmarks wider than ``config.keepout_start_width``
         (:class:`anglenav_ros.nav.solid_landmarks.KeepOut`); a missing id counts as
         unknown.  ``goal_test`` False: this observation cannot count toward the goal test.
+        ``bridged_as_goal``: the observation is bridged exactly as the goal snapshot was
+        (:meth:`step_partial` says so); a goal recorded bridged is reached only then, and
+        only then is its occluder's width matched.
         """
         if current is None:
             if self.state not in (State.LOST, State.IDLE, State.REACHED):
@@ -116,15 +146,29 @@ class HybridAutomaton:
             self._enter(State.BASIC_UNCERTAIN)
         elif self.state == State.LOST:
             self._enter(self._resume)
-        motion = batch.step(current.bearings[None, :], goal_test)[0]
+        w = None if widths is None else np.array([float(widths.get(i, np.nan))
+                                                   for i in current.ids])
+        width_motion: FloatArray | None = None
+        width_error: FloatArray | None = None
+        if self.goal_bridged and self.goal_widths is not None:
+            goal_test = goal_test and bridged_as_goal
+            wm, width_error = width_match_motion(
+                current.bearings[None, :], np.full(self.goal.n, np.nan) if w is None else w,
+                self.goal_widths[None, :], self.goal_occluders[None, :])
+            if bridged_as_goal:
+                width_motion = wm
+        motion = batch.step(current.bearings[None, :], goal_test, width_error)[0]
         self.last_error = float(batch.error[0])
         state = STATES[int(batch.state[0])]
         self._enter(state)
         extras: dict[str, float] = {}
         if state == State.REACHED:
             motion = self._zero.copy()
-        elif widths is not None:
-            w = np.array([float(widths.get(i, np.nan)) for i in current.ids])
+        elif width_motion is not None and width_error is not None:  # the goal's shadow
+            motion = goal_shadow_motion(current.bearings[None, :],
+                                        self._goal_separations[None, :], width_motion,
+                                        width_error, self.goal_occluders[None, :])[0]
+        if state != State.REACHED and w is not None:
             bent, acted = self._keep_out.apply(motion[None, :], current.bearings[None, :],
                                                w[None, :], [state == State.BASIC_UNCERTAIN])
             if acted[0]:
@@ -158,8 +202,10 @@ class HybridAutomaton:
         chosen.  Keeping the side j was last seen on was tried first: once the robot
         had crossed the line inside the shadow, that estimate was off by a whole width
         and turned the motion back, and the robot shuttled in and out of the shadow.)
-        ``extras["occluded"]`` is 1, the goal test cannot pass on such an observation,
-        and after ``bridge_max_frames`` bridged observations in a row the robot is
+        ``extras["occluded"]`` is 1, the goal test cannot pass on such an observation
+        (unless the goal was recorded bridged the same way, ``goal_occluders``: then
+        it is the goal's own view, not limited by the frame count), and after
+        ``bridge_max_frames`` bridged observations in a row the robot is
         LOST after all.  Without bridging a robot stopped in a landmark's shadow sees
         the same thing for ever; with it, the law keeps moving it, and the shadow (a
         strip about one landmark wide) is left within a few observations.  For any
@@ -171,10 +217,16 @@ class HybridAutomaton:
         if not missing:
             self._bridge.fill(seen, widths)  # remembered as the last complete view
             return self.step(Snapshot.from_mapping(seen, ids), widths)
-        filled = self._bridge.fill(seen, widths) if self.config.bridge_occlusion else None
+        expected = self.goal_occluders if self.goal_bridged else None
+        filled = self._bridge.fill(seen, widths, expected) \
+            if self.config.bridge_occlusion else None
         if filled is None:
             return self.step(None)
-        # A bridged observation never counts for the goal test.
-        decision = self.step(Snapshot.from_mapping(filled, ids), widths, goal_test=False)
+        # A bridged observation counts for the goal test only against a goal bridged
+        # the same way (same hidden landmarks, same occluders).
+        as_goal = self.goal_bridged and bool(np.all(self._bridge.occluders()
+                                                    == self.goal_occluders))
+        decision = self.step(Snapshot.from_mapping(filled, ids), widths, goal_test=as_goal,
+                             bridged_as_goal=as_goal)
         return Decision(decision.state, decision.motion, decision.error, decision.law,
                         decision.rule, {**decision.extras, "occluded": 1.0})

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from anglenav_ros.common.errors import ConfigError
-from anglenav_ros.nav.angles import cyclic_separations
+from anglenav_ros.nav.angles import cyclic_separations, wrap_pi_array
 from anglenav_ros.nav.automaton import (
     BASIC_UNCERTAIN,
     REACHED,
@@ -49,7 +49,12 @@ from anglenav_ros.nav.automaton import (
 from anglenav_ros.nav.body import BodyConfig, BodyView
 from anglenav_ros.nav.geometry import circumcircle
 from anglenav_ros.nav.snapshot import bearings_at
-from anglenav_ros.nav.solid_landmarks import silhouettes
+from anglenav_ros.nav.solid_landmarks import (
+    bridge_hidden,
+    goal_shadow_motion,
+    hidden_occluders,
+    silhouettes,
+)
 
 __all__ = [
     "LAB_EXTENT",
@@ -322,21 +327,30 @@ class _Stepper:
 
 
 def goal_view(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig
-              ) -> tuple[FloatArray, FloatArray | None, NDArray[np.bool_]]:
-    """Goal snapshots (G, n) as recorded at the goals, their widths, which are recordable.
+              ) -> tuple[FloatArray, FloatArray | None, NDArray[np.bool_], NDArray[np.intp]]:
+    """Goal snapshots (G, n) as recorded at the goals, their widths, recordable, occluders.
 
-    Point robot: the landmarks' bearings (no widths).  Body mode: what the camera sees
-    of the cylinders (a partly hidden landmark at the centre of its visible part, with
-    that part's width); a goal where a landmark is wholly hidden cannot be recorded
-    (the homing node needs every landmark in the goal snapshot), NaN there.
+    Point robot: the landmarks' bearings (no widths, no occluders).  Body mode: what the
+    camera sees of the cylinders (a partly hidden landmark at the centre of its visible
+    part, with that part's width); a landmark wholly hidden at the goal is recorded
+    bridged, at the bearing of the landmark hiding it (the occluder, (G, n), -1 = seen),
+    as the robot's occlusion bridge carries it there, on the side of the occluder's
+    centre where its own centre is (the side the robot last saw it go behind,
+    :func:`~anglenav_ros.nav.solid_landmarks.bridge_hidden`).  A goal is not recordable
+    (NaN) only where a hidden landmark has no visible occluder.
     """
     b = bearings_at(landmarks, goals)
     body = cfg.body
+    none = np.full(b.shape, -1, dtype=np.intp)
     if body is None or body.landmark_radius <= 0 or goals.shape[0] == 0:
-        return b, None, np.ones(goals.shape[0], dtype=bool)
+        return b, None, np.ones(goals.shape[0], dtype=bool), none
     d = np.linalg.norm(goals[:, None, :] - landmarks[None], axis=-1)
     seen, widths = silhouettes(b, d, body.landmark_radius, body.min_visible_width)
-    return seen, widths, np.all(np.isfinite(seen), axis=-1)
+    occluders = hidden_occluders(b, d, seen, body.landmark_radius)
+    at = np.take_along_axis(seen, np.maximum(occluders, 0), axis=-1)
+    sides = np.where(wrap_pi_array(b - np.nan_to_num(at)) < 0.0, -1.0, 1.0)
+    recorded = bridge_hidden(seen, occluders, sides)
+    return recorded, widths, np.all(np.isfinite(recorded), axis=-1), occluders
 
 
 class _Robots:
@@ -347,9 +361,11 @@ class _Robots:
         self.cfg = cfg
         self.landmarks = landmarks
         self.auto = make_automaton(landmarks, goals, cfg, law)
-        self.view = None if cfg.body is None else \
-            BodyView(cfg.body, landmarks, goals.shape[0],
-                     goal_view(landmarks, goals, cfg)[1], cfg.automaton_config())
+        self.view = None
+        if cfg.body is not None:
+            _, widths, _, occluders = goal_view(landmarks, goals, cfg)
+            self.view = BodyView(cfg.body, landmarks, goals.shape[0], widths,
+                                 cfg.automaton_config(), occluders)
 
     def select(self, keep: NDArray[np.bool_]) -> None:
         self.auto.select(keep)
@@ -366,9 +382,16 @@ class _Robots:
         observed = self.cfg.observe(self.landmarks, positions)
         if self.view is None:
             return self.auto.step(observed), None
-        bearings, widths, bridged, lost = self.view.observe(
+        bearings, widths, as_goal, lost = self.view.observe(
             observed, self.view.distances(positions))
-        motion = self.auto.step(bearings, goal_test=~bridged)
+        width_motion, width_error = self.view.width_match(bearings, widths, as_goal)
+        motion = self.auto.step(bearings, goal_test=as_goal, extra_error=width_error)
+        if width_error is not None:
+            shadow = as_goal & self.view.goal_bridged & (self.auto.state != REACHED)
+            if shadow.any():
+                motion[shadow] = goal_shadow_motion(
+                    bearings[shadow], self.auto.goal[shadow], width_motion[shadow],
+                    width_error[shadow], self.view.goal_occluders[shadow])
         uncertain = self.auto.state == BASIC_UNCERTAIN
         return self.view.bend(motion, bearings, widths, uncertain), lost
 
@@ -377,7 +400,8 @@ def _excluded(cfg: SimConfig, landmarks: FloatArray, goals: FloatArray,
               radius: float) -> NDArray[np.bool_]:
     """Goals on a landmark; in body mode also nearer one than contact, or unrecordable.
 
-    Unrecordable: a landmark wholly hidden at the goal (:func:`goal_view`).
+    Unrecordable: a landmark wholly hidden at the goal with no visible occluder
+    (:func:`goal_view`).
     """
     gd = np.sqrt(((landmarks[None] - goals[:, None]) ** 2).sum(-1)).min(-1)
     if cfg.body is None:

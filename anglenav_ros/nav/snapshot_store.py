@@ -77,7 +77,7 @@ def validate_snapshot_name(name: str) -> str:
     """
     if not isinstance(name, str):
         raise ConfigError(f"snapshot name must be a string, got {name!r}")
-    stem = name[: -len(SUFFIX)] if name.endswith(SUFFIX) else name
+    stem = name.removesuffix(SUFFIX)
     if not stem:
         raise ConfigError(f"snapshot name {name!r} is empty")
     if "/" in stem or "\\" in stem or os.sep in stem or (os.altsep and os.altsep in stem):

@@ -26,10 +26,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from anglenav_ros.nav.angles import wrap_pi_array
-from anglenav_ros.nav.laws import bend_away
+from anglenav_ros.nav.laws import basic_motion, bend_away
 
-__all__ = ["BatchOcclusionBridge", "KeepOut", "OcclusionBridge", "apparent_widths",
-           "silhouettes"]
+__all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge", "apparent_widths",
+           "bridge_hidden", "goal_shadow_motion", "hidden_occluders", "silhouettes",
+           "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -196,6 +197,128 @@ def silhouettes(bearings: ArrayLike, distances: ArrayLike, landmark_radius: floa
     return (np.where(seen, wrap_pi_array(centre), np.nan), np.where(seen, width, np.nan))
 
 
+def hidden_occluders(bearings: ArrayLike, distances: ArrayLike, seen: ArrayLike,
+                     landmark_radius: float) -> NDArray[np.intp]:
+    """Which visible landmark hides each wholly hidden one, (G, n); -1 where seen or none.
+
+    ``bearings``/``distances`` are the landmarks' centres, ``seen`` what
+    :func:`silhouettes` reports (NaN = hidden).  The occluder of a hidden j is the
+    nearer visible landmark whose silhouette covers j's centre bearing (of several, the
+    nearest): the landmark j went behind as the robot came there, which the occlusion
+    bridge tracks on the robot.
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    d = np.array(distances, dtype=float, ndmin=2)
+    vis = np.isfinite(np.array(seen, dtype=float, ndmin=2))
+    half = 0.5 * apparent_widths(d, landmark_radius)
+    g, n = b.shape
+    out = np.full((g, n), -1, dtype=np.intp)
+    for j in range(n):
+        hidden = ~vis[:, j]
+        if not hidden.any():
+            continue
+        best = np.full(g, np.inf)
+        for i in range(n):
+            if i == j:
+                continue
+            covers = (vis[:, i] & (d[:, i] < d[:, j])
+                      & (np.abs(wrap_pi_array(b[:, j] - b[:, i])) <= half[:, i]))
+            take = hidden & covers & (d[:, i] < best)
+            out[:, j] = np.where(take, i, out[:, j])
+            best = np.where(take, d[:, i], best)
+    return out
+
+
+BRIDGE_SIDE_OFFSET = 1e-9  # rad: a bridged goal landmark's offset to the side it went behind
+
+
+def bridge_hidden(seen: ArrayLike, occluders: ArrayLike, sides: ArrayLike | None = None
+                  ) -> FloatArray:
+    """``seen`` (G, n) with each hidden landmark put at its occluder's bearing (NaN if none).
+
+    ``sides`` (G, n), optional: +1 / -1, the side (CCW / CW of the occluder's centre)
+    each hidden landmark went behind it, as the bridge last saw it.  The landmark is
+    then put ``BRIDGE_SIDE_OFFSET`` to that side: the separation to its occluder is
+    0+ or 2 pi-, the retinotopic order the goal really has.  (Exactly 0 would read as
+    one order on both sides of the landmark line, and the law, continuous across the
+    line near it, would be driven the wrong way far from it.)
+    """
+    s = np.array(seen, dtype=float, ndmin=2)
+    occ = np.asarray(occluders, dtype=np.intp).reshape(s.shape)
+    at = np.take_along_axis(s, np.maximum(occ, 0), axis=-1)
+    if sides is not None:
+        at = wrap_pi_array(at + BRIDGE_SIDE_OFFSET * np.sign(
+            np.asarray(sides, dtype=float).reshape(s.shape)))
+    return np.where(np.isfinite(s), s, np.where(occ >= 0, at, np.nan))
+
+
+def width_match_motion(bearings: ArrayLike, widths: ArrayLike, goal_widths: ArrayLike,
+                       goal_occluders: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Width-matching term for goals recorded with a landmark bridged, and its error.
+
+    A goal snapshot taken where landmark j is wholly hidden behind O holds j at O's
+    bearing (:func:`bridge_hidden`).  The bearing terms then fix only the angles to O
+    and the others: a circle through O, which the shadow crosses along an arc, so the
+    goal is not isolated by bearings there.  O's apparent width fixes the distance to
+    O: for every occluder O of the goal (``goal_occluders`` (G, n), -1 = none) the
+    term is ``e_O * u_O`` with ``e_O = (w_goal - w) / max(w_goal, w)`` in (-1, 1) (about
+    the relative distance error) and ``u_O`` the unit vector at O's bearing: the robot
+    moves away from O where O looks wider than in the goal view, towards it where it
+    looks narrower.  Returns the term (G, 2) and max |e_O| (G,), 0 for rows without a
+    bridged goal and inf where an occluder's width is not seen now (no goal test).
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    w = np.array(widths, dtype=float, ndmin=2)
+    gw = np.broadcast_to(np.array(goal_widths, dtype=float, ndmin=2), b.shape)
+    occ = np.broadcast_to(np.array(goal_occluders, dtype=np.intp, ndmin=2), b.shape)
+    g, n = b.shape
+    is_occ = np.zeros((g, n), dtype=bool)
+    rows = np.arange(g)
+    for j in range(n):
+        there = occ[:, j] >= 0
+        is_occ[rows[there], occ[there, j]] = True
+    known = is_occ & np.isfinite(w) & np.isfinite(gw) & np.isfinite(b)
+    e = np.where(known, (gw - w) / np.maximum(np.maximum(gw, w), 1e-12), 0.0)
+    bz = np.where(np.isfinite(b), b, 0.0)
+    motion = np.stack(((e * np.cos(bz)).sum(axis=-1), (e * np.sin(bz)).sum(axis=-1)), axis=-1)
+    err = np.abs(e).max(axis=-1) if n else np.zeros(g)
+    err = np.where((is_occ & ~known).any(axis=-1), np.inf, err)
+    return motion, err
+
+
+SHADOW_ALIGN_ERROR = 0.1  # width error (relative) above which the goal's shadow is followed
+
+
+def goal_shadow_motion(bearings: ArrayLike, goal_separations: ArrayLike,
+                       width_motion: ArrayLike, width_error: ArrayLike,
+                       goal_occluders: ArrayLike) -> FloatArray:
+    """Motion (G, 2) in the goal's own shadow: the basic law (Eq. 1-2) plus the width term.
+
+    Where the view is bridged as the goal was (hidden j at occluder O in both), the
+    separations of (j, A) and (A, O) carry the same error with opposite bisectors, so
+    they add in the basic law and cancel in the complementary law (Algorithm 1, M_nlp
+    minus the others): there the complementary law would leave only the width term
+    and never correct the angle A-O.  So the basic law over every cyclic pair, whose
+    sink is the goal, plus :func:`width_match_motion`'s term, is used there whatever
+    the automaton's law.  The shadow is a strip about a landmark wide running away
+    from O, the goal in it: while O's width is off by more than ``SHADOW_ALIGN_ERROR``
+    the basic law's part across O's direction is scaled down (to nothing at twice
+    that), so the robot runs along the strip to the goal's distance instead of leaving
+    it sideways, and corrects the angle A-O near there.
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    basic = np.asarray(basic_motion(b, goal_separations))
+    occ = np.array(goal_occluders, dtype=np.intp, ndmin=2)
+    first = np.take_along_axis(occ, np.argmax(occ >= 0, axis=-1)[:, None], axis=-1)[:, 0]
+    at = np.take_along_axis(b, np.maximum(first, 0)[:, None], axis=-1)[:, 0]
+    u = np.stack((np.cos(at), np.sin(at)), axis=-1)
+    radial = (basic * u).sum(axis=-1, keepdims=True) * u
+    e = np.asarray(width_error, dtype=float).reshape(-1)
+    keep = np.clip(2.0 - np.abs(e) / SHADOW_ALIGN_ERROR, 0.0, 1.0)[:, None]
+    keep = np.where((first >= 0)[:, None], keep, 1.0)
+    return np.asarray(radial + keep * (basic - radial) + np.asarray(width_motion))
+
+
 class BatchOcclusionBridge:
     """Which visible landmark hides each missing one, for G robots (n >= 3 landmarks).
 
@@ -213,6 +336,12 @@ class BatchOcclusionBridge:
     line, so no side has to be chosen), for at most ``max_frames`` bridged
     observations in a row (``first_frames`` before any complete one); :meth:`fill`'s
     ``cost`` says how many observations one call stands for (1 on the robot).
+
+    ``expected`` (G, n), optional in :meth:`fill`: the goal snapshot's own occluders
+    (-1 = seen at the goal).  A row bridged exactly as its goal was recorded is where
+    the goal's view is (its goal lies in that shadow): those observations are not
+    limited by the frame count, and a missing landmark for which tracking found no
+    occluder is put behind the goal's occluder when that one is in view.
     """
 
     def __init__(self, count: int, n: int, max_frames: int, first_frames: int) -> None:
@@ -297,11 +426,12 @@ class BatchOcclusionBridge:
             out[rows, j] = np.where(hidden, chosen, -1)
         return out
 
-    def fill(self, bearings: ArrayLike, widths: ArrayLike, cost: ArrayLike = 1.0
-             ) -> tuple[FloatArray, BoolArray, BoolArray]:
+    def fill(self, bearings: ArrayLike, widths: ArrayLike, cost: ArrayLike = 1.0,
+             expected: ArrayLike | None = None) -> tuple[FloatArray, BoolArray, BoolArray]:
         """Bearings with the bridged landmarks filled in, which rows were bridged, which lost.
 
         Lost rows (a landmark missing and not bridged) keep NaN where it was missing.
+        After the call :attr:`occluder` holds each row's occluders (-1 = seen or lost).
         """
         b = np.array(bearings, dtype=float, ndmin=2)
         w = np.array(widths, dtype=float, ndmin=2)
@@ -310,16 +440,23 @@ class BatchOcclusionBridge:
         self.has_full |= complete
         self.frames[complete] = 0.0
         occluder = self.occluders(b, w)
+        as_goal = np.zeros(b.shape[0], dtype=bool)
+        if expected is not None:
+            exp = np.broadcast_to(np.asarray(expected, dtype=np.intp), b.shape)
+            in_view = np.take_along_axis(~missing, np.maximum(exp, 0), axis=-1)
+            occluder = np.where(missing & (occluder < 0) & (exp >= 0) & in_view, exp, occluder)
+            as_goal = ~complete & np.all(np.where(missing, occluder, -1) == exp, axis=-1)
         limit = np.where(self.has_full, self.max_frames, self.first_frames)
         found = np.all(~missing | (occluder >= 0), axis=-1)
-        bridged = ~complete & found & (self.frames < limit)
+        bridged = ~complete & found & ((self.frames < limit) | as_goal)
         filled = b.copy()
         rows = np.flatnonzero(bridged)
         if rows.size:
             at = np.take_along_axis(b[rows], np.maximum(occluder[rows], 0), axis=-1)
             filled[rows] = np.where(missing[rows], at, b[rows])
-            self.frames[rows] += np.broadcast_to(np.asarray(cost, dtype=float),
-                                                 bridged.shape)[rows]
+            charged = np.where(as_goal, 0.0, np.broadcast_to(np.asarray(cost, dtype=float),
+                                                             bridged.shape))
+            self.frames[rows] += charged[rows]
         # Remember every sighting; a bridged landmark is remembered where it was put
         # (with its last width), so one hidden behind a landmark that goes behind
         # another in turn follows it.
@@ -343,18 +480,24 @@ class OcclusionBridge:
         """Forget the last complete observation and the bridged count."""
         self.batch.reset()
 
-    def fill(self, seen: Mapping[str, float], widths: Mapping[str, float] | None
-             ) -> dict[str, float] | None:
+    def fill(self, seen: Mapping[str, float], widths: Mapping[str, float] | None,
+             expected: NDArray[np.intp] | None = None) -> dict[str, float] | None:
         """Every id's bearing, one hidden landmark bridged; None when that is not possible.
 
         ``widths`` None (unknown) bridges nothing.  A complete ``seen`` comes back as is.
+        ``expected`` (n,): the goal's occluder indices (:meth:`BatchOcclusionBridge.fill`).
         """
         b = np.array([float(seen.get(i, np.nan)) for i in self.ids])
         w = np.array([float(widths.get(i, np.nan)) if widths is not None else np.nan
                       for i in self.ids])
         if widths is None and not np.all(np.isfinite(b)):
             return None
-        filled, bridged, lost = self.batch.fill(b[None, :], w[None, :])
+        filled, _, lost = self.batch.fill(
+            b[None, :], w[None, :], expected=None if expected is None else expected[None, :])
         if lost[0]:
             return None
         return {i: float(v) for i, v in zip(self.ids, filled[0])}
+
+    def occluders(self) -> NDArray[np.intp]:
+        """The last :meth:`fill`'s occluder index per landmark (n,), -1 = seen or none."""
+        return np.asarray(self.batch.occluder[0])

@@ -10,7 +10,12 @@ from numpy.typing import ArrayLike, NDArray
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.nav.angles import cyclic_separations, wrap_pi_array
 from anglenav_ros.nav.automaton_config import AutomatonConfig
-from anglenav_ros.nav.batch_automaton import BASIC_CERTAIN, IDLE, REACHED, BatchAutomaton
+from anglenav_ros.nav.batch_automaton import (
+    BASIC_CERTAIN,
+    IDLE,
+    REACHED,
+    BatchAutomaton,
+)
 from anglenav_ros.nav.laws import basic_motion
 
 __all__ = ["TRIPLE_SWITCH_FACTOR", "BatchTripleAutomaton"]
@@ -70,11 +75,12 @@ class BatchTripleAutomaton:
         for auto in self.autos:
             auto.mark_stale(rows)
 
-    def step(self, bearings: ArrayLike, goal_test: bool | ArrayLike = True) -> FloatArray:
+    def step(self, bearings: ArrayLike, goal_test: bool | ArrayLike = True,
+             extra_error: ArrayLike | None = None) -> FloatArray:
         """Advance every row by one observation; return motion vectors (G, 2).
 
-        ``goal_test`` as in :meth:`BatchAutomaton.step` (False: this observation
-        counts for no goal test, the triple's nor the all-pair one).
+        ``goal_test`` and ``extra_error`` as in :meth:`BatchAutomaton.step` (False: this
+        observation counts for no goal test, the triple's nor the all-pair one).
         """
         cfg = self.config
         b = np.asarray(bearings, dtype=float)
@@ -84,13 +90,15 @@ class BatchTripleAutomaton:
             rows = self.stage == s
             if not rows.any():
                 continue
-            m = auto.step(b[:, t], goal_test)
+            m = auto.step(b[:, t], goal_test, extra_error)
             motion[rows] = m[rows]
             self.state[rows] = auto.state[rows]
             self.decided_by[rows] = auto.decided_by[rows]
             self.last_law[rows] = auto.last_law[rows]
         raw = self.goal - cyclic_separations(b)
         self.error = np.abs(wrap_pi_array(raw)).max(axis=-1)
+        if extra_error is not None:
+            self.error = np.maximum(self.error, np.asarray(extra_error, dtype=float))
         under = (self.error < cfg.goal_tolerance) & np.asarray(goal_test, dtype=bool)
         self.full_streak = np.where(under, self.full_streak + 1, 0)
         sub_done = self.state == REACHED

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from anglenav_ros.common.errors import ConfigError
+from anglenav_ros.nav.angles import wrap_pi_array
 from anglenav_ros.nav.automaton import AutomatonConfig, HybridAutomaton, State
 from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
@@ -24,10 +25,12 @@ from anglenav_ros.nav.reachability import (
 )
 from anglenav_ros.nav.snapshot import Snapshot, bearings_at
 from anglenav_ros.nav.solid_landmarks import (
+    BRIDGE_SIDE_OFFSET,
     BatchOcclusionBridge,
     KeepOut,
     apparent_widths,
     silhouettes,
+    width_match_motion,
 )
 
 B21R = BodyConfig(robot_radius=0.26, landmark_radius=0.15)
@@ -154,17 +157,123 @@ def test_body_study_reaches_the_lab_plane_from_e() -> None:
         assert record.reached
 
 
-def test_goals_hidden_at_the_goal_or_inside_contact_are_excluded() -> None:
+def test_goals_in_a_shadow_are_recorded_bridged_and_inside_contact_excluded() -> None:
     cfg = SimConfig(body=B21R)
     goals = np.array([[9.0, 5.0], [7.5, 5.3], [2.0, 2.0]])  # L1 behind L2; in contact; clear
-    _, _, recordable = goal_view(LAB_LANDMARKS, goals, cfg)
-    assert recordable.tolist() == [False, True, True]
+    recorded, widths, recordable, occluders = goal_view(LAB_LANDMARKS, goals, cfg)
+    assert recordable.tolist() == [True, True, True]
+    # L1 wholly hidden at (9, 5): recorded at L2's bearing, L2 its occluder
+    assert occluders[0].tolist() == [1, -1, -1] and (occluders[1:] == -1).all()
+    assert abs(wrap_pi_array(recorded[0, :1] - recorded[0, 1:2]))[0] < 1e-8
+    assert np.isnan(widths[0, 0])
     result = simulate(LAB_LANDMARKS, (1.0, 1.0), goals, "hybrid", cfg)
-    assert result.excluded.tolist() == [True, True, False]
+    assert result.excluded.tolist() == [False, True, False]
     with pytest.raises(ConfigError, match="contact"):
         simulate(LAB_LANDMARKS, (7.5, 5.3), goals, "hybrid", cfg)
     with pytest.raises(ConfigError):
         BodyConfig(-0.1, 0.15)
+
+
+def test_the_study_reaches_goals_in_a_landmarks_shadow() -> None:
+    cfg = SimConfig(body=B21R)
+    # wholly hidden landmarks there: L1 behind L2, L2 behind L1, L3 behind L1 / L2,
+    # L1 behind L3, L1 behind L2 far out
+    goals = np.array([[9.0, 5.05], [1.5, 4.95], [3.0, 7.0], [9.0, 7.0], [6.9, 1.8],
+                      [11.0, 4.98]])
+    occluders = goal_view(LAB_LANDMARKS, goals, cfg)[3]
+    assert (occluders >= 0).any(axis=-1).all()
+    for start in ((2.0, 2.0), (1.0, 7.0), (6.0, 4.2)):
+        result = simulate(LAB_LANDMARKS, start, goals, "hybrid", cfg)
+        assert result.reached.all(), (start, result.final[~result.reached])
+        assert not result.excluded.any()
+
+
+def _body_view(p: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+    """What a panoramic camera at p sees of the lab's 0.15 m cylinders (hidden: absent)."""
+    d = np.linalg.norm(LAB_LANDMARKS - p, axis=1)
+    seen, widths = silhouettes(bearings_at(LAB_LANDMARKS, p)[None], d[None], 0.15, 0.0123)
+    keep = np.isfinite(seen[0])
+    return ({i: float(b) for i, b, k in zip(IDS, seen[0], keep) if k},
+            {i: float(w) for i, w, k in zip(IDS, widths[0], keep) if k})
+
+
+def _shadow_goal(p: np.ndarray) -> tuple[Snapshot, dict[str, float], dict[str, str]]:
+    """The goal snapshot taken at p: L1 hidden there, recorded at its occluder L2."""
+    bearings, widths = _body_view(p)
+    assert "L1" not in bearings and "L2" in bearings
+    # on the side of L2 where L1 went behind it (the bridge's last sighting)
+    true = bearings_at(LAB_LANDMARKS, p)
+    side = np.sign(wrap_pi_array(np.array([true[0] - bearings["L2"]])))[0]
+    at = bearings["L2"] + side * BRIDGE_SIDE_OFFSET
+    return Snapshot.from_mapping({**bearings, "L1": at}, IDS), widths, {"L1": "L2"}
+
+
+def test_hybrid_automaton_reaches_a_goal_in_a_shadow() -> None:
+    goal_xy = np.array([9.2, 5.03])  # L1 wholly behind L2
+    goal, goal_widths, occluders = _shadow_goal(goal_xy)
+    config = AutomatonConfig(goal_tolerance=np.deg2rad(0.02), bridge_occlusion=True)
+    for start in ((10.0, 2.0), (4.0, 7.5), (1.0, 1.0)):
+        aut = HybridAutomaton(goal, config, goal_widths=goal_widths,
+                              goal_occluders=occluders)
+        p = np.array(start)
+        decision = None
+        for _ in range(6000):
+            bearings, widths = _body_view(p)
+            decision = aut.step_partial(bearings, widths)
+            if decision.state in (State.REACHED, State.LOST):
+                break
+            gap = np.linalg.norm(LAB_LANDMARKS - p, axis=1).min() - 0.41
+            step = min(0.02, 0.2 * max(gap, 0.01), 0.5 * max(decision.error, 1e-4))
+            p = p + step * decision.motion / max(np.linalg.norm(decision.motion), 1e-12)
+            assert np.linalg.norm(LAB_LANDMARKS - p, axis=1).min() > 0.41
+        assert decision is not None and decision.state == State.REACHED, (start, p)
+        assert decision.extras.get("occluded") == 1.0  # reached on the bridged view
+        assert np.linalg.norm(p - goal_xy) < 0.05, (start, p)
+
+
+def test_goal_test_takes_a_bridged_view_only_against_a_goal_bridged_alike() -> None:
+    goal_xy = np.array([9.2, 5.03])
+    goal, goal_widths, occluders = _shadow_goal(goal_xy)
+    bearings, widths = _body_view(goal_xy)
+    config = AutomatonConfig(bridge_occlusion=True)
+    # the goal's own bridged view passes the goal test
+    aut = HybridAutomaton(goal, config, goal_widths=goal_widths, goal_occluders=occluders)
+    states = [aut.step_partial(bearings, widths).state for _ in range(config.reached_count)]
+    assert states[-1] == State.REACHED
+    # the same bearings against a goal recorded unbridged do not
+    plain = HybridAutomaton(goal, config, goal_widths=goal_widths)
+    for _ in range(2 * config.reached_count):
+        assert plain.step_partial(bearings, widths).state != State.REACHED
+    # nor a complete view with the goal's bearings against the bridged goal
+    aut = HybridAutomaton(goal, config, goal_widths=goal_widths, goal_occluders=occluders)
+    full = {**widths, "L1": widths["L2"]}
+    for _ in range(2 * config.reached_count):
+        assert aut.step_partial(goal.as_dict(), full).state != State.REACHED
+    # a view bridged behind another occluder is not the goal's either
+    other = HybridAutomaton(goal, config, goal_widths=goal_widths,
+                            goal_occluders={"L1": "L3"})
+    for _ in range(2 * config.reached_count):
+        assert other.step_partial(bearings, widths).state != State.REACHED
+    with pytest.raises(ValueError):
+        HybridAutomaton(goal, config, goal_occluders=occluders)  # no widths
+
+
+def test_width_term_moves_away_from_a_wide_occluder_and_towards_a_narrow_one() -> None:
+    bearings = np.array([[0.3, 0.3, 2.0]])  # L1 bridged at its occluder L2's bearing
+    occluders = np.array([[1, -1, -1]])
+    goal_widths = np.array([[np.nan, 0.10, 0.05]])
+    u = np.array([np.cos(0.3), np.sin(0.3)])
+    for now, sign in ((0.14, -1.0), (0.07, 1.0)):
+        motion, error = width_match_motion(bearings, np.array([[np.nan, now, 0.05]]),
+                                           goal_widths, occluders)
+        assert sign * (motion[0] @ u) > 0 and np.linalg.norm(motion[0]) < 1.0
+        assert error[0] == pytest.approx(abs(0.10 - now) / max(0.10, now))
+    motion, error = width_match_motion(bearings, np.array([[np.nan, 0.10, 0.07]]),
+                                       goal_widths, occluders)
+    assert np.allclose(motion, 0.0) and error[0] == 0.0  # only the occluder's width counts
+    none, err = width_match_motion(bearings, np.array([[np.nan, 0.2, 0.2]]), goal_widths,
+                                   np.full((1, 3), -1))
+    assert np.allclose(none, 0.0) and err[0] == 0.0  # goal recorded unbridged: no term
 
 
 def test_cli_body_mode_writes_the_body_figures(tmp_path: Path) -> None:
