@@ -25,6 +25,7 @@ from anglenav_ros.nav.solid_landmarks import (
     BatchOcclusionBridge,
     KeepOut,
     apparent_widths,
+    bridged_goal_motion,
     silhouettes,
     width_match_motion,
 )
@@ -155,20 +156,23 @@ class BodyView:
         as_goal = np.all(self.bridge.occluder == self.goal_occluders, axis=-1) & ~lost
         return filled, widths, as_goal, lost
 
-    def width_match(self, bearings: FloatArray, widths: FloatArray, as_goal: BoolArray
-                    ) -> tuple[FloatArray, FloatArray | None]:
-        """Width-matching motion (G, 2) and error (G,) for goals recorded bridged.
+    def width_error(self, bearings: FloatArray, widths: FloatArray) -> FloatArray | None:
+        """The goal test's width error (G,) for goals recorded bridged; None if none was.
 
-        :func:`~anglenav_ros.nav.solid_landmarks.width_match_motion`, its motion only on
-        rows whose view is bridged as their goal's (``as_goal``, in the goal's shadow:
-        outside it the bearings lead the robot into the shadow); zero motion and no
-        error (None) when no goal was recorded bridged.
+        :func:`~anglenav_ros.nav.solid_landmarks.width_match_motion` over every landmark.
         """
         if not self.goal_bridged.any():
-            return np.zeros((bearings.shape[0], 2)), None
-        motion, error = width_match_motion(bearings, widths, self.goal_widths,
-                                           self.goal_occluders)
-        return np.where((as_goal & self.goal_bridged)[:, None], motion, 0.0), error
+            return None
+        return width_match_motion(bearings, widths, self.goal_widths, self.goal_occluders,
+                                  every_landmark=True)[1]
+
+    def bridged_goal(self, motion: FloatArray, bearings: FloatArray, widths: FloatArray,
+                     goal_separations: FloatArray, as_goal: BoolArray) -> FloatArray:
+        """:func:`~anglenav_ros.nav.solid_landmarks.bridged_goal_motion` for these goals."""
+        if not self.goal_bridged.any():
+            return motion
+        return bridged_goal_motion(motion, bearings, widths, goal_separations,
+                                   self.goal_widths, self.goal_occluders, as_goal)
 
     def bend(self, motion: FloatArray, bearings: FloatArray, widths: FloatArray,
              uncertain: NDArray[np.bool_]) -> FloatArray:

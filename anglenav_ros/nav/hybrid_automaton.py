@@ -21,7 +21,7 @@ from anglenav_ros.nav.snapshot import Snapshot, check_compatible
 from anglenav_ros.nav.solid_landmarks import (
     KeepOut,
     OcclusionBridge,
-    goal_shadow_motion,
+    bridged_goal_motion,
     width_match_motion,
 )
 from anglenav_ros.nav.triple_automaton import BatchTripleAutomaton
@@ -148,15 +148,13 @@ class HybridAutomaton:
             self._enter(self._resume)
         w = None if widths is None else np.array([float(widths.get(i, np.nan))
                                                    for i in current.ids])
-        width_motion: FloatArray | None = None
         width_error: FloatArray | None = None
+        w_now = np.full(self.goal.n, np.nan) if w is None else w
         if self.goal_bridged and self.goal_widths is not None:
             goal_test = goal_test and bridged_as_goal
-            wm, width_error = width_match_motion(
-                current.bearings[None, :], np.full(self.goal.n, np.nan) if w is None else w,
-                self.goal_widths[None, :], self.goal_occluders[None, :])
-            if bridged_as_goal:
-                width_motion = wm
+            width_error = width_match_motion(
+                current.bearings[None, :], w_now[None, :], self.goal_widths[None, :],
+                self.goal_occluders[None, :], every_landmark=True)[1]
         motion = batch.step(current.bearings[None, :], goal_test, width_error)[0]
         self.last_error = float(batch.error[0])
         state = STATES[int(batch.state[0])]
@@ -164,10 +162,11 @@ class HybridAutomaton:
         extras: dict[str, float] = {}
         if state == State.REACHED:
             motion = self._zero.copy()
-        elif width_motion is not None and width_error is not None:  # the goal's shadow
-            motion = goal_shadow_motion(current.bearings[None, :],
-                                        self._goal_separations[None, :], width_motion,
-                                        width_error, self.goal_occluders[None, :])[0]
+        elif self.goal_bridged and self.goal_widths is not None:
+            motion = bridged_goal_motion(motion[None, :], current.bearings[None, :],
+                                         w_now[None, :], self._goal_separations[None, :],
+                                         self.goal_widths[None, :],
+                                         self.goal_occluders[None, :], [bridged_as_goal])[0]
         if state != State.REACHED and w is not None:
             bent, acted = self._keep_out.apply(motion[None, :], current.bearings[None, :],
                                                w[None, :], [state == State.BASIC_UNCERTAIN])

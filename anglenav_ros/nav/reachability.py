@@ -51,7 +51,6 @@ from anglenav_ros.nav.geometry import circumcircle
 from anglenav_ros.nav.snapshot import bearings_at
 from anglenav_ros.nav.solid_landmarks import (
     bridge_hidden,
-    goal_shadow_motion,
     hidden_occluders,
     silhouettes,
 )
@@ -384,14 +383,11 @@ class _Robots:
             return self.auto.step(observed), None
         bearings, widths, as_goal, lost = self.view.observe(
             observed, self.view.distances(positions))
-        width_motion, width_error = self.view.width_match(bearings, widths, as_goal)
-        motion = self.auto.step(bearings, goal_test=as_goal, extra_error=width_error)
-        if width_error is not None:
-            shadow = as_goal & self.view.goal_bridged & (self.auto.state != REACHED)
-            if shadow.any():
-                motion[shadow] = goal_shadow_motion(
-                    bearings[shadow], self.auto.goal[shadow], width_motion[shadow],
-                    width_error[shadow], self.view.goal_occluders[shadow])
+        motion = self.auto.step(bearings, goal_test=as_goal,
+                                extra_error=self.view.width_error(bearings, widths))
+        moving = self.auto.state != REACHED
+        motion[moving] = self.view.bridged_goal(motion, bearings, widths, self.auto.goal,
+                                                as_goal)[moving]
         uncertain = self.auto.state == BASIC_UNCERTAIN
         return self.view.bend(motion, bearings, widths, uncertain), lost
 

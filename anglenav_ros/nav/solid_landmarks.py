@@ -28,9 +28,9 @@ from numpy.typing import ArrayLike, NDArray
 from anglenav_ros.nav.angles import wrap_pi_array
 from anglenav_ros.nav.laws import basic_motion, bend_away
 
-__all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge", "apparent_widths",
-           "bridge_hidden", "goal_shadow_motion", "hidden_occluders", "silhouettes",
-           "width_match_motion"]
+__all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
+           "apparent_widths", "bridge_hidden", "bridged_goal_motion", "goal_shadow_motion", "goal_shadow_zone",
+           "hidden_occluders", "silhouettes", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -253,7 +253,8 @@ def bridge_hidden(seen: ArrayLike, occluders: ArrayLike, sides: ArrayLike | None
 
 
 def width_match_motion(bearings: ArrayLike, widths: ArrayLike, goal_widths: ArrayLike,
-                       goal_occluders: ArrayLike) -> tuple[FloatArray, FloatArray]:
+                       goal_occluders: ArrayLike, every_landmark: bool = False
+                       ) -> tuple[FloatArray, FloatArray]:
     """Width-matching term for goals recorded with a landmark bridged, and its error.
 
     A goal snapshot taken where landmark j is wholly hidden behind O holds j at O's
@@ -266,6 +267,12 @@ def width_match_motion(bearings: ArrayLike, widths: ArrayLike, goal_widths: Arra
     moves away from O where O looks wider than in the goal view, towards it where it
     looks narrower.  Returns the term (G, 2) and max |e_O| (G,), 0 for rows without a
     bridged goal and inf where an occluder's width is not seen now (no goal test).
+
+    ``every_landmark``: on rows with a bridged goal, the term and the error cover every
+    landmark with a width in both views, not only the occluders.  In the shadow the
+    angle A-O and O's width leave two points, the goal and its mirror image across the
+    diameter of the circle through A, O and the goal; when both lie in the shadow the
+    camera sees the same there but for A's width, which tells them apart.
     """
     b = np.array(bearings, dtype=float, ndmin=2)
     w = np.array(widths, dtype=float, ndmin=2)
@@ -277,6 +284,8 @@ def width_match_motion(bearings: ArrayLike, widths: ArrayLike, goal_widths: Arra
     for j in range(n):
         there = occ[:, j] >= 0
         is_occ[rows[there], occ[there, j]] = True
+    if every_landmark:
+        is_occ = is_occ | (is_occ.any(axis=-1, keepdims=True) & np.isfinite(gw))
     known = is_occ & np.isfinite(w) & np.isfinite(gw) & np.isfinite(b)
     e = np.where(known, (gw - w) / np.maximum(np.maximum(gw, w), 1e-12), 0.0)
     bz = np.where(np.isfinite(b), b, 0.0)
@@ -284,6 +293,43 @@ def width_match_motion(bearings: ArrayLike, widths: ArrayLike, goal_widths: Arra
     err = np.abs(e).max(axis=-1) if n else np.zeros(g)
     err = np.where((is_occ & ~known).any(axis=-1), np.inf, err)
     return motion, err
+
+
+def goal_shadow_zone(bearings: ArrayLike, widths: ArrayLike, goal_occluders: ArrayLike
+                     ) -> tuple[FloatArray, FloatArray]:
+    """Bearings as a goal recorded with landmarks bridged reads them, and the shadow weight.
+
+    For a goal where j was hidden behind O (``goal_occluders`` (G, n), j -> O, -1 =
+    none), the robot's view is bridged the same way inside that shadow (j at O's
+    bearing) and shows j beside O outside it: read as they are, the bearings jump at
+    the shadow's edge and the law, pulled into the shadow from outside and out of it
+    from inside, slides along the edge.  So where j is seen within ``w0`` of O (the
+    silhouettes' half widths summed: they touch) it is read at O's bearing, beyond
+    ``2 w0`` as it is, and in between blended linearly; the read bearing is
+    continuous everywhere.  The weight (G,) is 1 where every such j is read at its
+    occluder (or hidden), 0 where none is (and on rows without a bridged goal): how
+    much of the goal's shadow motion (:func:`goal_shadow_motion`) the robot follows.
+    """
+    b = np.array(bearings, dtype=float, ndmin=2).copy()
+    w = np.array(widths, dtype=float, ndmin=2)
+    occ = np.broadcast_to(np.array(goal_occluders, dtype=np.intp, ndmin=2), b.shape)
+    weight = np.zeros(b.shape[0])
+    for j in range(b.shape[1]):
+        there = occ[:, j] >= 0
+        if not there.any():
+            continue
+        o = np.maximum(occ[:, j], 0)
+        b_o = np.take_along_axis(b, o[:, None], axis=-1)[:, 0]
+        w_o = np.take_along_axis(w, o[:, None], axis=-1)[:, 0]
+        delta = wrap_pi_array(b[:, j] - b_o)
+        w0 = 0.5 * (w_o + np.nan_to_num(w[:, j]))  # j hidden: no width of its own
+        blend = np.clip(np.abs(delta) / np.where(w0 > 0, w0, 1.0) - 1.0, 0.0, 1.0)
+        blend = np.where(np.isfinite(blend), blend, 1.0)  # a width not seen: as it is
+        read = wrap_pi_array(b_o + blend * delta
+                             + (1.0 - blend) * np.sign(delta) * BRIDGE_SIDE_OFFSET)
+        b[:, j] = np.where(there & np.isfinite(b[:, j]), read, b[:, j])
+        weight = np.where(there, np.maximum(weight, 1.0 - blend), weight)
+    return b, weight
 
 
 SHADOW_ALIGN_ERROR = 0.1  # width error (relative) above which the goal's shadow is followed
@@ -317,6 +363,40 @@ def goal_shadow_motion(bearings: ArrayLike, goal_separations: ArrayLike,
     keep = np.clip(2.0 - np.abs(e) / SHADOW_ALIGN_ERROR, 0.0, 1.0)[:, None]
     keep = np.where((first >= 0)[:, None], keep, 1.0)
     return np.asarray(radial + keep * (basic - radial) + np.asarray(width_motion))
+
+
+def bridged_goal_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
+                        goal_separations: ArrayLike, goal_widths: ArrayLike,
+                        goal_occluders: ArrayLike, as_goal: ArrayLike) -> FloatArray:
+    """The law's motion (G, 2) for goals recorded with landmarks bridged (others as given).
+
+    In the goal's own shadow (``as_goal``: the view bridged as the goal's) the robot
+    follows :func:`goal_shadow_motion` with every landmark's width matched; beside the
+    shadow (:func:`goal_shadow_zone`'s weight) the law's motion gets the occluders'
+    width term, so the robot meets the shadow near the goal's distance from O.  The
+    per-robot automaton and the study's body mode both call this after the automaton's
+    step (its goal test used :func:`width_match_motion`'s every-landmark error).
+    """
+    m = np.array(motion, dtype=float, ndmin=2).copy()
+    b = np.array(bearings, dtype=float, ndmin=2)
+    w = np.array(widths, dtype=float, ndmin=2)
+    occ = np.broadcast_to(np.array(goal_occluders, dtype=np.intp, ndmin=2), b.shape)
+    bridged = (occ >= 0).any(axis=-1)
+    inside = np.asarray(as_goal, dtype=bool).reshape(-1) & bridged
+    if not bridged.any():
+        return m
+    _, zone = goal_shadow_zone(b, w, occ)
+    beside, _ = width_match_motion(b, w, goal_widths, occ)
+    near = (zone > 0) & ~inside
+    m[near] += zone[near, None] * beside[near]
+    rows = np.flatnonzero(inside)
+    if rows.size:
+        gw = np.broadcast_to(np.array(goal_widths, dtype=float, ndmin=2), b.shape)
+        width_motion, error = width_match_motion(b[rows], w[rows], gw[rows], occ[rows],
+                                                 every_landmark=True)
+        goal = np.broadcast_to(np.array(goal_separations, dtype=float, ndmin=2), b.shape)
+        m[rows] = goal_shadow_motion(b[rows], goal[rows], width_motion, error, occ[rows])
+    return m
 
 
 class BatchOcclusionBridge:

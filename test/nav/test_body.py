@@ -271,6 +271,12 @@ def test_width_term_moves_away_from_a_wide_occluder_and_towards_a_narrow_one() -
     motion, error = width_match_motion(bearings, np.array([[np.nan, 0.10, 0.07]]),
                                        goal_widths, occluders)
     assert np.allclose(motion, 0.0) and error[0] == 0.0  # only the occluder's width counts
+    # ... unless every landmark's is asked for (in the goal's shadow): L3 looks wider
+    # than at the goal, so the term points away from it
+    motion, error = width_match_motion(bearings, np.array([[np.nan, 0.10, 0.07]]),
+                                       goal_widths, occluders, every_landmark=True)
+    assert motion[0] @ np.array([np.cos(2.0), np.sin(2.0)]) < 0
+    assert error[0] == pytest.approx(0.02 / 0.07)
     none, err = width_match_motion(bearings, np.array([[np.nan, 0.2, 0.2]]), goal_widths,
                                    np.full((1, 3), -1))
     assert np.allclose(none, 0.0) and err[0] == 0.0  # goal recorded unbridged: no term
