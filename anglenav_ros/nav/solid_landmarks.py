@@ -29,7 +29,7 @@ from anglenav_ros.nav.angles import wrap_pi_array
 from anglenav_ros.nav.laws import basic_motion, bend_away
 
 __all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
-           "apparent_widths", "bridge_hidden", "bridged_goal_motion", "goal_shadow_motion", "goal_shadow_zone",
+           "apparent_widths", "bridge_hidden", "bridged_goal_motion", "goal_shadow_motion",
            "hidden_occluders", "silhouettes", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
@@ -295,43 +295,6 @@ def width_match_motion(bearings: ArrayLike, widths: ArrayLike, goal_widths: Arra
     return motion, err
 
 
-def goal_shadow_zone(bearings: ArrayLike, widths: ArrayLike, goal_occluders: ArrayLike
-                     ) -> tuple[FloatArray, FloatArray]:
-    """Bearings as a goal recorded with landmarks bridged reads them, and the shadow weight.
-
-    For a goal where j was hidden behind O (``goal_occluders`` (G, n), j -> O, -1 =
-    none), the robot's view is bridged the same way inside that shadow (j at O's
-    bearing) and shows j beside O outside it: read as they are, the bearings jump at
-    the shadow's edge and the law, pulled into the shadow from outside and out of it
-    from inside, slides along the edge.  So where j is seen within ``w0`` of O (the
-    silhouettes' half widths summed: they touch) it is read at O's bearing, beyond
-    ``2 w0`` as it is, and in between blended linearly; the read bearing is
-    continuous everywhere.  The weight (G,) is 1 where every such j is read at its
-    occluder (or hidden), 0 where none is (and on rows without a bridged goal): how
-    much of the goal's shadow motion (:func:`goal_shadow_motion`) the robot follows.
-    """
-    b = np.array(bearings, dtype=float, ndmin=2).copy()
-    w = np.array(widths, dtype=float, ndmin=2)
-    occ = np.broadcast_to(np.array(goal_occluders, dtype=np.intp, ndmin=2), b.shape)
-    weight = np.zeros(b.shape[0])
-    for j in range(b.shape[1]):
-        there = occ[:, j] >= 0
-        if not there.any():
-            continue
-        o = np.maximum(occ[:, j], 0)
-        b_o = np.take_along_axis(b, o[:, None], axis=-1)[:, 0]
-        w_o = np.take_along_axis(w, o[:, None], axis=-1)[:, 0]
-        delta = wrap_pi_array(b[:, j] - b_o)
-        w0 = 0.5 * (w_o + np.nan_to_num(w[:, j]))  # j hidden: no width of its own
-        blend = np.clip(np.abs(delta) / np.where(w0 > 0, w0, 1.0) - 1.0, 0.0, 1.0)
-        blend = np.where(np.isfinite(blend), blend, 1.0)  # a width not seen: as it is
-        read = wrap_pi_array(b_o + blend * delta
-                             + (1.0 - blend) * np.sign(delta) * BRIDGE_SIDE_OFFSET)
-        b[:, j] = np.where(there & np.isfinite(b[:, j]), read, b[:, j])
-        weight = np.where(there, np.maximum(weight, 1.0 - blend), weight)
-    return b, weight
-
-
 SHADOW_ALIGN_ERROR = 0.1  # width error (relative) above which the goal's shadow is followed
 
 
@@ -371,25 +334,18 @@ def bridged_goal_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLik
     """The law's motion (G, 2) for goals recorded with landmarks bridged (others as given).
 
     In the goal's own shadow (``as_goal``: the view bridged as the goal's) the robot
-    follows :func:`goal_shadow_motion` with every landmark's width matched; beside the
-    shadow (:func:`goal_shadow_zone`'s weight) the law's motion gets the occluders'
-    width term, so the robot meets the shadow near the goal's distance from O.  The
-    per-robot automaton and the study's body mode both call this after the automaton's
-    step (its goal test used :func:`width_match_motion`'s every-landmark error).
+    follows :func:`goal_shadow_motion` with every landmark's width matched; outside it
+    the automaton's law, whose bearings lead into the shadow (an occluders' width term
+    beside the shadow was tried and lost goals).  The per-robot automaton and the
+    study's body mode both call this after the automaton's step (its goal test used
+    :func:`width_match_motion`'s every-landmark error).
     """
     m = np.array(motion, dtype=float, ndmin=2).copy()
     b = np.array(bearings, dtype=float, ndmin=2)
     w = np.array(widths, dtype=float, ndmin=2)
     occ = np.broadcast_to(np.array(goal_occluders, dtype=np.intp, ndmin=2), b.shape)
-    bridged = (occ >= 0).any(axis=-1)
-    inside = np.asarray(as_goal, dtype=bool).reshape(-1) & bridged
-    if not bridged.any():
-        return m
-    _, zone = goal_shadow_zone(b, w, occ)
-    beside, _ = width_match_motion(b, w, goal_widths, occ)
-    near = (zone > 0) & ~inside
-    m[near] += zone[near, None] * beside[near]
-    rows = np.flatnonzero(inside)
+    rows = np.flatnonzero(np.asarray(as_goal, dtype=bool).reshape(-1)
+                          & (occ >= 0).any(axis=-1))
     if rows.size:
         gw = np.broadcast_to(np.array(goal_widths, dtype=float, ndmin=2), b.shape)
         width_motion, error = width_match_motion(b[rows], w[rows], gw[rows], occ[rows],
