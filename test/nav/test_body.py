@@ -336,3 +336,17 @@ def test_bench_covers_the_body_mode(tmp_path: Path) -> None:
                 "baseline_reached_outside_band_and_clearance", "adaptive_collision_fraction",
                 "speedup"):
         assert key in figures
+
+
+def test_views_bridged_as_the_goal_are_not_limited_by_the_frame_count() -> None:
+    b0, d0 = view((9.0, 5.3))
+    b1, d1 = view((9.0, 5.0))  # L1 wholly behind L2
+    s1, w1 = silhouettes(b1, d1, 0.15, 0.01)
+    for expected, still_bridged in ((None, False), (np.array([[1, -1, -1]]), True)):
+        bridge = BatchOcclusionBridge(1, 3, max_frames=10, first_frames=10)
+        bridge.fill(b0, apparent_widths(d0, 0.15))
+        for _ in range(5):
+            _, bridged, lost = bridge.fill(s1, w1, cost=4.0, expected=expected)
+        assert bridged[0] == still_bridged and lost[0] == (not still_bridged)
+        if still_bridged:
+            assert bridge.occluder[0].tolist() == [1, -1, -1]
