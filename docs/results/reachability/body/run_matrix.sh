@@ -3,6 +3,7 @@
 # robot radius 0.26 m, landmark radius 0.15 m, 50 x 50 goals over the 12 m x 8 m room,
 # four triangles and the lab with a fourth landmark, one start in each region.
 # Run from the repository root: bash docs/results/reachability/body/run_matrix.sh
+# (then run_extra.sh, and check_maps.py for the figures that count).
 set -euo pipefail
 out=docs/results/reachability/body
 run() {  # name landmarks start
