@@ -226,7 +226,6 @@ def find_mirror_rim(image: np.ndarray, dark: float = 40.0) -> Circle:
     return Circle(cx, cy, radius, int(points.shape[0]))
 
 
-
 def plausible_rim(rim: Circle | None, cx: float, cy: float, image_size: tuple[int, int],
                   inner: float = 0.0) -> Circle | None:
     """``rim`` when it can be the mirror about the centre ``(cx, cy)``, else None.

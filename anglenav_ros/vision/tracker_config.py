@@ -124,7 +124,8 @@ class TrackingSettings:
 #: calibrate may write beside the colour model's required ones: what a node declares
 #: (without a value: unset means the common setting).
 LANDMARK_PARAMETER_KINDS = {
-    "open_saturation": "bool", "false_claims": "double", "radii": "double_array", "rows": "double_array",
+    "open_saturation": "bool", "false_claims": "double", "radii": "double_array",
+    "rows": "double_array",
     "band_vote": "double", "max_gap_px": "integer", "min_aspect": "double",
     "max_aspect": "double", "min_fill": "double", "min_width_deg": "double",
     "max_width_deg": "double",
