@@ -51,8 +51,11 @@ HANDHELD = DATA.parent / "omicron_handheld"
 
 @pytest.mark.parametrize("name", sorted(p.name for p in HANDHELD.glob("*.jpg")))
 def test_lens_pupil_inside_a_wide_mount_gives_the_centre(name: str) -> None:
-    """Hand-held rig: the lens pupil (~52 px across), not the mount's opening (6.5-9.6 px
-    off), gives the centre: within 5.5 px of the label (good to about 4 px) on every frame."""
+    """Hand-held rig: the lens pupil, not the mount's opening, gives the centre.
+
+    The pupil is ~52 px across, the opening 6.5-9.6 px off; the centre comes within 5.5 px
+    of the label (good to about 4 px) on every frame.
+    """
     image = cv2.imread(str(HANDHELD / name))
     cx, cy = json.loads((HANDHELD / "truth.json").read_text())["centre"]
     lens = find_lens_centre(image)
@@ -62,8 +65,11 @@ def test_lens_pupil_inside_a_wide_mount_gives_the_centre(name: str) -> None:
 
 
 def test_a_pupil_concentric_with_the_opening_moves_the_centre_to_it() -> None:
-    """A dark mount opening (r 90) drawn 8 px off a small lens pupil (r 28): the pupil's
-    centre is returned; without a pupil the opening's own centre is."""
+    """A mount opening with a small lens pupil inside: the pupil's centre is returned.
+
+    The opening (r 90) is drawn 8 px off the pupil (r 28); without a pupil the opening's
+    own centre is returned.
+    """
     image = np.full((1000, 1200, 3), 170, np.uint8)
     cv2.circle(image, (600, 508), 90, (40, 40, 40), -1, cv2.LINE_AA)
     bare = find_lens_centre(image)
