@@ -298,6 +298,46 @@ class ContrastReport:
     image_share: float
 
 
+def _robust_fit(sample: NDArray[np.float64], keep: NDArray[np.bool_],
+                allowed: NDArray[np.bool_], spread: float, rounds: int) -> NDArray[np.bool_]:
+    """Return the samples a Gaussian settles on, starting from ``keep``.
+
+    It is refitted ``rounds`` times on the ``allowed`` samples within 2.5 standard
+    deviations (``spread`` added to the variances).
+    """
+    for _ in range(rounds):
+        mu = sample[keep].mean(axis=0)
+        cov = np.cov(sample[keep].T) + spread * np.eye(2)
+        inside = allowed & (_mahalanobis(sample, mu, cov) <= 2.5)
+        if inside.sum() < 20:
+            break
+        keep = inside
+    return keep
+
+
+def _seed(ratio: NDArray[np.float64], cells: NDArray[np.intp],
+          min_ratio: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Return where the landmark's Gaussian starts and what it may grow into.
+
+    Seed: the pixels of the most populated histogram cell among the most
+    region-specific ones (ratio at least the square root of the highest).  Growth:
+    pixels at least the fourth root of the highest ratio.  Background the rectangle
+    caught is also more frequent there than elsewhere, but far less so than the
+    landmark's own colour, and so cannot pull the mean towards it.
+    """
+    r = ratio[cells[:, 0], cells[:, 1]]
+    top = float(r.max())
+    high = r >= max(min_ratio, math.sqrt(top))
+    flat = cells[:, 0] * ratio.shape[1] + cells[:, 1]
+    counts = np.bincount(flat[high], minlength=ratio.size)
+    seed = flat == int(np.argmax(counts))
+    grow = r >= max(min_ratio, top ** 0.25)
+    if seed.sum() < 3 or grow.sum() < 20:
+        everything = np.ones(cells.shape[0], bool)
+        return everything, everything
+    return seed, grow
+
+
 def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLike,
                            tolerance: float = 0.01, min_distance: float = 1.0,
                            max_distance: float = 8.0, bins: int = 32,
@@ -353,27 +393,27 @@ def learn_contrasted_model(ident: str, region_bgr: ArrayLike, other_bgr: ArrayLi
                           "differ in colour from the rest of the image; draw the region "
                           "tighter on the landmark")
     sample = rg_in[landmark]
-    keep = np.ones(sample.shape[0], bool)
-    for _ in range(5):
-        mu = sample[keep].mean(axis=0)
-        cov = np.cov(sample[keep].T) + 1e-8 * np.eye(2)
-        inside = _mahalanobis(sample, mu, cov) <= 2.5
-        if inside.sum() < 20:
-            break
-        keep = inside
-    mu = sample[keep].mean(axis=0)
-    cov = np.cov(sample[keep].T) + tolerance ** 2 * np.eye(2)
     bright = region[landmark].max(axis=1)
     min_brightness = max(10.0, 0.4 * float(np.median(bright)))
     # The gate weighs only the pixels the brightness floor lets through.
     lit_in = bright >= min_brightness
     lit_out = other.max(axis=1) >= min_brightness
-    d_in = np.sort(_mahalanobis(sample[lit_in], mu, cov, open_saturation))
-    d_out = np.sort(_mahalanobis(rg_out[lit_out], mu, cov, open_saturation))
-    gates = np.arange(min_distance, max_distance + 1e-9, 0.125)
-    score = np.searchsorted(d_in, gates, side="right") \
-        - false_cost * np.searchsorted(d_out, gates, side="right")
-    gate = float(gates[int(np.argmax(score))])
+    seed, grow = _seed(ratio, cell[landmark], min_ratio)
+    everything = np.ones(sample.shape[0], bool)
+    fits = [_robust_fit(sample, everything, everything, 1e-8, 5),
+            _robust_fit(sample, seed, grow, (0.5 / bins) ** 2, 8)]
+    best_score = -np.inf
+    for keep in fits:
+        mu_k = sample[keep].mean(axis=0)
+        cov_k = np.cov(sample[keep].T) + tolerance ** 2 * np.eye(2)
+        d_in = np.sort(_mahalanobis(sample[lit_in], mu_k, cov_k, open_saturation))
+        d_out = np.sort(_mahalanobis(rg_out[lit_out], mu_k, cov_k, open_saturation))
+        gates = np.arange(min_distance, max_distance + 1e-9, 0.125)
+        score = np.searchsorted(d_in, gates, side="right") \
+            - false_cost * np.searchsorted(d_out, gates, side="right")
+        if float(score.max()) > best_score:
+            best_score = float(score.max())
+            mu, cov, gate = mu_k, cov_k, float(gates[int(np.argmax(score))])
     mean_bgr = np.clip(np.median(region[landmark], axis=0), 0, 255)
     model = ColourModel(ident=ident, chromaticity=(float(mu[0]), float(mu[1])),
                         covariance=(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),

@@ -58,10 +58,13 @@ def test_every_group_is_here() -> None:
 # Achieved per group: goals labelled, least within 2 deg, most wrong, largest median
 # error (deg) of the goals reported, largest auto-centre error (px).
 ACHIEVED = {
-    "omicron": (40, 37, 1, 0.8, 3.0),
-    "omicron_more": (12, 11, 0, 0.3, 3.0),
-    "omicron_robot_b": (4, 3, 1, 1.1, 3.0),
-    "omicron_handheld": (24, 14, 1, 0.4, 6.0),
+    # omicron was 37 right before the seeded colour fit: frame08's yellow goal, tracked
+    # with frame09's set-up, now drops below the tracker's min_confidence (its bearing
+    # within 0.7 deg), while the fit gains 4 goals elsewhere, 6 balls and loses a ghost
+    "omicron": (40, 36, 1, 0.75, 3.0),
+    "omicron_more": (12, 12, 0, 0.25, 3.0),
+    "omicron_robot_b": (4, 4, 0, 0.7, 3.0),
+    "omicron_handheld": (24, 16, 1, 0.4, 6.0),
 }
 
 
@@ -83,7 +86,7 @@ def test_no_report_lands_on_a_look_alike(results, name: str) -> None:
     """Skin, cardboard, dark mirror, LEDs, cables: no report where the labels put one."""
     _, summary = results[name]
     assert summary["on_negatives"] == 0
-    assert summary["other_objects"] <= (2 if name == "omicron" else 0)
+    assert summary["other_objects"] <= (1 if name == "omicron" else 0)
 
 
 def test_the_handheld_rig_has_look_alikes_to_reject() -> None:
@@ -95,27 +98,24 @@ def test_the_handheld_rig_has_look_alikes_to_reject() -> None:
 
 
 def test_balls_where_they_are_found(results) -> None:
-    # The robot camera's ball: 2 of the 6 labelled sightings (the far, small ones are
-    # missed); one report of another orange object.  The hand-held rig's small pale
-    # ball shares its colour with the hand: every report of it is left out (its colour
-    # takes over 60 times its own pixels elsewhere in the calibration frame).
+    # The robot camera's ball: 5 of the 6 labelled sightings, no report of another
+    # orange object.  The hand-held rig's small pale ball, whose colour the hand and
+    # the cardboard share: 3 of 12, never reported on them.
     _, robot = results["omicron"]
-    assert robot["balls_labelled"] == 6 and robot["balls_right"] >= 2
-    assert robot["ball_ghosts"] <= 1
+    assert robot["balls_labelled"] == 6 and robot["balls_right"] >= 5
+    assert robot["ball_ghosts"] == 0
     _, handheld = results["omicron_handheld"]
-    assert handheld["balls_labelled"] == 12
+    assert handheld["balls_labelled"] == 12 and handheld["balls_right"] >= 3
     assert handheld["ball_ghosts"] == 0
 
 
 def test_confidence_separates_right_from_wrong(results) -> None:
     _, summary = results["all"]
-    assert summary["confidence_auc"] >= 0.9
-    assert summary["confidence_auc_against_other_objects"] >= 0.95
-    # At the homing node's default min_confidence (0.2) nearly every bad report goes.
-    # (53 of the 67 right reports stay; 55 of 65 before the hand-held rig's centre came
-    # from its lens pupil: two more of its goals right, two fewer wrong, but lower
-    # confidences on the rig's frames.)
+    assert summary["confidence_auc"] >= 0.99
+    assert summary["confidence_auc_against_other_objects"] >= 0.99
+    # At the homing node's default min_confidence (0.2) every bad report goes and 70
+    # of the 76 right reports stay.
     reports = [r for f in results["all"][0] for r in f["reports"]]
     bad = [r for r in reports if r["result"] in ("wrong", "ghost") and r["confidence"] >= 0.2]
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
-    assert len(bad) <= 1 and len(right) >= 53
+    assert not bad and len(right) >= 70
