@@ -155,6 +155,11 @@ class HybridAutomaton:
             width_error = width_match_motion(
                 current.bearings[None, :], w_now[None, :], self.goal_widths[None, :],
                 self.goal_occluders[None, :], every_landmark=True)[1]
+            if not np.isfinite(width_error[0]):
+                # a width the goal has is not seen now (e.g. a second landmark hidden):
+                # no goal test, but the error stays the bearings' own, which sets the
+                # speed on the robot (an infinite one would stop the base for good)
+                goal_test, width_error = False, None
         motion = batch.step(current.bearings[None, :], goal_test, width_error)[0]
         self.last_error = float(batch.error[0])
         state = STATES[int(batch.state[0])]

@@ -5,7 +5,11 @@ landmark ids in their configured order, their bearings and the angular separatio
 theta'_ij, plus a format version, the capture time and where it came from, and
 optionally each landmark's apparent angular width at the goal (``widths``, used by the
 body-mode keep-out so that a goal near a landmark can be approached; files without it
-still load).  Writes are
+still load), and ``occluders`` (``{hidden id: occluder id}``) for a goal where a
+landmark was wholly hidden behind a nearer one and recorded bridged at its occluder's
+bearing.  A file with ``occluders`` is written as version 2, so that a build reading
+only version 1 refuses it instead of homing to it as to an ordinary goal; files
+without the field stay version 1.  Writes are
 atomic (temporary file in the same directory, fsync, rename, directory fsync), so a
 crash leaves the old file or the new one, never half of one; an existing snapshot is
 not replaced unless asked.  Loading checks everything and raises SnapshotFileError
@@ -39,6 +43,7 @@ __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "MAX_FILE_BYTES",
+    "PLAIN_VERSION",
     "SUFFIX",
     "CircularMean",
     "StoredSnapshot",
@@ -54,7 +59,8 @@ __all__ = [
 ]
 
 FORMAT_NAME = "anglenav_ros/snapshot"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # newest version written (with ``occluders``)
+PLAIN_VERSION = 1  # version of a file without ``occluders`` (every build reads it)
 SUFFIX = ".yaml"
 END_KEY = "complete"
 SEPARATION_TOLERANCE = 1e-6  # rad: stored separations must match the stored bearings
@@ -147,6 +153,29 @@ class StoredSnapshot:
     source: str
     name: str
     widths: dict[str, float] | None = None  # apparent widths at the goal (rad), if stored
+    occluders: dict[str, str] | None = None  # {hidden id: occluder id}, if recorded bridged
+
+
+def _checked_occluders(snapshot: Snapshot, occluders: Mapping[str, str]) -> dict[str, str]:
+    """``occluders`` checked: landmarks of the snapshot, none its own or a hidden one's.
+
+    Raises SnapshotError naming the first fault.
+    """
+    out: dict[str, str] = {}
+    for hidden, occluder in occluders.items():
+        if not (isinstance(hidden, str) and isinstance(occluder, str)):
+            raise SnapshotError("occluders must map landmark id -> landmark id")
+        if hidden not in snapshot.ids or occluder not in snapshot.ids:
+            raise SnapshotError(f"occluder {hidden!r} -> {occluder!r}: both must be "
+                                "landmarks of the snapshot")
+        if hidden == occluder:
+            raise SnapshotError(f"landmark {hidden!r} cannot hide behind itself")
+        out[hidden] = occluder
+    chained = [k for k, o in out.items() if o in out]
+    if chained:
+        raise SnapshotError(f"occluder of {chained[0]!r} is itself hidden (the bridged "
+                            "bearing is an occluder's, which must be in view)")
+    return out
 
 
 def _checked_widths(snapshot: Snapshot, widths: Mapping[str, float]) -> dict[str, float]:
@@ -160,12 +189,13 @@ def _checked_widths(snapshot: Snapshot, widths: Mapping[str, float]) -> dict[str
 
 def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
               extra: Mapping[str, Any] | None,
-              widths: Mapping[str, float] | None = None) -> dict[str, Any]:
+              widths: Mapping[str, float] | None = None,
+              occluders: Mapping[str, str] | None = None) -> dict[str, Any]:
     ids = list(snapshot.ids)
     separations = snapshot.separations()
     doc: dict[str, Any] = {
         "format": FORMAT_NAME,
-        "version": FORMAT_VERSION,
+        "version": FORMAT_VERSION if occluders else PLAIN_VERSION,
         "name": name,
         "landmarks": ids,
         "bearings": {k: float(b) for k, b in zip(ids, snapshot.bearings)},
@@ -179,6 +209,8 @@ def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
     }
     if widths:
         doc["widths"] = dict(widths)
+    if occluders:
+        doc["occluders"] = dict(occluders)
     if extra:
         doc["capture"] = {str(k): v for k, v in extra.items()}
     doc[END_KEY] = True  # written last: a truncated file lacks it
@@ -188,7 +220,8 @@ def _document(snapshot: Snapshot, name: str, source: str, stamp: float,
 def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: str = "",
                   stamp: float | None = None, overwrite: bool = False,
                   extra: Mapping[str, Any] | None = None,
-                  widths: Mapping[str, float] | None = None) -> Path:
+                  widths: Mapping[str, float] | None = None,
+                  occluders: Mapping[str, str] | None = None) -> Path:
     """Write ``snapshot`` to ``path`` as YAML, atomically and durably; return the path.
 
     The directory is created if needed.  The document is written to a temporary file
@@ -197,7 +230,10 @@ def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: s
     (``overwrite=True``), and the directory is fsynced.  ``stamp`` is seconds since the
     epoch (default: now); ``extra`` adds a ``capture`` mapping (e.g. sample count);
     ``widths`` (id -> apparent angular width, rad) adds an optional ``widths`` mapping
-    of the finite, non-negative ones (an id not in the snapshot raises SnapshotError).
+    of the finite, non-negative ones (an id not in the snapshot raises SnapshotError);
+    ``occluders`` (hidden id -> occluder id) marks landmarks recorded bridged (the file
+    is then version 2; a hidden landmark's occluder must be a landmark in view, and
+    needs its width stored, which the goal test in the shadow matches).
 
     Raises
     ------
@@ -210,7 +246,13 @@ def save_snapshot(path: str | os.PathLike[str], snapshot: Snapshot, *, source: s
     if not math.isfinite(when):
         raise SnapshotFileError(f"{target}: capture time {stamp!r} is not finite")
     kept = _checked_widths(snapshot, widths) if widths else None
-    text = yaml.safe_dump(_document(snapshot, target.stem, source, when, extra, kept),
+    hidden = _checked_occluders(snapshot, occluders) if occluders else None
+    unwidth = [o for o in (hidden or {}).values() if o not in (kept or {})]
+    if unwidth:
+        raise SnapshotError(f"occluder {unwidth[0]!r} of a bridged landmark has no width "
+                            "(a goal in a shadow is matched on its occluder's width)")
+    text = yaml.safe_dump(_document(snapshot, target.stem, source, when, extra, kept,
+                                    hidden),
                           sort_keys=False, default_flow_style=False)
     return write_atomically(target, text, overwrite=overwrite, error=SnapshotFileError,
                             what="a snapshot")
@@ -334,8 +376,10 @@ def _check_document(p: Path, doc: Any, expected_ids: Sequence[str] | None
     _require(isinstance(doc, dict), p, "corrupt or truncated snapshot file (not a mapping)")
     _require(doc.get("format") == FORMAT_NAME, p,
              f"not an anglenav_ros snapshot (no 'format: {FORMAT_NAME}')")
-    _require(doc.get("version") == FORMAT_VERSION, p,
-             f"unsupported snapshot format version (this build reads {FORMAT_VERSION})")
+    version = doc.get("version")
+    _require(version in (PLAIN_VERSION, FORMAT_VERSION) and not isinstance(version, bool), p,
+             f"unsupported snapshot format version (this build reads {PLAIN_VERSION} and "
+             f"{FORMAT_VERSION})")
     for key in ("landmarks", "bearings", "separations", "stamp"):
         _require(key in doc, p, f"truncated snapshot file: no {key!r}")
     _require(doc.get(END_KEY) is True, p,
@@ -386,10 +430,31 @@ def _check_document(p: Path, doc: Any, expected_ids: Sequence[str] | None
                      f"width of landmark {ids.index(k) + 1} of {len(ids)} is not a finite "
                      f"non-negative number (a {_kind(value)})")
         widths = {k: float(widths[k]) for k in ids if k in widths}
+    occluders = _read_occluders(p, doc, snapshot, version, widths)
     name = doc.get("name", p.stem)
     return StoredSnapshot(p, snapshot, float(stamp), str(doc.get("source", ""))[:512],
                           name if isinstance(name, str) and _NAME_PATTERN.fullmatch(name)
-                          else p.stem, widths)
+                          else p.stem, widths, occluders)
+
+
+def _read_occluders(p: Path, doc: dict[str, Any], snapshot: Snapshot, version: Any,
+                    widths: dict[str, float] | None) -> dict[str, str] | None:
+    """The file's ``occluders`` checked (version 2 only), or None without the field."""
+    raw = doc.get("occluders")
+    if raw is None:
+        return None
+    _require(version == FORMAT_VERSION, p,
+             f"'occluders' in a version {PLAIN_VERSION} file (a bridged goal is written as "
+             f"version {FORMAT_VERSION}): the file is damaged or was edited")
+    _require(isinstance(raw, dict) and bool(raw), p,
+             "'occluders' must map hidden landmark id -> occluder id")
+    try:
+        occluders = _checked_occluders(snapshot, raw)
+    except SnapshotError as exc:
+        raise SnapshotFileError(f"{p}: invalid 'occluders': {exc}") from exc
+    _require(all(o in (widths or {}) for o in occluders.values()), p,
+             "an occluder of a bridged landmark has no stored width")
+    return occluders
 
 
 def load_snapshot(path: str | os.PathLike[str],

@@ -29,8 +29,8 @@ from anglenav_ros.nav.angles import wrap_pi_array
 from anglenav_ros.nav.laws import basic_motion, bend_away
 
 __all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
-           "apparent_widths", "bridge_hidden", "bridged_goal_motion", "goal_shadow_motion",
-           "hidden_occluders", "silhouettes", "width_match_motion"]
+           "apparent_widths", "bridge_hidden", "bridged_goal_bearings", "bridged_goal_motion",
+           "goal_shadow_motion", "hidden_occluders", "silhouettes", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -389,8 +389,13 @@ class BatchOcclusionBridge:
         self.occluder = np.full((count, n), -1, dtype=np.intp)
         self.has_full = np.zeros(count, dtype=bool)
         self.frames = np.zeros(count)
+        # the side (+1 CCW, -1 CW of the occluder's centre) each hidden landmark went
+        # behind it, from its last sighting; 0 = seen or never bridged
+        self.side = np.zeros((count, n))
+        self.side_of = np.full((count, n), -1, dtype=np.intp)  # occluder that side is of
 
-    _ROWS = ("last_bearings", "last_widths", "seen", "occluder", "has_full", "frames")
+    _ROWS = ("last_bearings", "last_widths", "seen", "occluder", "has_full", "frames",
+             "side", "side_of")
 
     def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> None:
         """Keep only the rows ``keep``, in place."""
@@ -404,6 +409,8 @@ class BatchOcclusionBridge:
         self.occluder[:] = -1
         self.has_full[:] = False
         self.frames[:] = 0.0
+        self.side[:] = 0.0
+        self.side_of[:] = -1
 
     def occluders(self, bearings: ArrayLike, widths: ArrayLike) -> NDArray[np.intp]:
         """Occluder index (G, n) of each missing landmark; -1 where seen or none found.
@@ -493,16 +500,29 @@ class BatchOcclusionBridge:
             charged = np.where(as_goal, 0.0, np.broadcast_to(np.asarray(cost, dtype=float),
                                                              bridged.shape))
             self.frames[rows] += charged[rows]
+        vis = ~missing
+        self._note_sides(vis, np.where(missing & bridged[:, None], occluder, -1))
         # Remember every sighting; a bridged landmark is remembered where it was put
         # (with its last width), so one hidden behind a landmark that goes behind
         # another in turn follows it.
-        vis = ~missing
         self.last_bearings = np.where(vis | bridged[:, None], np.nan_to_num(filled),
                                       self.last_bearings)
         self.last_widths = np.where(vis, w, self.last_widths)
         self.seen |= vis
         self.occluder = np.where(missing & bridged[:, None], occluder, -1)
         return filled, bridged, ~complete & ~bridged
+
+    def _note_sides(self, visible: BoolArray, occluder: NDArray[np.intp]) -> None:
+        """Side of its (new) occluder each hidden landmark was last seen on; 0 when seen.
+
+        Taken from the bearings before this frame's update: the hidden landmark's last
+        sighting (or where it was last put) against its occluder's last bearing.
+        """
+        at = np.take_along_axis(self.last_bearings, np.maximum(occluder, 0), axis=-1)
+        side = np.where(wrap_pi_array(self.last_bearings - at) < 0.0, -1.0, 1.0)
+        fresh = (occluder >= 0) & (occluder != self.side_of)
+        self.side = np.where(visible, 0.0, np.where(fresh, side, self.side))
+        self.side_of = np.where(visible, -1, np.where(occluder >= 0, occluder, self.side_of))
 
 
 class OcclusionBridge:
@@ -537,3 +557,40 @@ class OcclusionBridge:
     def occluders(self) -> NDArray[np.intp]:
         """The last :meth:`fill`'s occluder index per landmark (n,), -1 = seen or none."""
         return np.asarray(self.batch.occluder[0])
+
+    def hidden(self) -> dict[str, tuple[str, float]]:
+        """The last :meth:`fill`'s bridged landmarks: ``{hidden: (occluder, side)}``.
+
+        ``side`` is +1 / -1: the hidden landmark went behind its occluder on the CCW /
+        CW side (its last sighting), the side :func:`bridged_goal_bearings` offsets it to.
+        Only landmarks seen since the last :meth:`reset` count: of one never seen, the
+        bridge guesses the occluder (the widest in view) and cannot know the side.
+        """
+        occ, side, seen = self.batch.occluder[0], self.batch.side[0], self.batch.seen[0]
+        return {self.ids[j]: (self.ids[int(occ[j])], float(side[j]))
+                for j in range(len(self.ids)) if occ[j] >= 0 and seen[j] and side[j] != 0.0}
+
+
+def bridged_goal_bearings(seen: Mapping[str, float], ids: tuple[str, ...] | list[str],
+                          hidden: Mapping[str, tuple[str, float]]) -> dict[str, float]:
+    """A goal snapshot's bearings with wholly hidden landmarks recorded bridged.
+
+    ``seen`` holds the visible landmarks' bearings, ``hidden`` ``{hidden: (occluder,
+    side)}`` (:meth:`OcclusionBridge.hidden`).  Each hidden landmark is put at its
+    occluder's bearing, ``BRIDGE_SIDE_OFFSET`` to ``side`` (:func:`bridge_hidden`), as
+    the goal of ``HybridAutomaton(..., goal_occluders=...)`` expects.  ValueError when
+    a landmark of ``ids`` is neither seen nor hidden behind a seen one.
+    """
+    order = list(ids)
+    problems = [k for k in order if k not in seen and (
+        k not in hidden or hidden[k][0] not in seen or hidden[k][0] == k)]
+    if problems:
+        raise ValueError(f"landmark(s) {problems} missing and not hidden behind a landmark "
+                         "in view")
+    index = {k: i for i, k in enumerate(order)}
+    b = np.array([float(seen.get(k, np.nan)) for k in order])
+    occ = np.array([index[hidden[k][0]] if k not in seen else -1 for k in order],
+                   dtype=np.intp)
+    sides = np.array([float(hidden[k][1]) if k not in seen else 0.0 for k in order])
+    out = bridge_hidden(b[None], occ[None], sides[None])[0]
+    return {k: float(v) for k, v in zip(order, out)}

@@ -13,6 +13,8 @@ a single landmark hidden behind a nearer, wider one is bridged.  The range guard
 limits, and it goes out on ``cmd_vel`` as soon as the bearings arrive (``rate`` is the
 ceiling).  ``capture_snapshot`` stores the current bearings as a goal
 (:mod:`anglenav_ros.nav.snapshot_store`); ``start_homing`` / ``cancel_homing`` run it.
+With ``solid_landmarks`` a landmark the node saw go behind a nearer one is recorded
+bridged (a goal in its shadow, with ``occluders`` in the file) and homed to as such.
 
 Safety structure (docs/safety.md):
 
@@ -84,6 +86,7 @@ from anglenav_ros.nav.snapshot_store import (
     save_snapshot,
     snapshot_path,
 )
+from anglenav_ros.nav.solid_landmarks import OcclusionBridge, bridged_goal_bearings
 from anglenav_ros.nodes.homing_params import (
     ANY_LANDMARKS,
     PARAMETERS,
@@ -109,6 +112,7 @@ __all__ = ["PARAMETERS", "HomingNode", "NodeRunner", "Observation", "main",
 
 WATCHDOG_PERIOD = 0.02  # s: how often staleness is checked, independent of the command rate
 SHUTDOWN_ZEROS = 3  # zero commands on deactivation and shutdown
+CAPTURE_BRIDGE_FRAMES = 1 << 40  # the capture's bridge only records, never drives: no budget
 REPEAT_PERIODS = 1.5  # without fresh bearings the last command is repeated this late
 TOKEN_CAPACITY = 1.5  # commands: bursts allowed by the rate ceiling (average <= rate)
 INACTIVE = "inactive"  # homing_state when the lifecycle state is not active
@@ -172,6 +176,9 @@ class HomingNode(LifecycleNode):
     def _reset_run_state(self) -> None:
         self._samples: deque[tuple[int, dict[str, float]]] = deque()
         self._width_samples: deque[dict[str, float]] = deque()  # widths of each sample
+        # {hidden: (occluder, side)} of each sample, from the capture's occlusion bridge
+        self._hidden_samples: deque[dict[str, tuple[str, float]]] = deque()
+        self._capture_bridge: OcclusionBridge | None = None
         self._last_good_ns: int | None = None  # arrival (node clock) of the last valid msg
         self._last_stamp_ns = 0  # header stamp of that message (0 = none)
         self._bad_messages = 0
@@ -497,12 +504,40 @@ class HomingNode(LifecycleNode):
             self._last_stamp_ns = stamp
             self._samples.append((now, obs.bearings))
             self._width_samples.append(obs.widths)
+            self._hidden_samples.append(self._track_hidden(obs))
             horizon = now - int(float(self._p["capture_window"]) * 1e9)
             while len(self._samples) > 1 and self._samples[0][0] < horizon:
                 self._samples.popleft()
                 self._width_samples.popleft()
+                self._hidden_samples.popleft()
             if self._automaton is not None and self._active:
                 self._step(obs, now)
+
+    def _track_hidden(self, obs: Observation) -> dict[str, tuple[str, float]]:
+        """Run the capture's occlusion bridge on a good observation (solid landmarks on).
+
+        Returns ``{hidden: (occluder, side)}`` of the landmarks wholly hidden behind a
+        nearer one in this observation, as far as the bridge can tell (the landmark went
+        behind it while tracked), so that a capture in a landmark's shadow can record
+        the goal bridged.  The landmarks tracked are ``landmark_ids`` (with ``*``, every
+        id seen so far; a new one restarts the tracking).
+        """
+        if not self._p["solid_landmarks"]:
+            self._capture_bridge = None
+            return {}
+        ids = tuple(self._p["landmark_ids"])
+        bridge = self._capture_bridge
+        if ids == (ANY_LANDMARKS,):
+            known = bridge.ids if bridge is not None else ()
+            ids = known + tuple(k for k in obs.bearings if k not in known)
+        if bridge is None or bridge.ids != ids:
+            bridge = self._capture_bridge = OcclusionBridge(ids, CAPTURE_BRIDGE_FRAMES,
+                                                            CAPTURE_BRIDGE_FRAMES)
+        if len(ids) < 3 or not any(k in obs.bearings for k in ids):
+            return {}
+        if bridge.fill(obs.bearings, obs.widths) is None:
+            return {}
+        return bridge.hidden()
 
     def _step(self, obs: Observation, now: int) -> None:
         """Feed one good observation to the automaton; send the command it gives."""
@@ -792,14 +827,15 @@ class HomingNode(LifecycleNode):
     # ------------------------------------------------------------------ services
 
     def _capture_ids(self, latest: dict[str, float],
-                     samples: list[tuple[int, dict[str, float]]]) -> list[str]:
+                     samples: list[tuple[int, dict[str, float]]],
+                     hidden: dict[str, tuple[str, float]]) -> list[str]:
         ids = list(self._p["landmark_ids"])
         if ids != [ANY_LANDMARKS]:
             return ids
         seen: list[str] = list(latest)
         for _, sample in samples:
             seen += [k for k in sample if k not in seen]
-        return seen
+        return seen + [k for k in hidden if k not in seen]
 
     def _on_capture(self, request: Trigger.Request, response: Trigger.Response
                     ) -> Trigger.Response:
@@ -809,34 +845,49 @@ class HomingNode(LifecycleNode):
             fresh, why = self._fresh(now)
             samples = list(self._samples)
             width_samples = list(self._width_samples)
+            hidden_samples = list(self._hidden_samples)
             p = dict(self._p)
         if not fresh:
             return self._refuse(response, "capture_snapshot",
                                 f"capture refused: {why} on {self._topic('bearings')}")
         latest = samples[-1][1]
-        ids = self._capture_ids(latest, samples)
+        ids = self._capture_ids(latest, samples, hidden_samples[-1])
         missing = [k for k in ids if k not in latest]
-        if missing:
+        hidden = {k: hidden_samples[-1][k] for k in missing if k in hidden_samples[-1]}
+        unbridged = [k for k in missing if k not in hidden]
+        if unbridged:
+            why = ("" if not p["solid_landmarks"] else
+                   " and not known to be hidden behind a landmark in view (the occlusion "
+                   "bridge did not see it go behind one)")
             return self._refuse(response, "capture_snapshot",
-                                f"capture refused: landmark(s) {missing} missing from the "
-                                f"current bearings (seen: {sorted(latest)})")
+                                f"capture refused: landmark(s) {unbridged} missing from the "
+                                f"current bearings{why} (seen: {sorted(latest)})")
         if len(ids) < 3:
             return self._refuse(response, "capture_snapshot",
                                 f"capture refused: a snapshot needs at least 3 landmarks, "
                                 f"seen only {ids}")
         horizon = now - int(float(p["capture_window"]) * 1e9)
+        visible = [k for k in ids if k not in hidden]
+        # the samples of the window that saw what the latest saw: the same landmarks in
+        # view, the hidden ones behind the same occluders
         used = [k for k, (t, s) in enumerate(samples)
-                if t >= horizon and all(k in s for k in ids)] or [len(samples) - 1]
+                if t >= horizon and all(i in s for i in visible)
+                and all(i not in s and hidden_samples[k].get(i, ("",))[0] == o
+                        for i, (o, _) in hidden.items())] or [len(samples) - 1]
         window = [samples[k] for k in used]
         widths = mean_widths([width_samples[k] for k in used], ids)
         try:
-            mean = circular_mean([s for _, s in window], ids)
+            mean = circular_mean([s for _, s in window], visible)
             worst = max(mean.spread, key=lambda k: mean.spread[k])
             if mean.spread[worst] > float(p["capture_max_spread"]):
                 raise SnapshotError(
                     f"bearing of {worst} varied by {mean.spread[worst]:.3f} rad over the "
                     f"window (capture_max_spread {p['capture_max_spread']:g})")
-            snap = Snapshot.from_mapping(mean.bearings, ids)
+            try:  # hidden landmarks recorded bridged, as the automaton's goal expects
+                bearings = bridged_goal_bearings(mean.bearings, ids, hidden)
+            except ValueError as exc:
+                raise SnapshotError(str(exc)) from None
+            snap = Snapshot.from_mapping(bearings, ids)
             path = snapshot_path(self.snapshot_dir, str(p["snapshot_name"]))
             span = (window[-1][0] - window[0][0]) / 1e9
             save_snapshot(path, snap, source=f"capture_snapshot service of "
@@ -844,6 +895,7 @@ class HomingNode(LifecycleNode):
                           f"{self._topic('bearings')}",
                           stamp=time.time(), overwrite=bool(p["overwrite_snapshots"]),
                           widths=widths,
+                          occluders={k: o for k, (o, _) in hidden.items()} or None,
                           extra={"samples": mean.samples, "window_s": round(span, 3),
                                  "max_spread_rad": round(mean.spread[worst], 6),
                                  "ros_time_ns": now})
@@ -852,8 +904,10 @@ class HomingNode(LifecycleNode):
         with self._lock:
             self._last_captured = path
         response.success = True
+        bridged = "".join(f"; {k} hidden behind {o}, recorded at its bearing"
+                          for k, (o, _) in hidden.items())
         response.message = (f"saved snapshot '{path.stem}' to {path} ({', '.join(ids)}; "
-                            f"{mean.samples} samples over {span:.2f} s)")
+                            f"{mean.samples} samples over {span:.2f} s{bridged})")
         return self._answer("capture_snapshot", response)
 
     def _resolve_goal(self, goal: str) -> Path:
@@ -882,10 +936,17 @@ class HomingNode(LifecycleNode):
         try:  # file work: outside the lock, on the goal node's own thread
             path = self._resolve_goal(str(p["goal"]))
             stored = read_snapshot_file(path, None if ids == [ANY_LANDMARKS] else ids)
-            # The goal's own widths let the keep-out admit a goal near a landmark.
+            if stored.occluders and not p["solid_landmarks"]:
+                raise ConfigError(
+                    f"goal '{stored.name}' was recorded with landmark(s) "
+                    f"{sorted(stored.occluders)} hidden behind a nearer one; homing to it "
+                    "needs solid_landmarks true")
+            # The goal's own widths let the keep-out admit a goal near a landmark; a
+            # goal in a landmark's shadow is reached on a view bridged as it was.
             automaton = HybridAutomaton(stored.snapshot, automaton_config(p),
-                                        goal_widths=stored.widths)
-        except (AnglenavError, OSError, MemoryError) as exc:
+                                        goal_widths=stored.widths,
+                                        goal_occluders=stored.occluders)
+        except (AnglenavError, OSError, MemoryError, ValueError) as exc:
             return self._refuse(response, "start_homing", f"start refused: {exc}")
         with self._lock:
             if not self._active:

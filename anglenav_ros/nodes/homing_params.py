@@ -129,7 +129,8 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
         _BOOL, "landmarks are solid: bend M around those that look wide (near; widths from "
         "the JointState velocity) and carry a single landmark hidden behind a nearer, "
         "wider one at the occluder's bearing instead of stopping; off: any missing goal "
-        "landmark stops the base; read at start_homing")),
+        "landmark stops the base; read at start_homing (and at capture_snapshot: a "
+        "landmark seen going behind a nearer one is recorded bridged)")),
     "landmark_ids": (["L1", "L2", "L3"], _plain(
         ParameterType.PARAMETER_STRING_ARRAY,
         "landmark ids of a snapshot, in order (pairs are cyclic neighbours); ['*'] = the "

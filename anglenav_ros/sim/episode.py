@@ -6,7 +6,10 @@ from a rendered panorama through the tracker, the robot is moved to the start, a
 camera frame is tracked, turned into a snapshot A, fed to the hybrid automaton (Fig. 6)
 whose motion vector (Eq. 1-2 or Algorithm 1) the command shaper turns into a limited
 (v, w) command for the simulated base.  The run ends when the automaton reports
-*reached*, the base touches a wall or an obstacle, or the time limit passes.
+*reached*, the base touches a wall or an obstacle, or the time limit passes.  With
+solid landmarks, a goal where a landmark is wholly hidden behind another is recorded
+bridged, as the homing node's capture records it: the robot is walked into the goal
+with the occlusion bridge tracking (:meth:`_Loop.capture_in_shadow`).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from anglenav_ros.nav.automaton import AutomatonConfig, Decision, HybridAutomato
 from anglenav_ros.nav.clearance import ClearanceConfig, keep_clear_motion
 from anglenav_ros.nav.command_shaping import BaseLimits, CommandShaper, ShaperGains, Velocity
 from anglenav_ros.nav.snapshot import Snapshot
+from anglenav_ros.nav.solid_landmarks import OcclusionBridge, bridged_goal_bearings
 from anglenav_ros.sim.kinematics import Pose2D, UnicycleBase
 from anglenav_ros.sim.render import Effects, Renderer
 from anglenav_ros.sim.world import World
@@ -40,6 +44,11 @@ __all__ = [
     "make_tracker",
     "run_episode",
 ]
+
+#: Frames of the walk into a goal in a landmark's shadow (the capture's bridge sees the
+#: landmark go behind its occluder), and the farthest start of that walk from the goal (m).
+WALK_IN_FRAMES = 40
+WALK_IN_MAX = 2.0
 
 #: Integer code of each automaton state in :attr:`EpisodeResult.path` (column 3).
 STATE_CODES: dict[str, int] = {s.value: i for i, s in enumerate(State)}
@@ -227,6 +236,92 @@ class _Loop:
         widths = dict(getattr(self.sensor, "last_widths", {}))
         return bearings, widths
 
+    def walk_in_start(self, gx: float, gy: float, hidden: Sequence[str]
+                      ) -> tuple[float, float] | None:
+        """Where to start a walk into a goal in a landmark's shadow; None if nowhere.
+
+        The walk runs straight to the goal across the line from each hidden landmark
+        through the landmark nearest the goal's line of sight to it (its occluder),
+        from the goal's side of that line, so that the landmark goes behind its
+        occluder on the side where the goal sees its centre (the side the study
+        records, :func:`anglenav_ros.nav.reachability.goal_view`).  The first start,
+        0.25 m apart out to ``WALK_IN_MAX``, from which every landmark is seen is used.
+        """
+        xy = {i: np.array([self.world.landmark(i).x, self.world.landmark(i).y])
+              for i in self.ids}
+        goal = np.array([gx, gy])
+        h = hidden[0]
+        to_h = xy[h] - goal
+        occluder = min((i for i in self.ids if i != h),
+                       key=lambda i: abs(math.atan2(np.cross(to_h, xy[i] - goal),
+                                                    float(np.dot(to_h, xy[i] - goal)))))
+        axis = xy[h] - xy[occluder]
+        normal = np.array([-axis[1], axis[0]]) / max(float(np.linalg.norm(axis)), 1e-12)
+        if float(np.dot(normal, goal - xy[occluder])) < 0.0:
+            normal = -normal
+        yaw = self.base.pose.yaw
+        for distance in np.arange(0.25, WALK_IN_MAX + 1e-9, 0.25):
+            x, y = goal + distance * normal
+            if (not self.world.room.contains(x, y, self.world.robot_radius)
+                    or self.world.collides(x, y)):
+                continue
+            self.base.teleport(x, y, yaw)
+            self.sensor.reset()
+            bearings, _ = self.observe_partial()
+            if all(i in bearings for i in self.ids):
+                return float(x), float(y)
+        return None
+
+    def capture_in_shadow(self, gx: float, gy: float, frames: int
+                          ) -> tuple[Snapshot, dict[str, float], dict[str, str]] | None:
+        """A goal snapshot where a landmark is wholly hidden, recorded bridged.
+
+        As a person would: drive the robot into the goal (:meth:`walk_in_start`) with
+        the occlusion bridge tracking, then take ``frames`` frames at the goal; the
+        hidden landmarks are recorded at their occluders' bearings, to the side they
+        went behind (:func:`~anglenav_ros.nav.solid_landmarks.bridged_goal_bearings`,
+        as the homing node's capture).  Returns the snapshot, the mean widths and
+        ``{hidden: occluder}``; None if the walk or the bridge finds no occluder.
+        """
+        yaw = self.base.pose.yaw
+        first, _ = self.observe_partial()
+        hidden_ids = [i for i in self.ids if i not in first]
+        start = self.walk_in_start(gx, gy, hidden_ids)
+        if start is None:
+            return None
+        bridge = OcclusionBridge(self.ids, 1 << 40, 1 << 40)
+        for k in range(WALK_IN_FRAMES + frames):
+            t = min(1.0, k / WALK_IN_FRAMES)
+            self.base.teleport(start[0] + t * (gx - start[0]), start[1] + t * (gy - start[1]),
+                               yaw)
+            bearings, widths = self.observe_partial()
+            if bridge.fill(bearings, widths) is None:
+                return None
+            if k < WALK_IN_FRAMES:
+                continue
+            hidden = bridge.hidden()
+            if k == WALK_IN_FRAMES:
+                at_goal = hidden
+                samples: list[dict[str, float]] = []
+                sample_widths: list[dict[str, float]] = []
+            if {i: o for i, (o, _) in hidden.items()} != {i: o for i, (o, _) in
+                                                          at_goal.items()}:
+                return None
+            samples.append(bearings)
+            sample_widths.append(widths)
+        if not at_goal:
+            return None
+        seen = [i for i in self.ids if i not in at_goal]
+        mean = {i: circular_mean([b[i] for b in samples]) for i in seen}
+        try:
+            goal = Snapshot.from_mapping(bridged_goal_bearings(mean, self.ids, at_goal),
+                                         self.ids)
+        except ValueError:
+            return None
+        widths = {i: float(np.mean([w.get(i, np.nan) for w in sample_widths]))
+                  for i in self.ids}
+        return goal, widths, {i: o for i, (o, _) in at_goal.items()}
+
     def guard(self, motion: np.ndarray) -> np.ndarray:
         """Range guard on M: bend it away from what the range sensor sees near."""
         if self.beam_angles.size == 0:
@@ -309,10 +404,21 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
         if snap is not None:
             samples.append(snap)
             goal_widths.append(dict(getattr(sensor, "last_widths", {})))
-    if len(samples) < cfg.goal_frames:
+    goal_occluders: dict[str, str] | None = None
+    if len(samples) < cfg.goal_frames and cfg.solid_landmarks:
+        # a landmark wholly hidden at the goal: recorded bridged, as the node captures it
+        shadow = loop.capture_in_shadow(gx, gy, cfg.goal_frames)
+        if shadow is None:
+            return result(False, "goal snapshot incomplete (a landmark hidden and no "
+                          "occluder found)", None, [], [], [])
+        goal_snapshot, bridged_widths, goal_occluders = shadow
+        goal_widths = [bridged_widths]
+    elif len(samples) < cfg.goal_frames:
         return result(False, "goal snapshot incomplete", None, [], [], [])
-    goal_snapshot = Snapshot(world.landmark_ids, np.array(
-        [circular_mean([s.bearings[k] for s in samples]) for k in range(len(samples[0].ids))]))
+    else:
+        goal_snapshot = Snapshot(world.landmark_ids, np.array(
+            [circular_mean([s.bearings[k] for s in samples])
+             for k in range(len(samples[0].ids))]))
     # 2. start: teleport, forget tracking, home
     base.teleport(sx, sy, float(start[2]))
     base.distance = 0.0
@@ -322,7 +428,7 @@ def run_episode(world: World, goal: Sequence[float], start: Sequence[float], *,
     widths_at_goal = {i: float(np.mean([w.get(i, np.nan) for w in goal_widths]))
                       for i in world.landmark_ids} if cfg.solid_landmarks else None
     automaton = HybridAutomaton(goal_snapshot, automaton_config, law=law,
-                                goal_widths=widths_at_goal)
+                                goal_widths=widths_at_goal, goal_occluders=goal_occluders)
     shaper = CommandShaper(limits, gains)
     dt = 1.0 / cfg.camera_rate
     substeps = max(1, int(round(cfg.physics_rate / cfg.camera_rate)))

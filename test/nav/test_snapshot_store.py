@@ -30,7 +30,7 @@ def test_round_trip_keeps_ids_order_bearings_and_metadata(tmp_path: Path, snap) 
     assert stored.snapshot.ids == IDS
     assert stored.stamp == 1.5e9 and stored.source == "test" and stored.name == "goal_a"
     doc = yaml.safe_load(path.read_text())
-    assert doc["version"] == store.FORMAT_VERSION
+    assert doc["version"] == store.PLAIN_VERSION  # no occluders: readable by every build
     assert doc["landmarks"] == list(IDS)
     np.testing.assert_allclose(list(doc["separations"].values()), snap.separations())
     assert doc["bearings_deg"]["L1"] == pytest.approx(math.degrees(2.1), abs=1e-4)
@@ -78,7 +78,7 @@ def _write(tmp_path: Path, snap, edit) -> Path:
 
 
 @pytest.mark.parametrize("edit, match", [
-    (lambda d: d.update(version=2), "unsupported snapshot format version"),
+    (lambda d: d.update(version=3), "unsupported snapshot format version"),
     (lambda d: d.update(format="other"), "not an anglenav_ros snapshot"),
     (lambda d: d.pop("bearings"), "no 'bearings'"),
     (lambda d: d["bearings"].update(L1=float("nan")), "landmark 1 of 3.*not a finite"),
@@ -264,6 +264,61 @@ def test_damaged_widths_are_refused_by_name(tmp_path: Path, snap, widths, match)
     doc = yaml.safe_load(path.read_text())
     doc.pop(store.END_KEY)
     doc["widths"] = widths
+    doc[store.END_KEY] = True
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    with pytest.raises(SnapshotFileError, match=match) as info:
+        store.read_snapshot_file(path)
+    assert str(path) in str(info.value)
+
+
+def test_occluders_round_trip_as_version_2(tmp_path: Path) -> None:
+    """A goal recorded bridged keeps ``occluders`` and the bridged bearing to the last bit."""
+    bridged = Snapshot(IDS, np.array([0.4 + 1e-9, 0.4, -1.7]))  # L1 just CCW of L2
+    path = store.save_snapshot(tmp_path / "shadow.yaml", bridged, stamp=1.0,
+                               widths={"L2": 0.2, "L3": 0.1}, occluders={"L1": "L2"})
+    doc = yaml.safe_load(path.read_text())
+    assert doc["version"] == store.FORMAT_VERSION == 2
+    assert doc["occluders"] == {"L1": "L2"}
+    stored = store.read_snapshot_file(path)
+    assert stored.occluders == {"L1": "L2"}
+    assert stored.snapshot.bearings[0] - stored.snapshot.bearings[1] == pytest.approx(
+        1e-9, abs=1e-15)
+    # a file without the field is version 1 and reads as no occluders
+    plain = store.save_snapshot(tmp_path / "plain.yaml", bridged, stamp=1.0)
+    assert yaml.safe_load(plain.read_text())["version"] == store.PLAIN_VERSION
+    assert store.read_snapshot_file(plain).occluders is None
+
+
+@pytest.mark.parametrize("occluders, match", [
+    ({"L1": "L9"}, "both must be landmarks"),
+    ({"L1": "L1"}, "behind itself"),
+    ({"L1": "L2", "L2": "L3"}, "itself hidden"),
+    ({"L1": "L3"}, "no width"),  # L3's width is not stored
+])
+def test_malformed_occluders_are_not_written(tmp_path: Path, snap, occluders, match) -> None:
+    with pytest.raises(SnapshotError, match=match):
+        store.save_snapshot(tmp_path / "bad.yaml", snap, widths={"L2": 0.2},
+                            occluders=occluders)
+    assert not (tmp_path / "bad.yaml").exists()
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda d: d.update(occluders={"L1": "L9"}), "both must be landmarks"),
+    (lambda d: d.update(occluders={"L1": "L1"}), "behind itself"),
+    (lambda d: d.update(occluders={"L1": 3}), "must map landmark id"),
+    (lambda d: d.update(occluders=["L1", "L2"]), "'occluders' must map"),
+    (lambda d: d.update(occluders={}), "'occluders' must map"),
+    (lambda d: d.update(occluders={"L3": "L1"}), "no stored width"),
+    (lambda d: d.update(version=1), "'occluders' in a version 1 file"),
+    (lambda d: d.update(version=True), "unsupported snapshot format version"),
+])
+def test_damaged_occluders_are_refused_by_name(tmp_path: Path, edit, match) -> None:
+    bridged = Snapshot(IDS, np.array([0.4 + 1e-9, 0.4, -1.7]))
+    path = store.save_snapshot(tmp_path / "goal.yaml", bridged, stamp=1.0,
+                               widths={"L2": 0.2}, occluders={"L1": "L2"})
+    doc = yaml.safe_load(path.read_text())
+    doc.pop(store.END_KEY)
+    edit(doc)
     doc[store.END_KEY] = True
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     with pytest.raises(SnapshotFileError, match=match) as info:

@@ -12,10 +12,13 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 from homing_harness import (
     GOALS,
     IDS,
+    LANDMARKS,
     bearings_from,
     command_ok,
     harness,
@@ -25,7 +28,8 @@ from homing_harness import (
 )
 
 from anglenav_ros.nav.laws import basic_law
-from anglenav_ros.nav.snapshot import Snapshot
+from anglenav_ros.nav.snapshot import Snapshot, bearings_at
+from anglenav_ros.nav.solid_landmarks import BRIDGE_SIDE_OFFSET, silhouettes
 
 pytestmark = pytest.mark.ros
 
@@ -222,3 +226,95 @@ def test_clearance_parameters_are_validated(ros_context, tmp_path: Path) -> None
         assert h.set_parameters(clearance_start_range=1.0, clearance_full_range=0.9,
                                 clearance_sectors=36)[0].successful
         assert h.node._clearance.start_range == 1.0 and h.node._clearance.sectors == 36
+
+
+# ---------------------------------------------------------------- goals in a shadow
+
+SHADOW_GOAL = (9.2, 5.03)  # L1 wholly hidden behind L2 (north of the line L1-L2)
+
+
+def _silhouette_view(x: float, y: float) -> tuple[dict[str, float], dict[str, float]]:
+    """What a panoramic camera at (x, y), heading 0, sees of the lab's cylinders."""
+    xy = np.array([LANDMARKS[k] for k in IDS], dtype=float)
+    d = np.linalg.norm(xy - np.array([x, y]), axis=1)
+    seen, widths = silhouettes(bearings_at(xy, np.array([x, y]))[None], d[None], 0.15, 0.0123)
+    keep = np.isfinite(seen[0])
+    return ({k: float(b) for k, b, s in zip(IDS, seen[0], keep) if s},
+            {k: float(w) for k, w, s in zip(IDS, widths[0], keep) if s})
+
+
+def _walk_into_the_shadow(h, start: tuple[float, float]) -> None:
+    """Drive the bearings from ``start`` into the shadow goal, as a person driving there."""
+    steps = 30
+    for k in range(steps + 1):
+        t = k / steps
+        view = _silhouette_view(start[0] + t * (SHADOW_GOAL[0] - start[0]),
+                                start[1] + t * (SHADOW_GOAL[1] - start[1]))
+        h.publish(view[0], widths=view[1])
+        time.sleep(0.03)
+
+
+def test_a_capture_with_a_landmark_hidden_records_it_bridged(ros_context,
+                                                             tmp_path: Path) -> None:
+    """Walked into L2's shadow: L1 is recorded at L2's bearing, to the side it went behind.
+
+    The file names its occluder; start_homing homes to it (the goal's own bridged view
+    is *reached*, a view from elsewhere drives the base).
+    """
+    bearings, widths = _silhouette_view(*SHADOW_GOAL)
+    assert sorted(bearings) == ["L2", "L3"]
+    with harness(ros_context, tmp_path) as h:
+        h.set_parameters(snapshot_name="shadow")
+        _walk_into_the_shadow(h, (9.2, 5.6))
+        h.stream(bearings, 0.35, widths=widths)
+        response = h.call("capture_snapshot")
+        assert response.success, response.message
+        assert "L1 hidden behind L2" in response.message
+        path = tmp_path / "snapshots" / "shadow.yaml"
+        doc = yaml.safe_load(path.read_text())
+        assert doc["version"] == 2 and doc["occluders"] == {"L1": "L2"}
+        # L1 went behind L2 on its CW side, walking in from the north
+        gap = math.remainder(doc["bearings"]["L1"] - doc["bearings"]["L2"], 2 * math.pi)
+        assert gap == pytest.approx(-BRIDGE_SIDE_OFFSET, abs=1e-12)
+        assert "L1" not in doc["widths"] and doc["widths"]["L2"] == pytest.approx(
+            widths["L2"])
+        assert h.call("start_homing").success
+        assert h.node._automaton.goal_occluders.tolist() == [1, -1, -1]
+        away, away_widths = _silhouette_view(10.0, 2.0)
+        h.stream(away, 0.4, widths=away_widths)
+        assert h.last_state() in MOVING and not is_zero(h.rx.cmd[-1][1])
+        h.stream(bearings, 0.6, widths=widths)  # the goal's own view, bridged alike
+        h.wait_state("reached")
+
+
+def test_a_capture_missing_a_landmark_with_no_known_occluder_is_refused(
+        ros_context, tmp_path: Path) -> None:
+    """Put straight at the goal, the node never saw L1 go behind anything: refused."""
+    bearings, widths = _silhouette_view(*SHADOW_GOAL)
+    with harness(ros_context, tmp_path) as h:
+        h.set_parameters(snapshot_name="shadow")
+        h.stream(bearings, 0.35, widths=widths)
+        response = h.call("capture_snapshot")
+        assert not response.success
+        assert "['L1'] missing" in response.message
+        assert "not known to be hidden behind a landmark in view" in response.message
+        assert not (tmp_path / "snapshots" / "shadow.yaml").exists()
+    with harness(ros_context, tmp_path, parameters={"solid_landmarks": False}) as h:
+        h.set_parameters(snapshot_name="shadow")
+        _walk_into_the_shadow(h, (9.2, 5.6))
+        h.stream(bearings, 0.35, widths=widths)
+        response = h.call("capture_snapshot")
+        assert not response.success and "['L1'] missing" in response.message
+        assert "hidden behind" not in response.message
+
+
+def test_a_bridged_goal_needs_solid_landmarks_to_home(ros_context, tmp_path: Path) -> None:
+    bearings, widths = _silhouette_view(*SHADOW_GOAL)
+    with harness(ros_context, tmp_path) as h:
+        h.set_parameters(snapshot_name="shadow")
+        _walk_into_the_shadow(h, (9.2, 5.6))
+        h.stream(bearings, 0.35, widths=widths)
+        assert h.call("capture_snapshot").success
+        h.set_parameters(solid_landmarks=False)
+        response = h.call("start_homing")
+        assert not response.success and "needs solid_landmarks true" in response.message

@@ -173,3 +173,42 @@ def test_experiment_results_do_not_depend_on_the_number_of_processes(lab: World)
     assert two["speed"]["jobs"] == 2 and two["speed"]["overall_real_time_factor"] > 0
     with pytest.raises(ConfigError, match="jobs"):
         run_experiment(lab, settings, ["A"], jobs=0)
+
+
+def test_a_goal_in_a_landmarks_shadow_is_recorded_bridged_and_reached() -> None:
+    """Goal (9.0, 5.05): L1 wholly behind L2.  Solid landmarks on, the goal is recorded
+    bridged (walked into, as the node's capture does it) and the full loop homes to it.
+
+    Ideal bearings of what is visible (a sliver of 2 % or more is seen) from (2, 2),
+    (10, 2) and (1, 7), the real tracker on the rendered panorama from (2, 2), where on the way L3 goes behind L2 too (a second hidden landmark, whose
+    width the goal test needs, must not stop the base).
+    """
+    from anglenav_ros.nav.automaton import AutomatonConfig
+
+    world = load_lab_world()
+    goal = (9.0, 5.05, 0.0)
+    bridging = AutomatonConfig(bridge_occlusion=True)
+    solid = EpisodeConfig(max_time=300.0, solid_landmarks=True)
+    for start in ((2.0, 2.0, 0.0), (10.0, 2.0, 1.0), (1.0, 7.0, 0.0)):
+        result = run_episode(world, goal, start, sensor=TruthSensor(min_visible=0.02),
+                             automaton_config=bridging, seed=1, config=solid)
+        assert result.reached, (start, result.summary())
+        assert result.final_error_m < 0.05, (start, result.final_error_m)
+    tracked = run_episode(world, goal, (2.0, 2.0, 0.0), automaton_config=bridging, seed=1,
+                          config=solid)
+    assert tracked.reached and tracked.final_error_m < 0.05, tracked.summary()
+    # without solid landmarks the goal snapshot still lacks L1, and nothing is recorded
+    plain = run_episode(world, goal, (10.0, 2.0, 1.0), sensor=TruthSensor(min_visible=0.02),
+                        config=EpisodeConfig(max_time=10.0), seed=1)
+    assert plain.failure == "goal snapshot incomplete"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("start", [(10.0, 2.0, 1.0), (1.0, 7.0, 0.0)])
+def test_the_tracker_loop_reaches_the_shadow_goal_from_other_starts(start) -> None:
+    from anglenav_ros.nav.automaton import AutomatonConfig
+
+    result = run_episode(load_lab_world(), (9.0, 5.05, 0.0), start, seed=1,
+                         automaton_config=AutomatonConfig(bridge_occlusion=True),
+                         config=EpisodeConfig(max_time=300.0, solid_landmarks=True))
+    assert result.reached and result.final_error_m < 0.05, result.summary()
