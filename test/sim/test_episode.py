@@ -180,8 +180,9 @@ def test_a_goal_in_a_landmarks_shadow_is_recorded_bridged_and_reached() -> None:
     bridged (walked into, as the node's capture does it) and the full loop homes to it.
 
     Ideal bearings of what is visible (a sliver of 2 % or more is seen) from (2, 2),
-    (10, 2) and (1, 7), the real tracker on the rendered panorama from (2, 2), where on the way L3 goes behind L2 too (a second hidden landmark, whose
-    width the goal test needs, must not stop the base).
+    (10, 2) and (1, 7); the real tracker on the rendered panorama from (2, 2), where
+    on the way L3 goes behind L2 too (a second hidden landmark, whose width the goal
+    test needs, must not stop the base).
     """
     from anglenav_ros.nav.automaton import AutomatonConfig
 
