@@ -113,6 +113,7 @@ __all__ = ["PARAMETERS", "HomingNode", "NodeRunner", "Observation", "main",
 WATCHDOG_PERIOD = 0.02  # s: how often staleness is checked, independent of the command rate
 SHUTDOWN_ZEROS = 3  # zero commands on deactivation and shutdown
 CAPTURE_BRIDGE_FRAMES = 1 << 40  # the capture's bridge only records, never drives: no budget
+CAPTURE_BRIDGE_MAX_IDS = 32  # landmarks the capture's bridge tracks at most (its cost is n^2)
 REPEAT_PERIODS = 1.5  # without fresh bearings the last command is repeated this late
 TOKEN_CAPACITY = 1.5  # commands: bursts allowed by the rate ceiling (average <= rate)
 INACTIVE = "inactive"  # homing_state when the lifecycle state is not active
@@ -520,7 +521,9 @@ class HomingNode(LifecycleNode):
         nearer one in this observation, as far as the bridge can tell (the landmark went
         behind it while tracked), so that a capture in a landmark's shadow can record
         the goal bridged.  The landmarks tracked are ``landmark_ids`` (with ``*``, every
-        id seen so far; a new one restarts the tracking).
+        id seen so far; a new one restarts the tracking, and past
+        ``CAPTURE_BRIDGE_MAX_IDS`` only the ids of this message are kept: a stream of
+        ever new names cannot slow the control path).
         """
         if not self._p["solid_landmarks"]:
             self._capture_bridge = None
@@ -530,6 +533,11 @@ class HomingNode(LifecycleNode):
         if ids == (ANY_LANDMARKS,):
             known = bridge.ids if bridge is not None else ()
             ids = known + tuple(k for k in obs.bearings if k not in known)
+            if len(ids) > CAPTURE_BRIDGE_MAX_IDS:
+                ids = tuple(obs.bearings)
+        if len(ids) > CAPTURE_BRIDGE_MAX_IDS:
+            self._capture_bridge = None
+            return {}
         if bridge is None or bridge.ids != ids:
             bridge = self._capture_bridge = OcclusionBridge(ids, CAPTURE_BRIDGE_FRAMES,
                                                             CAPTURE_BRIDGE_FRAMES)

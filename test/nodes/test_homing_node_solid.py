@@ -254,16 +254,18 @@ def _walk_into_the_shadow(h, start: tuple[float, float]) -> None:
         time.sleep(0.03)
 
 
-def test_a_capture_with_a_landmark_hidden_records_it_bridged(ros_context,
-                                                             tmp_path: Path) -> None:
+@pytest.mark.parametrize("landmark_ids", [list(IDS), ["*"]])
+def test_a_capture_with_a_landmark_hidden_records_it_bridged(ros_context, tmp_path: Path,
+                                                             landmark_ids) -> None:
     """Walked into L2's shadow: L1 is recorded at L2's bearing, to the side it went behind.
 
     The file names its occluder; start_homing homes to it (the goal's own bridged view
-    is *reached*, a view from elsewhere drives the base).
+    is *reached*, a view from elsewhere drives the base).  With ``*`` the hidden
+    landmark is one of the snapshot's because the bridge tracked it.
     """
     bearings, widths = _silhouette_view(*SHADOW_GOAL)
     assert sorted(bearings) == ["L2", "L3"]
-    with harness(ros_context, tmp_path) as h:
+    with harness(ros_context, tmp_path, parameters={"landmark_ids": landmark_ids}) as h:
         h.set_parameters(snapshot_name="shadow")
         _walk_into_the_shadow(h, (9.2, 5.6))
         h.stream(bearings, 0.35, widths=widths)
@@ -273,13 +275,17 @@ def test_a_capture_with_a_landmark_hidden_records_it_bridged(ros_context,
         path = tmp_path / "snapshots" / "shadow.yaml"
         doc = yaml.safe_load(path.read_text())
         assert doc["version"] == 2 and doc["occluders"] == {"L1": "L2"}
+        assert sorted(doc["landmarks"]) == list(IDS)
         # L1 went behind L2 on its CW side, walking in from the north
         gap = math.remainder(doc["bearings"]["L1"] - doc["bearings"]["L2"], 2 * math.pi)
         assert gap == pytest.approx(-BRIDGE_SIDE_OFFSET, abs=1e-12)
         assert "L1" not in doc["widths"] and doc["widths"]["L2"] == pytest.approx(
             widths["L2"])
         assert h.call("start_homing").success
-        assert h.node._automaton.goal_occluders.tolist() == [1, -1, -1]
+        automaton = h.node._automaton
+        order = list(automaton.goal.ids)
+        assert [order[k] if k >= 0 else None for k in automaton.goal_occluders] == [
+            "L2" if k == "L1" else None for k in order]
         away, away_widths = _silhouette_view(10.0, 2.0)
         h.stream(away, 0.4, widths=away_widths)
         assert h.last_state() in MOVING and not is_zero(h.rx.cmd[-1][1])
@@ -318,3 +324,19 @@ def test_a_bridged_goal_needs_solid_landmarks_to_home(ros_context, tmp_path: Pat
         h.set_parameters(solid_landmarks=False)
         response = h.call("start_homing")
         assert not response.success and "needs solid_landmarks true" in response.message
+
+
+def test_ever_new_landmark_names_do_not_grow_the_capture_tracking(ros_context,
+                                                                  tmp_path: Path) -> None:
+    """With ``*``, a stream of new names is tracked for one message's ids at most."""
+    from anglenav_ros.nodes.homing_node import CAPTURE_BRIDGE_MAX_IDS
+
+    with harness(ros_context, tmp_path, parameters={"landmark_ids": ["*"]}) as h:
+        for k in range(12):
+            names = {f"X{k}_{i}": 0.1 * i for i in range(8)}
+            h.publish(names, widths={n: 0.05 for n in names})
+            time.sleep(0.02)
+        h.stream(bearings_from(*GOALS["A"], 0.0), 0.2, widths=widths_from(*GOALS["A"]))
+        bridge = h.node._capture_bridge
+        assert bridge is not None and len(bridge.ids) <= CAPTURE_BRIDGE_MAX_IDS
+        assert set(IDS) <= set(bridge.ids)
