@@ -176,8 +176,9 @@ def test_experiment_results_do_not_depend_on_the_number_of_processes(lab: World)
 
 
 def test_a_goal_in_a_landmarks_shadow_is_recorded_bridged_and_reached() -> None:
-    """Goal (9.0, 5.05): L1 wholly behind L2.  Solid landmarks on, the goal is recorded
-    bridged (walked into, as the node's capture does it) and the full loop homes to it.
+    """Goal (9.0, 5.05), L1 wholly behind L2: recorded bridged, and the full loop homes to it.
+
+    Solid landmarks on; the goal is walked into, as the node's capture does it.
 
     Ideal bearings of what is visible (a sliver of 2 % or more is seen) from (2, 2),
     (10, 2) and (1, 7); the real tracker on the rendered panorama from (2, 2), where
