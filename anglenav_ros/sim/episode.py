@@ -252,9 +252,11 @@ class _Loop:
         goal = np.array([gx, gy])
         h = hidden[0]
         to_h = xy[h] - goal
-        occluder = min((i for i in self.ids if i != h),
-                       key=lambda i: abs(math.atan2(np.cross(to_h, xy[i] - goal),
-                                                    float(np.dot(to_h, xy[i] - goal)))))
+        def angle_from_h(i: str) -> float:
+            d = xy[i] - goal
+            return abs(math.atan2(float(to_h[0] * d[1] - to_h[1] * d[0]), float(to_h @ d)))
+
+        occluder = min((i for i in self.ids if i != h), key=angle_from_h)
         axis = xy[h] - xy[occluder]
         normal = np.array([-axis[1], axis[0]]) / max(float(np.linalg.norm(axis)), 1e-12)
         if float(np.dot(normal, goal - xy[occluder])) < 0.0:
