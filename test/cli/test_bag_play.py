@@ -128,6 +128,31 @@ def test_play_keeps_timing_publishes_clock_and_remaps(tmp_path: Path, ros_contex
     assert len(clock) >= 20  # 40 Hz over ~1 s of playback
 
 
+def test_play_delivers_every_message_to_a_reader_that_joined_just_before(
+        tmp_path: Path, ros_context: Any, ros_env: dict[str, str]) -> None:
+    """A reader the player sees may not see the player yet: nothing is lost to that."""
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    path = _bag(tmp_path / "b", count=3)
+    chatter: list[str] = []
+    clock: list[int] = []
+    with _spinning(ros_context, "late_reader") as node:
+        node.create_subscription(String, "/chatter", lambda m: chatter.append(m.data), 10)
+        node.create_subscription(Clock, "/clock",
+                                 lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                                 10)
+        player = _run(["play", str(path), "--topics", "/chatter", "--rate", "10",
+                       "--wait-for-subscribers", "8", "--min-clock-subscribers", "1",
+                       "--quiet"], ros_env)
+        out, err = player.communicate(timeout=25)
+        time.sleep(0.3)
+    assert player.returncode == 0, err
+    assert json.loads(out.strip().splitlines()[-1])["published"] == {"/chatter": 3}
+    assert chatter == ["hello 0", "hello 1", "hello 2"]
+    assert clock and clock[0] == 1_700_000_000 * 10**9  # the bag's start, before any message
+
+
 def test_play_refuses_a_truncated_bag_naming_the_file(tmp_path: Path,
                                                       ros_env: dict[str, str]) -> None:
     path = _bag(tmp_path / "b")

@@ -409,7 +409,8 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
     hold = 2_000_000_000  # stop_hold, the node's default
     zeros = [t for t, vx, wz in cmds if hidden_from - 1_500_000_000 <= t <= deadline + hold
              and vx == 0.0 and wz == 0.0]
-    assert zeros  # the stop was sent...
+    assert zeros, (_transitions(states, t0),  # the stop was sent...
+                   [(round((t - t0) / 1e9, 2), vx, wz) for t, vx, wz in cmds])
     # ...for stop_hold, then silence until the landmark is back: a mux behind the node
     # can hand the base over meanwhile.
     quiet_from = deadline + hold + 500_000_000

@@ -521,18 +521,19 @@ def _change_state(h: Harness, client, transition: int) -> bool:
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
 
-    assert h.spin_until(client.service_is_ready)
+    # generous: on a loaded machine service discovery can take seconds
+    assert h.spin_until(client.service_is_ready, timeout=15.0)
     future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
-    assert h.spin_until(future.done)
+    assert h.spin_until(future.done, timeout=15.0)
     return bool(future.result().success)
 
 
 def _state(h: Harness, client) -> str:
     from lifecycle_msgs.srv import GetState
 
-    assert h.spin_until(client.service_is_ready)
+    assert h.spin_until(client.service_is_ready, timeout=15.0)
     future = client.call_async(GetState.Request())
-    assert h.spin_until(future.done)
+    assert h.spin_until(future.done, timeout=15.0)
     return str(future.result().current_state.label)
 
 
