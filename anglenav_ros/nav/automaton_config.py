@@ -56,6 +56,11 @@ class AutomatonConfig:
         on the line through two landmarks, about 9 % of the lab room) can need a
         B21R's half turn plus a slow drive along the strip, and 300 ran out on one
         such start in the noise sweep; lower it for a stricter start rule.
+    cut_touch_tolerance: landmark arcs whose ends are this close (rad) touch: a goal
+        landmark whose arc touches a wider one's is taken as partly hidden (cut), and
+        with the goal's widths it is seen at its whole edge, in the goal snapshot and in
+        every observation (:func:`~anglenav_ros.nav.solid_landmarks.whole_edge_bearings`).
+        Default two columns of a 1024-column panorama.
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -83,11 +88,12 @@ class AutomatonConfig:
     bridge_occlusion: bool = False
     bridge_max_frames: int = 900
     bridge_first_frames: int = 900
+    cut_touch_tolerance: float = float(2.0 * 2.0 * np.pi / 1024)
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
         non_negative = ("hull_margin", "circle_margin", "rise_margin", "rise_ratio",
-                        "progress_margin", "progress_ratio")
+                        "progress_margin", "progress_ratio", "cut_touch_tolerance")
         for name in positive:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):

@@ -27,6 +27,7 @@ from anglenav_ros.nav.solid_landmarks import (
     apparent_widths,
     bridged_goal_motion,
     silhouettes,
+    whole_edge_bearings,
     width_match_motion,
 )
 
@@ -34,6 +35,9 @@ __all__ = ["BodyConfig", "BodyView"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+
+EXACT_TOUCH = 1e-9  # rad: touching arcs in exact silhouettes (a camera needs ~2 columns)
 
 
 @dataclass(frozen=True)
@@ -78,15 +82,20 @@ class BodyConfig:
         return self.robot_radius + self.landmark_radius
 
     def automaton_config(self, base: AutomatonConfig) -> AutomatonConfig:
-        """``base`` with the keep-out widths of these sizes and clearances."""
+        """``base`` with the keep-out widths of these sizes and clearances.
+
+        And ``cut_touch_tolerance`` for the study's exact silhouettes (1e-9 rad).
+        """
         if self.landmark_radius <= 0:
             return base
         start, full = keep_out_widths(self.landmark_radius, self.robot_radius,
                                       self.start_clearance, self.full_clearance)
         contact = float(apparent_widths(self.contact, self.landmark_radius))
+        # the study's silhouettes are exact: arcs touch only where one cuts the other
         return AutomatonConfig(**{**base.__dict__, "keepout_start_width": start,
                                   "keepout_full_width": full,
-                                  "keepout_contact_width": contact})
+                                  "keepout_contact_width": contact,
+                                  "cut_touch_tolerance": EXACT_TOUCH})
 
 
 class BodyView:
@@ -94,11 +103,15 @@ class BodyView:
 
     def __init__(self, body: BodyConfig, landmarks: FloatArray, count: int,
                  goal_widths: FloatArray | None, config: AutomatonConfig,
-                 goal_occluders: NDArray[np.intp] | None = None) -> None:
+                 goal_occluders: NDArray[np.intp] | None = None,
+                 goal_cuts: FloatArray | None = None) -> None:
         """``goal_widths`` (count, n): the landmarks' widths as the goal snapshots saw them.
 
         ``goal_occluders`` (count, n): the landmark each goal snapshot bridged a wholly
         hidden one at (-1 = seen at the goal; :func:`goal_view` in the study).
+        ``goal_cuts`` (count, n): the side a nearer landmark cuts each goal landmark
+        on (:func:`~anglenav_ros.nav.solid_landmarks.cut_sides`, 0 = whole); those
+        landmarks are seen at their whole edge.
         """
         self.body = body
         self.landmarks = landmarks
@@ -106,6 +119,8 @@ class BodyView:
         self.goal_widths = np.full((g, n), np.nan) if goal_widths is None else goal_widths
         self.goal_occluders = np.full((g, n), -1, dtype=np.intp) if goal_occluders is None \
             else np.asarray(goal_occluders, dtype=np.intp)
+        self.goal_cuts = np.zeros((g, n)) if goal_cuts is None else np.asarray(goal_cuts,
+                                                                                dtype=float)
         self.goal_bridged: BoolArray = np.asarray((self.goal_occluders >= 0).any(axis=-1))
         self.keep_out: KeepOut | None = None
         if body.landmark_radius > 0 and goal_widths is not None:
@@ -124,6 +139,7 @@ class BodyView:
         self.cost = self.cost[keep]
         self.goal_widths = self.goal_widths[keep]
         self.goal_occluders = self.goal_occluders[keep]
+        self.goal_cuts = self.goal_cuts[keep]
         self.goal_bridged = self.goal_bridged[keep]
 
     def distances(self, positions: FloatArray) -> FloatArray:
@@ -153,6 +169,7 @@ class BodyView:
         cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
         filled, _, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
         filled[lost] = bearings[lost]
+        filled = whole_edge_bearings(filled, widths, self.goal_cuts)
         as_goal = np.all(self.bridge.occluder == self.goal_occluders, axis=-1) & ~lost
         return filled, widths, as_goal, lost
 

@@ -22,6 +22,8 @@ from anglenav_ros.nav.solid_landmarks import (
     KeepOut,
     OcclusionBridge,
     bridged_goal_motion,
+    cut_sides,
+    whole_edge_bearings,
     width_match_motion,
 )
 from anglenav_ros.nav.triple_automaton import BatchTripleAutomaton
@@ -81,7 +83,19 @@ class HybridAutomaton:
                              "width in goal_widths")
         self.config = config or AutomatonConfig()
         self.law = law
-        self._goal_separations = goal.separations()
+        # A goal landmark partly hidden behind a wider one is seen at its whole edge
+        # (in the goal and in every observation with widths): its sliver's centre
+        # would also match another place where nothing is hidden.
+        self.goal_cuts = np.zeros(goal.n)
+        if self.goal_widths is not None:
+            self.goal_cuts = cut_sides(goal.bearings[None, :], self.goal_widths[None, :],
+                                       self.config.cut_touch_tolerance)[0]
+        self._law_goal = goal
+        if np.any(self.goal_cuts != 0.0) and self.goal_widths is not None:
+            edges = whole_edge_bearings(goal.bearings[None, :], self.goal_widths[None, :],
+                                        self.goal_cuts[None, :])[0]
+            self._law_goal = Snapshot(goal.ids, edges)
+        self._goal_separations = self._law_goal.separations()
         self._zero = np.zeros(2)
         self._zero.flags.writeable = False
         self.reset()
@@ -100,8 +114,8 @@ class HybridAutomaton:
         if self.goal.n == 3:
             self._batch = BatchAutomaton(self._goal_separations[None, :], self.config, self.law)
         else:
-            self._batch = BatchTripleAutomaton(self.goal.bearings[None, :], self.config,
-                                               self.law)
+            self._batch = BatchTripleAutomaton(self._law_goal.bearings[None, :],
+                                               self.config, self.law)
         self._resume = State.IDLE
         self.state = State.IDLE
         self.history: list[State] = [State.IDLE]
@@ -150,6 +164,9 @@ class HybridAutomaton:
                                                    for i in current.ids])
         width_error: FloatArray | None = None
         w_now = np.full(self.goal.n, np.nan) if w is None else w
+        if w is not None and np.any(self.goal_cuts != 0.0):
+            current = Snapshot(current.ids, whole_edge_bearings(
+                current.bearings[None, :], w[None, :], self.goal_cuts[None, :])[0])
         if self.goal_bridged and self.goal_widths is not None:
             goal_test = goal_test and bridged_as_goal
             width_error = width_match_motion(

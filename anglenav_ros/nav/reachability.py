@@ -51,8 +51,10 @@ from anglenav_ros.nav.geometry import circumcircle
 from anglenav_ros.nav.snapshot import bearings_at
 from anglenav_ros.nav.solid_landmarks import (
     bridge_hidden,
+    cut_sides,
     hidden_occluders,
     silhouettes,
+    whole_edge_bearings,
 )
 
 __all__ = [
@@ -349,7 +351,20 @@ def goal_view(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig
     at = np.take_along_axis(seen, np.maximum(occluders, 0), axis=-1)
     sides = np.where(wrap_pi_array(b - np.nan_to_num(at)) < 0.0, -1.0, 1.0)
     recorded = bridge_hidden(seen, occluders, sides)
+    tolerance = cfg.automaton_config().cut_touch_tolerance
+    recorded = whole_edge_bearings(recorded, widths, cut_sides(seen, widths, tolerance))
     return recorded, widths, np.all(np.isfinite(recorded), axis=-1), occluders
+
+
+def goal_cuts(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig) -> FloatArray:
+    """Body mode: the side each goal snapshot's partly hidden landmarks are cut on."""
+    b = bearings_at(landmarks, goals)
+    body = cfg.body
+    if body is None or body.landmark_radius <= 0 or goals.shape[0] == 0:
+        return np.zeros(b.shape)
+    d = np.linalg.norm(goals[:, None, :] - landmarks[None], axis=-1)
+    seen, widths = silhouettes(b, d, body.landmark_radius, body.min_visible_width)
+    return cut_sides(seen, widths, cfg.automaton_config().cut_touch_tolerance)
 
 
 class _Robots:
@@ -364,7 +379,8 @@ class _Robots:
         if cfg.body is not None:
             _, widths, _, occluders = goal_view(landmarks, goals, cfg)
             self.view = BodyView(cfg.body, landmarks, goals.shape[0], widths,
-                                 cfg.automaton_config(), occluders)
+                                 cfg.automaton_config(), occluders,
+                                 goal_cuts(landmarks, goals, cfg))
 
     def select(self, keep: NDArray[np.bool_]) -> None:
         self.auto.select(keep)

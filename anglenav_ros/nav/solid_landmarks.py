@@ -30,7 +30,8 @@ from anglenav_ros.nav.laws import basic_motion, bend_away
 
 __all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
            "apparent_widths", "bridge_hidden", "bridged_goal_bearings", "bridged_goal_motion",
-           "goal_shadow_motion", "hidden_occluders", "silhouettes", "width_match_motion"]
+           "cut_sides", "goal_shadow_motion", "hidden_occluders", "silhouettes",
+           "whole_edge_bearings", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -195,6 +196,53 @@ def silhouettes(bearings: ArrayLike, distances: ArrayLike, landmark_radius: floa
     seen = width >= min_width
     centre = b + 0.5 * (lo + hi)
     return (np.where(seen, wrap_pi_array(centre), np.nan), np.where(seen, width, np.nan))
+
+
+def cut_sides(bearings: ArrayLike, widths: ArrayLike, tolerance: float) -> FloatArray:
+    """Which side of each visible landmark a wider one cuts off, and by what, (G, n).
+
+    +W: the arc's CCW end touches the CW end of a landmark W wide (the nearer landmark
+    hides j's CCW part); -W the other way round; 0 whole (or hidden, or no width).
+    What a camera sees of a partly hidden landmark: its sliver ends where the
+    occluder's silhouette begins (within ``tolerance`` rad,
+    ``AutomatonConfig.cut_touch_tolerance``).
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    w = np.array(widths, dtype=float, ndmin=2)
+    out = np.zeros(b.shape)
+    n = b.shape[-1]
+    for j in range(n):
+        for i in range(n):
+            if i == j:
+                continue
+            with np.errstate(invalid="ignore"):
+                wider = w[:, i] > w[:, j]
+                gap = wrap_pi_array(b[:, i] - b[:, j])
+                high = np.abs(gap - 0.5 * (w[:, i] + w[:, j])) <= tolerance
+                low = np.abs(gap + 0.5 * (w[:, i] + w[:, j])) <= tolerance
+            out[:, j] = np.where(wider & high, w[:, i], np.where(wider & low, -w[:, i],
+                                                                 out[:, j]))
+    return out
+
+
+def whole_edge_bearings(bearings: ArrayLike, widths: ArrayLike, cuts: ArrayLike
+                        ) -> FloatArray:
+    """Bearings with each landmark cut at the goal moved to its other, whole edge.
+
+    ``cuts`` (G, n) from :func:`cut_sides` on the goal snapshot.  A partly hidden
+    landmark's sliver centre is no fixed feature of the world: the goal's separations
+    taken with it are also those of another place where nothing is hidden (a false
+    goal 0.2-1 m off, where the laws converge).  The edge away from the occluder is
+    the tangent to the cylinder from the camera, a bearing that varies smoothly
+    whether or not the other edge is hidden, so the goal snapshot and every
+    observation use it instead (landmarks without a width are left as they are).
+    """
+    b = np.array(bearings, dtype=float, ndmin=2)
+    w = np.array(widths, dtype=float, ndmin=2)
+    c = np.broadcast_to(np.asarray(cuts, dtype=float), b.shape)
+    reach = np.minimum(np.nan_to_num(w), np.abs(c))
+    shift = np.where(np.isfinite(w) & (c != 0.0), -0.5 * np.sign(c) * reach, 0.0)
+    return np.asarray(wrap_pi_array(b + shift))
 
 
 def hidden_occluders(bearings: ArrayLike, distances: ArrayLike, seen: ArrayLike,

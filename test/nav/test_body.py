@@ -29,7 +29,9 @@ from anglenav_ros.nav.solid_landmarks import (
     BatchOcclusionBridge,
     KeepOut,
     apparent_widths,
+    cut_sides,
     silhouettes,
+    whole_edge_bearings,
     width_match_motion,
 )
 
@@ -350,3 +352,55 @@ def test_views_bridged_as_the_goal_are_not_limited_by_the_frame_count() -> None:
         assert bridged[0] == still_bridged and lost[0] == (not still_bridged)
         if still_bridged:
             assert bridge.occluder[0].tolist() == [1, -1, -1]
+
+
+OBTUSE = np.array([[3.0, 4.0], [9.0, 4.0], [6.0, 5.2]])
+
+
+def _obtuse_view(p: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Silhouettes (bearings, widths) and centre distances of the obtuse triangle from p."""
+    pos = np.array([p])
+    d = np.linalg.norm(OBTUSE[None] - pos[:, None], axis=-1)
+    seen, widths = silhouettes(bearings_at(OBTUSE, pos), d, 0.15, B21R.min_visible_width)
+    return seen, widths, d
+
+
+def test_a_cut_landmark_is_seen_at_its_whole_edge_whether_cut_or_not() -> None:
+    # From (1.08, 2.96) L1 (2.1 m off, 7.9 deg wide) hides the CCW part of L3.
+    seen, widths, d = _obtuse_view((1.08, 2.96))
+    cuts = cut_sides(seen, widths, 1e-9)
+    assert cuts[0, 0] == 0.0 and cuts[0, 1] == 0.0
+    assert cuts[0, 2] == pytest.approx(widths[0, 0])  # cut on its CCW side, by L1
+    assert 0.0 < widths[0, 2] < float(apparent_widths(d[0, 2], 0.15))
+    # The whole (CW) edge is L3's tangent from the camera, cut or whole: near the
+    # goal (cut at 1.05, 2.9 and 1.1, 3.0, whole at 1.0, 2.8) the feature is one smooth
+    # function of the position.
+    for p in ((1.08, 2.96), (1.05, 2.9), (1.1, 3.0), (1.0, 2.8), (0.555, 2.547)):
+        s, w, dist = _obtuse_view(p)
+        edge = whole_edge_bearings(s, w, cuts)
+        centre = bearings_at(OBTUSE, np.array([p]))
+        tangent = wrap_pi_array(centre[0, 2] - np.arcsin(0.15 / dist[0, 2]))
+        assert edge[0, 2] == pytest.approx(tangent, abs=1e-9), p
+        assert edge[0, 0] == s[0, 0] and edge[0, 1] == s[0, 1]  # whole at the goal
+
+
+def test_a_partly_hidden_goal_landmark_makes_no_false_goal() -> None:
+    """The sliver centre's separations also hold 0.67 m off, where nothing is hidden."""
+    goal_xy, false_xy = (1.08, 2.96), (0.555, 2.547)
+    goal_b, goal_w, _ = _obtuse_view(goal_xy)
+    false_b, false_w, _ = _obtuse_view(false_xy)
+    sep = np.diff(np.degrees(goal_b[0])), np.diff(np.degrees(false_b[0]))
+    assert np.allclose(sep[0], sep[1], atol=0.02)  # the ambiguity, as seen
+    goal = Snapshot(IDS, goal_b[0])
+    aut = HybridAutomaton(goal, AutomatonConfig(goal_tolerance=1e-4, reached_count=1),
+                          goal_widths=dict(zip(IDS, goal_w[0].tolist())))
+    for _ in range(5):
+        decision = aut.step(Snapshot(IDS, false_b[0]), dict(zip(IDS, false_w[0].tolist())))
+    assert decision.state != State.REACHED and decision.error > 1e-3
+    for _ in range(40):  # the rule filter forgets the false place
+        decision = aut.step(goal, dict(zip(IDS, goal_w[0].tolist())))
+    assert decision.state == State.REACHED
+    # The study, from a start in H: these goals ended 0.2-1 m off on a false match.
+    goals = np.array([goal_xy, (0.6, 2.64), (1.32, 3.12), (1.8, 3.28)])
+    result = simulate(OBTUSE, (6.0, 7.5), goals, "hybrid", SimConfig(body=B21R))
+    assert result.reached.all(), np.linalg.norm(result.final - goals, axis=1)
