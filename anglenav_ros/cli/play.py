@@ -7,11 +7,11 @@ exist there: ``-r/--rate``, ``--topics``, ``--exclude-topics``, ``-e/--regex``,
 ``--qos-profile-overrides-path``.  Two differences: /clock is published by default
 (40 Hz; ``--clock 0`` turns it off) and ``--wait-for-subscribers SEC`` holds the start
 until each played topic has a subscriber (``--min-subscribers N``: N of them) and
-then until every /clock reader has acknowledged the first /clock sample: a subscriber
-the player sees may not yet see the player (discovery is not symmetric), and a
-best-effort message sent before it does is dropped.  Reliable topics are likewise given
-time to be acknowledged before the player exits.  The
-whole bag is checked before the first message goes out, so a corrupt or truncated bag
+then (as long again, at least 5 s) until every /clock reader has acknowledged the
+first /clock sample: a subscriber the player sees may not yet see the player
+(discovery is not symmetric), and a best-effort message sent before it does is
+dropped.  Reliable topics are given 5 s to be acknowledged before the player exits.
+The whole bag is checked before the first message goes out, so a corrupt or truncated bag
 is refused with the file and the fault named.  Topic names are taken as stored and
 match with or without the leading slash; a topic whose message type is not installed
 is skipped with one warning and the rest is played, as ``ros2 bag play`` does.
@@ -36,7 +36,7 @@ __all__ = ["PlayOptions", "Player", "apply_qos_override", "build_parser", "load_
            "main", "playable_topics", "select_topics", "split_ros_args"]
 
 DEFAULT_CLOCK_HZ = 40.0
-ACK_TIMEOUT_S = 5.0  # bound on waiting for readers' acknowledgements (start and end)
+ACK_TIMEOUT_S = 5.0  # s: least wait for the first /clock's acknowledgements; the end's wait
 
 
 @dataclass
@@ -329,8 +329,9 @@ class Player:
             self.node.get_logger().warning(f"no subscriber on {', '.join(lonely)} after "
                                            f"{self.options.wait_for_subscribers:.1f} s")
 
-    def _await_acks(self, publishers: list[Any], what: str) -> None:
-        """Wait (bounded) until the reliable ones of ``publishers`` are acknowledged.
+    def _await_acks(self, publishers: list[Any], what: str,
+                    timeout: float = ACK_TIMEOUT_S) -> None:
+        """Wait (at most ``timeout`` s) until the reliable ``publishers`` are acknowledged.
 
         Only a reader that has matched the player acknowledges, so the first /clock's
         acknowledgement says the readers now see the player's writers too.
@@ -338,7 +339,7 @@ class Player:
         from rclpy.duration import Duration
         from rclpy.qos import ReliabilityPolicy
 
-        deadline = time.monotonic() + ACK_TIMEOUT_S
+        deadline = time.monotonic() + timeout
         for pub in publishers:
             if pub is None or pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
                 continue
@@ -347,7 +348,7 @@ class Player:
                     self.node is not None:
                 self.node.get_logger().warning(
                     f"{what} on {pub.topic_name} not acknowledged by every reader after "
-                    f"{ACK_TIMEOUT_S:.0f} s")
+                    f"{timeout:.1f} s")
 
     def _sleep_until(self, wall_target: float, bag_t0: int, wall_t0: float) -> None:
         """Sleep to ``wall_target`` (monotonic), publishing /clock at the configured rate."""
@@ -393,7 +394,8 @@ class Player:
             base = start if offset or first is None else min(start, first.t_ns)
             self._publish_clock(base)
             if options.wait_for_subscribers > 0 and loops == 0:
-                self._await_acks([self._clock_pub], "the first /clock")
+                self._await_acks([self._clock_pub], "the first /clock",
+                                 max(ACK_TIMEOUT_S, options.wait_for_subscribers))
             wall_t0 = time.monotonic()
             with Progress(total, "play", enabled=self.progress) as bar:
                 for raw in itertools.chain([first] if first else [], stream):
