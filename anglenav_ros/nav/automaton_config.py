@@ -61,6 +61,11 @@ class AutomatonConfig:
         with the goal's widths it is seen at its whole edge, in the goal snapshot and in
         every observation (:func:`~anglenav_ros.nav.solid_landmarks.whole_edge_bearings`).
         Default two columns of a 1024-column panorama.
+    cut_edge_full_error, cut_edge_none_error: the whole edge replaces the centre fully
+        while the automaton's error is under the first (2 deg), not at all above the
+        second (5 deg), linearly between: the false place lies near the goal in angle,
+        and far from it a robot circling the cut landmark close by (complementary law)
+        steered by a tangent point off its centre and lost goals.
     """
 
     goal_tolerance: float = float(np.deg2rad(0.3))
@@ -89,6 +94,8 @@ class AutomatonConfig:
     bridge_max_frames: int = 900
     bridge_first_frames: int = 900
     cut_touch_tolerance: float = float(2.0 * 2.0 * np.pi / 1024)
+    cut_edge_full_error: float = float(np.deg2rad(2.0))
+    cut_edge_none_error: float = float(np.deg2rad(5.0))
 
     def __post_init__(self) -> None:
         positive = ("goal_tolerance", "nlp_threshold")
@@ -116,6 +123,12 @@ class AutomatonConfig:
             raise ConfigError(
                 "automaton keepout_contact_width must be in (keepout_full_width, pi], got "
                 f"{self.keepout_contact_width!r}")
+        if not (np.isfinite(self.cut_edge_none_error)
+                and 0.0 <= self.cut_edge_full_error < self.cut_edge_none_error):
+            raise ConfigError(
+                "automaton cut edge errors need 0 <= cut_edge_full_error < "
+                f"cut_edge_none_error, got {self.cut_edge_full_error!r}, "
+                f"{self.cut_edge_none_error!r}")
         for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames",
                      "bridge_first_frames"):
             value = getattr(self, name)

@@ -26,6 +26,7 @@ from anglenav_ros.nav.solid_landmarks import (
     KeepOut,
     apparent_widths,
     bridged_goal_motion,
+    cut_edge_weight,
     silhouettes,
     whole_edge_bearings,
     width_match_motion,
@@ -122,6 +123,7 @@ class BodyView:
         self.goal_cuts = np.zeros((g, n)) if goal_cuts is None else np.asarray(goal_cuts,
                                                                                 dtype=float)
         self.goal_bridged: BoolArray = np.asarray((self.goal_occluders >= 0).any(axis=-1))
+        self.edge_errors = (config.cut_edge_full_error, config.cut_edge_none_error)
         self.keep_out: KeepOut | None = None
         if body.landmark_radius > 0 and goal_widths is not None:
             self.keep_out = KeepOut(
@@ -151,7 +153,8 @@ class BodyView:
         """The robots just moved by ``lengths`` (m): the next bridged observations' cost."""
         self.cost = np.maximum(lengths / self.body.frame_length, 1e-3)
 
-    def observe(self, bearings: FloatArray, distances: FloatArray
+    def observe(self, bearings: FloatArray, distances: FloatArray,
+                error: FloatArray | None = None
                 ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray]:
         """Bearings for the law, widths seen, rows whose goal test may pass, lost rows.
 
@@ -159,7 +162,9 @@ class BodyView:
         or on a view bridged exactly as the goal was (same hidden landmarks, same
         occluders), never otherwise.  Lost rows (a landmark hidden and not bridged) get
         the true bearings, only so the caller can step the automaton before ending
-        them: a robot that cannot see a goal landmark stops.
+        them: a robot that cannot see a goal landmark stops.  ``error`` (G,): the
+        automaton's last error, which weighs the whole-edge shift of cut goal landmarks
+        (None: full shift).
         """
         r = self.body.landmark_radius
         if r <= 0:
@@ -169,7 +174,8 @@ class BodyView:
         cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
         filled, _, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
         filled[lost] = bearings[lost]
-        filled = whole_edge_bearings(filled, widths, self.goal_cuts)
+        weight = None if error is None else cut_edge_weight(error, *self.edge_errors)
+        filled = whole_edge_bearings(filled, widths, self.goal_cuts, weight)
         as_goal = np.all(self.bridge.occluder == self.goal_occluders, axis=-1) & ~lost
         return filled, widths, as_goal, lost
 

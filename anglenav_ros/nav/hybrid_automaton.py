@@ -22,6 +22,7 @@ from anglenav_ros.nav.solid_landmarks import (
     KeepOut,
     OcclusionBridge,
     bridged_goal_motion,
+    cut_edge_weight,
     cut_sides,
     whole_edge_bearings,
     width_match_motion,
@@ -165,8 +166,10 @@ class HybridAutomaton:
         width_error: FloatArray | None = None
         w_now = np.full(self.goal.n, np.nan) if w is None else w
         if w is not None and np.any(self.goal_cuts != 0.0):
+            weight = cut_edge_weight(batch.error, self.config.cut_edge_full_error,
+                                     self.config.cut_edge_none_error)
             current = Snapshot(current.ids, whole_edge_bearings(
-                current.bearings[None, :], w[None, :], self.goal_cuts[None, :])[0])
+                current.bearings[None, :], w[None, :], self.goal_cuts[None, :], weight)[0])
         if self.goal_bridged and self.goal_widths is not None:
             goal_test = goal_test and bridged_as_goal
             width_error = width_match_motion(

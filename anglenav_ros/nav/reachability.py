@@ -398,7 +398,7 @@ class _Robots:
         if self.view is None:
             return self.auto.step(observed), None
         bearings, widths, as_goal, lost = self.view.observe(
-            observed, self.view.distances(positions))
+            observed, self.view.distances(positions), self.auto.error)
         motion = self.auto.step(bearings, goal_test=as_goal,
                                 extra_error=self.view.width_error(bearings, widths))
         moving = self.auto.state != REACHED

@@ -30,7 +30,7 @@ from anglenav_ros.nav.laws import basic_motion, bend_away
 
 __all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
            "apparent_widths", "bridge_hidden", "bridged_goal_bearings", "bridged_goal_motion",
-           "cut_sides", "goal_shadow_motion", "hidden_occluders", "silhouettes",
+           "cut_edge_weight", "cut_sides", "goal_shadow_motion", "hidden_occluders", "silhouettes",
            "whole_edge_bearings", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
@@ -225,8 +225,18 @@ def cut_sides(bearings: ArrayLike, widths: ArrayLike, tolerance: float) -> Float
     return out
 
 
-def whole_edge_bearings(bearings: ArrayLike, widths: ArrayLike, cuts: ArrayLike
-                        ) -> FloatArray:
+def cut_edge_weight(error: ArrayLike, full_error: float, none_error: float) -> FloatArray:
+    """How much of the whole-edge shift applies at automaton ``error`` (1 near the goal).
+
+    1 under ``full_error``, 0 over ``none_error``, linear between (an infinite error,
+    before the first step, gives 0).
+    """
+    e = np.asarray(error, dtype=float)
+    return np.asarray(np.clip((none_error - e) / (none_error - full_error), 0.0, 1.0))
+
+
+def whole_edge_bearings(bearings: ArrayLike, widths: ArrayLike, cuts: ArrayLike,
+                        weight: ArrayLike | None = None) -> FloatArray:
     """Bearings with each landmark cut at the goal moved to its other, whole edge.
 
     ``cuts`` (G, n) from :func:`cut_sides` on the goal snapshot.  A partly hidden
@@ -236,12 +246,16 @@ def whole_edge_bearings(bearings: ArrayLike, widths: ArrayLike, cuts: ArrayLike
     the tangent to the cylinder from the camera, a bearing that varies smoothly
     whether or not the other edge is hidden, so the goal snapshot and every
     observation use it instead (landmarks without a width are left as they are).
+    ``weight`` (G,), optional: the part of the shift applied per row
+    (:func:`cut_edge_weight`).
     """
     b = np.array(bearings, dtype=float, ndmin=2)
     w = np.array(widths, dtype=float, ndmin=2)
     c = np.broadcast_to(np.asarray(cuts, dtype=float), b.shape)
     reach = np.minimum(np.nan_to_num(w), np.abs(c))
     shift = np.where(np.isfinite(w) & (c != 0.0), -0.5 * np.sign(c) * reach, 0.0)
+    if weight is not None:
+        shift = shift * np.asarray(weight, dtype=float).reshape(-1, 1)
     return np.asarray(wrap_pi_array(b + shift))
 
 

@@ -29,6 +29,7 @@ from anglenav_ros.nav.solid_landmarks import (
     BatchOcclusionBridge,
     KeepOut,
     apparent_widths,
+    cut_edge_weight,
     cut_sides,
     silhouettes,
     whole_edge_bearings,
@@ -404,3 +405,15 @@ def test_a_partly_hidden_goal_landmark_makes_no_false_goal() -> None:
     goals = np.array([goal_xy, (0.6, 2.64), (1.32, 3.12), (1.8, 3.28)])
     result = simulate(OBTUSE, (6.0, 7.5), goals, "hybrid", SimConfig(body=B21R))
     assert result.reached.all(), np.linalg.norm(result.final - goals, axis=1)
+
+
+def test_the_whole_edge_is_weighed_in_near_the_goal_only() -> None:
+    weights = cut_edge_weight(np.array([0.0, 0.03, 0.06, np.inf]), 0.02, 0.04)
+    assert weights == pytest.approx([1.0, 0.5, 0.0, 0.0])
+    b, w = np.array([[0.1, 0.5, 1.0]]), np.array([[0.05, 0.02, 0.1]])
+    cuts = np.array([[0.0, 0.1, 0.0]])  # the middle one cut on its CCW side
+    half = whole_edge_bearings(b, w, cuts, np.array([0.5]))
+    assert half[0, 1] == pytest.approx(0.5 - 0.25 * 0.02)
+    assert half[0, 0] == pytest.approx(0.1) and half[0, 2] == pytest.approx(1.0)
+    with pytest.raises(ConfigError, match="cut edge"):
+        AutomatonConfig(cut_edge_full_error=0.1, cut_edge_none_error=0.05)
