@@ -166,8 +166,9 @@ class HybridAutomaton:
         width_error: FloatArray | None = None
         w_now = np.full(self.goal.n, np.nan) if w is None else w
         if w is not None and np.any(self.goal_cuts != 0.0):
-            weight = cut_edge_weight(batch.error, self.config.cut_edge_full_error,
-                                     self.config.cut_edge_none_error)
+            # n >= 4: the per-triple automaton's error jumps as triples change; full shift
+            weight = None if self.goal.n != 3 else cut_edge_weight(
+                batch.error, self.config.cut_edge_full_error, self.config.cut_edge_none_error)
             current = Snapshot(current.ids, whole_edge_bearings(
                 current.bearings[None, :], w[None, :], self.goal_cuts[None, :], weight)[0])
         if self.goal_bridged and self.goal_widths is not None:

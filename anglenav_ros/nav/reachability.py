@@ -397,8 +397,10 @@ class _Robots:
         observed = self.cfg.observe(self.landmarks, positions)
         if self.view is None:
             return self.auto.step(observed), None
+        # n >= 4: the per-triple automaton's error jumps as triples change; full shift
+        error = self.auto.error if self.landmarks.shape[0] == 3 else None
         bearings, widths, as_goal, lost = self.view.observe(
-            observed, self.view.distances(positions), self.auto.error)
+            observed, self.view.distances(positions), error)
         motion = self.auto.step(bearings, goal_test=as_goal,
                                 extra_error=self.view.width_error(bearings, widths))
         moving = self.auto.state != REACHED
