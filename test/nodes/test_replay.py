@@ -377,14 +377,18 @@ def test_occluded_landmark_stops_the_base_past_the_timeout(source: str, tmp_path
         _wait_for_service(node, "/start_homing")
         if source == "tracker":
             _wait_for_subscriber(node, "/image/compressed")
-        _play("occluded_landmark", ros_env, "--playback-duration", "1.0", source=source,
-              clock_readers=1 + len(procs))
-        assert _wait_for(lambda: got.bearings, 5.0)
+        for _ in range(3):  # best-effort bearings: a reader matched late misses a short play
+            _play("occluded_landmark", ros_env, "--playback-duration", "1.0", source=source,
+                  clock_readers=1 + len(procs))
+            if _wait_for(lambda: got.bearings, 5.0):
+                break
+        assert got.bearings, procs
         answer = _call(node, "/start_homing")
         assert answer.success, answer.message
-        _play("occluded_landmark", ros_env, "--start-offset", "1.0", "--rate", "3",
-              source=source,
-              clock_readers=1 + len(procs))
+        # Real time: bearings older than the 0.5 s timeout (simulated) are a correct stop,
+        # and on a loaded machine a faster replay would age them past it in transit.
+        _play("occluded_landmark", ros_env, "--start-offset", "1.0", source=source,
+              clock_readers=1 + len(procs), timeout=45.0)
         time.sleep(0.3)
     with got.lock:
         cmds = list(got.cmd)
