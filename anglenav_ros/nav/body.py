@@ -105,7 +105,8 @@ class BodyView:
     def __init__(self, body: BodyConfig, landmarks: FloatArray, count: int,
                  goal_widths: FloatArray | None, config: AutomatonConfig,
                  goal_occluders: NDArray[np.intp] | None = None,
-                 goal_cuts: FloatArray | None = None) -> None:
+                 goal_cuts: FloatArray | None = None,
+                 ignored: NDArray[np.bool_] | None = None) -> None:
         """``goal_widths`` (count, n): the landmarks' widths as the goal snapshots saw them.
 
         ``goal_occluders`` (count, n): the landmark each goal snapshot bridged a wholly
@@ -113,13 +114,18 @@ class BodyView:
         ``goal_cuts`` (count, n): the side a nearer landmark cuts each goal landmark
         on (:func:`~anglenav_ros.nav.solid_landmarks.cut_sides`, 0 = whole); those
         landmarks are seen at their whole edge.
+        ``ignored`` (count, n): goal landmarks the automaton leaves out
+        (:func:`~anglenav_ros.nav.solid_landmarks.ignored_goal_landmarks`): never bridged,
+        never a reason to be lost, no part of the goal test.
         """
         self.body = body
         self.landmarks = landmarks
         n, g = landmarks.shape[0], count
         self.goal_widths = np.full((g, n), np.nan) if goal_widths is None else goal_widths
+        self.ignored = np.zeros((g, n), dtype=bool) if ignored is None \
+            else np.asarray(ignored, dtype=bool)
         self.goal_occluders = np.full((g, n), -1, dtype=np.intp) if goal_occluders is None \
-            else np.asarray(goal_occluders, dtype=np.intp)
+            else np.where(self.ignored, -1, np.asarray(goal_occluders, dtype=np.intp))
         self.goal_cuts = np.zeros((g, n)) if goal_cuts is None else np.asarray(goal_cuts,
                                                                                 dtype=float)
         self.goal_bridged: BoolArray = np.asarray((self.goal_occluders >= 0).any(axis=-1))
@@ -142,6 +148,7 @@ class BodyView:
         self.goal_widths = self.goal_widths[keep]
         self.goal_occluders = self.goal_occluders[keep]
         self.goal_cuts = self.goal_cuts[keep]
+        self.ignored = self.ignored[keep]
         self.goal_bridged = self.goal_bridged[keep]
 
     def distances(self, positions: FloatArray) -> FloatArray:
@@ -171,6 +178,13 @@ class BodyView:
             none = np.zeros(bearings.shape[0], dtype=bool)
             return bearings, np.full(bearings.shape, np.nan), ~none, none
         seen, widths = silhouettes(bearings, distances, r, self.body.min_visible_width)
+        if self.ignored.any():
+            # An ignored landmark out of sight is no gap to bridge: the law does not use
+            # its bearing, and with no width it hides nothing and bends nothing.
+            # It stays where it was last seen (as the node does), with no width.
+            gone = self.ignored & ~np.isfinite(seen)
+            seen = np.where(gone, np.where(self.bridge.seen, self.bridge.last_bearings,
+                                           bearings), seen)
         cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
         filled, _, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
         filled[lost] = bearings[lost]

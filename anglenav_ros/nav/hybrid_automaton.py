@@ -24,6 +24,7 @@ from anglenav_ros.nav.solid_landmarks import (
     bridged_goal_motion,
     cut_edge_weight,
     cut_sides,
+    ignored_goal_landmarks,
     whole_edge_bearings,
     width_match_motion,
 )
@@ -77,6 +78,10 @@ class HybridAutomaton:
                 raise ValueError(f"goal occluder {hidden!r} -> {occluder!r}: both must be "
                                  f"other goal landmarks of {goal.ids}")
             self.goal_occluders[index[hidden]] = index[occluder]
+        # n >= 4: a landmark wholly hidden at the goal is left out where three others
+        # were seen (they fix the goal); it is neither bridged nor part of the goal test.
+        self.goal_ignored = ignored_goal_landmarks(self.goal_occluders[None, :])[0]
+        self.goal_occluders[self.goal_ignored] = -1
         self.goal_bridged = bool((self.goal_occluders >= 0).any())
         if self.goal_bridged and (self.goal_widths is None or not np.all(np.isfinite(
                 self.goal_widths[self.goal_occluders[self.goal_occluders >= 0]]))):
@@ -116,7 +121,8 @@ class HybridAutomaton:
             self._batch = BatchAutomaton(self._goal_separations[None, :], self.config, self.law)
         else:
             self._batch = BatchTripleAutomaton(self._law_goal.bearings[None, :],
-                                               self.config, self.law)
+                                               self.config, self.law,
+                                               ignore=self.goal_ignored[None, :])
         self._resume = State.IDLE
         self.state = State.IDLE
         self.history: list[State] = [State.IDLE]
@@ -238,6 +244,15 @@ class HybridAutomaton:
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
+        for k in np.flatnonzero(self.goal_ignored):
+            # Left out of the goal: out of sight it stays where it was last seen, with
+            # no width (it hides and bends nothing), and the law does not use it.
+            if ids[k] not in seen:
+                last = self._bridge.batch
+                seen[ids[k]] = float(last.last_bearings[0, k] if last.seen[0, k]
+                                     else self.goal.bearings[k])
+                if widths is not None:
+                    widths = {i: w for i, w in widths.items() if i != ids[k]}
         missing = [i for i in ids if i not in seen]
         if not missing:
             self._bridge.fill(seen, widths)  # remembered as the last complete view

@@ -53,6 +53,7 @@ from anglenav_ros.nav.solid_landmarks import (
     bridge_hidden,
     cut_sides,
     hidden_occluders,
+    ignored_goal_landmarks,
     silhouettes,
     whole_edge_bearings,
 )
@@ -380,7 +381,8 @@ class _Robots:
             _, widths, _, occluders = goal_view(landmarks, goals, cfg)
             self.view = BodyView(cfg.body, landmarks, goals.shape[0], widths,
                                  cfg.automaton_config(), occluders,
-                                 goal_cuts(landmarks, goals, cfg))
+                                 goal_cuts(landmarks, goals, cfg),
+                                 ignored_goal_landmarks(occluders))
 
     def select(self, keep: NDArray[np.bool_]) -> None:
         self.auto.select(keep)
@@ -430,10 +432,11 @@ def make_automaton(landmarks: FloatArray, goals: FloatArray, cfg: SimConfig, law
 
     The goal snapshots are what the robot records at the goals (:func:`goal_view`).
     """
-    goal_bearings = goal_view(landmarks, goals, cfg)[0]
+    goal_bearings, _, _, occluders = goal_view(landmarks, goals, cfg)
     if landmarks.shape[0] == 3:
         return BatchAutomaton(cyclic_separations(goal_bearings), cfg.automaton_config(), law)
-    return BatchTripleAutomaton(goal_bearings, cfg.automaton_config(), law)
+    return BatchTripleAutomaton(goal_bearings, cfg.automaton_config(), law,
+                                ignore=ignored_goal_landmarks(occluders))
 
 
 def simulate(landmarks: ArrayLike, start: ArrayLike, goals: ArrayLike, law: str = "hybrid",

@@ -30,8 +30,8 @@ from anglenav_ros.nav.laws import basic_motion, bend_away
 
 __all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
            "apparent_widths", "bridge_hidden", "bridged_goal_bearings", "bridged_goal_motion",
-           "cut_edge_weight", "cut_sides", "goal_shadow_motion", "hidden_occluders", "silhouettes",
-           "whole_edge_bearings", "width_match_motion"]
+           "cut_edge_weight", "cut_sides", "goal_shadow_motion", "hidden_occluders",
+           "ignored_goal_landmarks", "silhouettes", "whole_edge_bearings", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -656,3 +656,15 @@ def bridged_goal_bearings(seen: Mapping[str, float], ids: tuple[str, ...] | list
     sides = np.array([float(hidden[k][1]) if k not in seen else 0.0 for k in order])
     out = bridge_hidden(b[None], occ[None], sides[None])[0]
     return {k: float(v) for k, v in zip(order, out)}
+
+
+def ignored_goal_landmarks(occluders: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """(G, n) goal landmarks an n >= 4 automaton leaves out: wholly hidden at the goal.
+
+    Where at least three others are seen, those fix the goal (their circle aside) and a
+    bridged bearing, off by up to the occluder's half width, is no help.
+    """
+    hidden = np.asarray(occluders) >= 0
+    if hidden.shape[-1] < 4:
+        return np.zeros(hidden.shape, dtype=bool)
+    return hidden & ((~hidden).sum(axis=-1) >= 3)[..., None]

@@ -42,22 +42,58 @@ class BatchTripleAutomaton:
     """
 
     def __init__(self, goal_bearings: ArrayLike, config: AutomatonConfig | None = None,
-                 law: str = "hybrid", max_triples: int = 4) -> None:
+                 law: str = "hybrid", max_triples: int = 4,
+                 ignore: ArrayLike | None = None) -> None:
+        """Build the triples' automata for goals (G, n) of bearings.
+
+        ``ignore`` (G, n) bools, optional: goal landmarks a row leaves out (at least
+        three others kept): its triples, its all-pair goal test and its finishing law
+        use the other landmarks only (a landmark wholly hidden at the goal).
+        """
         b = np.array(goal_bearings, dtype=float, ndmin=2)
         g, n = b.shape
         if n < 4:
             raise ConfigError(f"BatchTripleAutomaton needs >= 4 landmarks, got {n}")
+        skip = np.zeros((g, n), dtype=bool) if ignore is None else \
+            np.array(np.broadcast_to(np.asarray(ignore, dtype=bool), (g, n)))
+        if np.any((~skip).sum(axis=-1) < 3):
+            raise ConfigError("BatchTripleAutomaton: every goal needs 3 landmarks kept")
         self.config = config or AutomatonConfig()
-        self.triples = [np.array(t) for t in combinations(range(n), 3)][:max_triples]
-        self.autos = [BatchAutomaton(cyclic_separations(b[:, t]), self.config, law)
-                      for t in self.triples]
-        self.goal = cyclic_separations(b)
+        every = np.array(list(combinations(range(n), 3)), dtype=np.intp)
+        count = min(max_triples, every.shape[0])
+        # Row g's k-th triple: the k-th (configured order) of those it keeps whole.
+        usable = ~skip[:, every].any(axis=-1)  # (G, T)
+        rank = np.cumsum(usable, axis=-1) - 1
+        last = usable.sum(axis=-1) - 1
+        self.triples = np.empty((g, count, 3), dtype=np.intp)
+        for k in range(count):
+            pick = np.argmax(usable & (rank == np.minimum(k, last)[:, None]), axis=-1)
+            self.triples[:, k] = every[pick]
+        self.autos = [BatchAutomaton(
+            cyclic_separations(np.take_along_axis(b, self.triples[:, k], axis=1)),
+            self.config, law) for k in range(count)]
+        # The all-pair goal over the kept landmarks: cyclic pairs of each row's kept
+        # ones, in the configured order (rows keeping all n: the n cyclic pairs).
+        self.kept = np.argsort(skip, axis=-1, kind="stable")  # kept columns first
+        self.kept_count = (~skip).sum(axis=-1)
+        self.goal = self._kept_separations(b)
         self.stage = np.zeros(g, dtype=np.int32)
         self.state = np.full(g, IDLE, dtype=np.int8)
         self.decided_by = np.zeros(g, dtype=np.int8)
         self.error = np.full(g, np.inf)
         self.full_streak = np.zeros(g, dtype=np.int32)
         self.last_law = np.zeros(g, dtype=np.int8)
+
+    def _kept_separations(self, bearings: FloatArray,
+                          rows: NDArray[np.intp] | slice = slice(None)) -> FloatArray:
+        """(G, n) cyclic separations of each row's kept landmarks, NaN-padded."""
+        kept, count = self.kept[rows], self.kept_count[rows]
+        b = np.take_along_axis(bearings, kept, axis=-1)
+        out = np.full(b.shape, np.nan)
+        for c in np.unique(count):
+            sel = count == c
+            out[sel, :c] = cyclic_separations(b[sel, :c])
+        return out
 
     def __len__(self) -> int:
         return int(self.state.shape[0])
@@ -66,8 +102,8 @@ class BatchTripleAutomaton:
         """Keep only the rows ``keep``, in place."""
         for auto in self.autos:
             auto.select(keep)
-        for name in ("goal", "stage", "state", "decided_by", "error", "full_streak",
-                     "last_law"):
+        for name in ("triples", "kept", "kept_count", "goal", "stage", "state",
+                     "decided_by", "error", "full_streak", "last_law"):
             setattr(self, name, getattr(self, name)[keep])
 
     def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:
@@ -86,17 +122,18 @@ class BatchTripleAutomaton:
         b = np.asarray(bearings, dtype=float)
         motion = np.zeros((b.shape[0], 2))
         was_reached = self.state == REACHED
-        for s, (t, auto) in enumerate(zip(self.triples, self.autos)):
+        for s, auto in enumerate(self.autos):
             rows = self.stage == s
             if not rows.any():
                 continue
-            m = auto.step(b[:, t], goal_test, extra_error)
+            m = auto.step(np.take_along_axis(b, self.triples[:, s], axis=1), goal_test,
+                          extra_error)
             motion[rows] = m[rows]
             self.state[rows] = auto.state[rows]
             self.decided_by[rows] = auto.decided_by[rows]
             self.last_law[rows] = auto.last_law[rows]
-        raw = self.goal - cyclic_separations(b)
-        self.error = np.abs(wrap_pi_array(raw)).max(axis=-1)
+        raw = self.goal - self._kept_separations(b)
+        self.error = np.nanmax(np.abs(wrap_pi_array(raw)), axis=-1)
         if extra_error is not None:
             self.error = np.maximum(self.error, np.asarray(extra_error, dtype=float))
         under = (self.error < cfg.goal_tolerance) & np.asarray(goal_test, dtype=bool)
@@ -119,7 +156,10 @@ class BatchTripleAutomaton:
         finishing = sub_done & ~full_ok & ~switch
         if finishing.any():
             rows = np.flatnonzero(finishing)
-            motion[rows] = basic_motion(b[rows], self.goal[rows])
+            kept = np.take_along_axis(b[rows], self.kept[rows], axis=-1)
+            for c in np.unique(self.kept_count[rows]):
+                sel = self.kept_count[rows] == c
+                motion[rows[sel]] = basic_motion(kept[sel, :c], self.goal[rows[sel], :c])
             self.state[rows] = BASIC_CERTAIN
         self.state[full_ok | was_reached] = REACHED
         motion[self.state == REACHED] = 0.0

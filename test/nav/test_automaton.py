@@ -267,6 +267,37 @@ def test_triple_automaton_never_reports_a_triple_goal_as_reached() -> None:
         assert np.linalg.norm(position - goal) < 0.05
 
 
+def test_triple_automaton_leaves_out_the_ignored_landmarks_of_a_row() -> None:
+    """A row ignoring L2 homes on L1, L3, L4 alone, whatever L2's bearing says."""
+    from anglenav_ros.common.errors import ConfigError
+    from anglenav_ros.nav.automaton import BatchTripleAutomaton
+    from anglenav_ros.nav.snapshot import bearings_at
+
+    landmarks = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0], [9.0, 6.5]])
+    goals = np.array([[3.0, 2.0], [3.0, 2.0]])
+    ignore = np.array([[False, True, False, False], [False] * 4])
+    auto = BatchTripleAutomaton(bearings_at(landmarks, goals), ignore=ignore)
+    assert auto.triples[0].tolist() == [[0, 2, 3]] * 4  # its one triple without L2
+    assert auto.triples[1].tolist() == [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]
+    rng = np.random.default_rng(3)
+    position = np.repeat([[10.0, 1.0]], 2, axis=0)
+    for _ in range(6000):
+        bearings = bearings_at(landmarks, position)
+        bearings[:, 1] = rng.uniform(-np.pi, np.pi, 2)  # L2's reading is noise
+        motion = auto.step(bearings)
+        if auto.state[0] == 4:
+            break
+        norm = np.linalg.norm(motion, axis=1, keepdims=True)
+        r = np.linalg.norm(landmarks[None] - position[:, None], axis=-1).min(axis=1)[:, None]
+        step = np.minimum(np.minimum(0.03, 0.2 * r), 0.3 * norm * r)
+        position = position + step * motion / np.maximum(norm, 1e-12)
+    assert auto.state[0] == 4 and np.linalg.norm(position[0] - goals[0]) < 0.05
+    assert auto.state[1] != 4  # the row that needs L2 is misled by it
+    with pytest.raises(ConfigError, match="3 landmarks kept"):
+        BatchTripleAutomaton(bearings_at(landmarks, goals[:1]),
+                             ignore=[[True, True, False, False]])
+
+
 # --------------------------------------------------------------------------- keep-out, occlusion
 
 

@@ -31,6 +31,7 @@ from anglenav_ros.nav.solid_landmarks import (
     apparent_widths,
     cut_edge_weight,
     cut_sides,
+    ignored_goal_landmarks,
     silhouettes,
     whole_edge_bearings,
     width_match_motion,
@@ -417,3 +418,58 @@ def test_the_whole_edge_is_weighed_in_near_the_goal_only() -> None:
     assert half[0, 0] == pytest.approx(0.1) and half[0, 2] == pytest.approx(1.0)
     with pytest.raises(ConfigError, match="cut edge"):
         AutomatonConfig(cut_edge_full_error=0.1, cut_edge_none_error=0.05)
+
+
+FOUR = np.vstack((LAB_LANDMARKS, [[9.0, 6.5]]))
+FOUR_IDS = ("L1", "L2", "L3", "L4")
+# Goals south-west of L3: L4 wholly hidden there (behind L2, or L3 for the last).
+L4_SHADOW_GOALS = np.array([[3.72, 1.2], [2.76, 0.72], [3.96, 0.72]])
+
+
+def test_a_goal_landmark_wholly_hidden_at_the_goal_is_left_out_with_four() -> None:
+    cfg = SimConfig(body=B21R)
+    occluders = goal_view(FOUR, L4_SHADOW_GOALS, cfg)[3]
+    assert occluders[:, 3].tolist() == [1, 1, 2] and (occluders[:, :3] < 0).all()
+    assert ignored_goal_landmarks(occluders).tolist() == [[False] * 3 + [True]] * 3
+    # with three landmarks a hidden one is needed: never left out
+    assert not ignored_goal_landmarks(np.array([[-1, -1, 0]])).any()
+    for start in ((6.0, 4.2), (1.0, 7.0)):
+        result = simulate(FOUR, start, L4_SHADOW_GOALS, "hybrid", cfg)
+        assert result.reached.all(), (start, result.final[~result.reached])
+        assert not (result.exit_code == COLLISION).any()
+
+
+def _four_view(p: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+    d = np.linalg.norm(FOUR - p, axis=1)
+    seen, widths = silhouettes(bearings_at(FOUR, p)[None], d[None], 0.15, 0.0123)
+    keep = np.isfinite(seen[0])
+    return ({i: float(b) for i, b, k in zip(FOUR_IDS, seen[0], keep) if k},
+            {i: float(w) for i, w, k in zip(FOUR_IDS, widths[0], keep) if k})
+
+
+def test_hybrid_automaton_leaves_out_a_goal_landmark_hidden_at_the_goal() -> None:
+    """The node's automaton: L4 hidden at the goal is neither bridged nor tested."""
+    goal_xy = L4_SHADOW_GOALS[0]
+    bearings, goal_widths = _four_view(goal_xy)
+    assert "L4" not in bearings
+    goal = Snapshot.from_mapping({**bearings, "L4": bearings["L2"] + BRIDGE_SIDE_OFFSET},
+                                 FOUR_IDS)
+    config = AutomatonConfig(goal_tolerance=np.deg2rad(0.02), bridge_occlusion=True)
+    for start in ((6.0, 4.2), (10.0, 2.0)):
+        aut = HybridAutomaton(goal, config, goal_widths=goal_widths,
+                              goal_occluders={"L4": "L2"})
+        assert aut.goal_ignored.tolist() == [False, False, False, True]
+        assert not aut.goal_bridged  # no width matching against L2
+        p = np.array(start)
+        decision = None
+        for _ in range(6000):
+            decision = aut.step_partial(*_four_view(p))
+            if decision.state in (State.REACHED, State.LOST):
+                break
+            gap = np.linalg.norm(FOUR - p, axis=1).min() - 0.41
+            step = min(0.02, 0.2 * max(gap, 0.01), 0.5 * max(decision.error, 1e-4))
+            p = p + step * decision.motion / max(np.linalg.norm(decision.motion), 1e-12)
+            assert np.linalg.norm(FOUR - p, axis=1).min() > 0.41
+        assert decision is not None and decision.state == State.REACHED, (start, p)
+        assert "L4" not in _four_view(p)[0]  # reached with L4 out of sight
+        assert np.linalg.norm(p - goal_xy) < 0.05, (start, p)
