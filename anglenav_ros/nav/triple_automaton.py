@@ -84,14 +84,12 @@ class BatchTripleAutomaton:
         self.full_streak = np.zeros(g, dtype=np.int32)
         self.last_law = np.zeros(g, dtype=np.int8)
 
-    def _kept_separations(self, bearings: FloatArray,
-                          rows: NDArray[np.intp] | slice = slice(None)) -> FloatArray:
-        """(G, n) cyclic separations of each row's kept landmarks, NaN-padded."""
-        kept, count = self.kept[rows], self.kept_count[rows]
-        b = np.take_along_axis(bearings, kept, axis=-1)
-        out = np.full(b.shape, np.nan)
-        for c in np.unique(count):
-            sel = count == c
+    def _kept_separations(self, bearings: FloatArray) -> FloatArray:
+        """(G, n) cyclic separations of each row's kept landmarks, zero-padded."""
+        b = np.take_along_axis(bearings, self.kept, axis=-1)
+        out = np.zeros(b.shape)
+        for c in np.unique(self.kept_count):
+            sel = self.kept_count == c
             out[sel, :c] = cyclic_separations(b[sel, :c])
         return out
 
@@ -132,8 +130,9 @@ class BatchTripleAutomaton:
             self.state[rows] = auto.state[rows]
             self.decided_by[rows] = auto.decided_by[rows]
             self.last_law[rows] = auto.last_law[rows]
+        # (the padding is zero in both: a NaN bearing of a kept landmark stays NaN)
         raw = self.goal - self._kept_separations(b)
-        self.error = np.nanmax(np.abs(wrap_pi_array(raw)), axis=-1)
+        self.error = np.abs(wrap_pi_array(raw)).max(axis=-1)
         if extra_error is not None:
             self.error = np.maximum(self.error, np.asarray(extra_error, dtype=float))
         under = (self.error < cfg.goal_tolerance) & np.asarray(goal_test, dtype=bool)

@@ -293,6 +293,14 @@ def test_triple_automaton_leaves_out_the_ignored_landmarks_of_a_row() -> None:
         position = position + step * motion / np.maximum(norm, 1e-12)
     assert auto.state[0] == 4 and np.linalg.norm(position[0] - goals[0]) < 0.05
     assert auto.state[1] != 4  # the row that needs L2 is misled by it
+    # at the goal, a kept landmark unread is no pass of the goal test
+    at_goal = BatchTripleAutomaton(bearings_at(landmarks, goals[:1]), ignore=ignore[:1])
+    bearings = bearings_at(landmarks, goals[:1])
+    bearings[0, 3] = np.nan
+    with np.errstate(invalid="ignore"):  # the rules' winding count of a NaN bearing
+        for _ in range(10):
+            at_goal.step(bearings)
+    assert at_goal.state[0] != 4 and not np.isfinite(at_goal.error[0])
     with pytest.raises(ConfigError, match="3 landmarks kept"):
         BatchTripleAutomaton(bearings_at(landmarks, goals[:1]),
                              ignore=[[True, True, False, False]])
