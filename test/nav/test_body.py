@@ -192,13 +192,33 @@ def test_the_study_reaches_goals_in_a_landmarks_shadow() -> None:
         assert not result.excluded.any()
 
 
-def _body_view(p: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
-    """What a panoramic camera at p sees of the lab's 0.15 m cylinders (hidden: absent)."""
-    d = np.linalg.norm(LAB_LANDMARKS - p, axis=1)
-    seen, widths = silhouettes(bearings_at(LAB_LANDMARKS, p)[None], d[None], 0.15, 0.0123)
+def _body_view(p: np.ndarray, landmarks: np.ndarray = LAB_LANDMARKS,
+               ids: tuple[str, ...] = IDS) -> tuple[dict[str, float], dict[str, float]]:
+    """What a panoramic camera at p sees of 0.15 m cylinders (hidden: absent)."""
+    d = np.linalg.norm(landmarks - p, axis=1)
+    seen, widths = silhouettes(bearings_at(landmarks, p)[None], d[None], 0.15, 0.0123)
     keep = np.isfinite(seen[0])
-    return ({i: float(b) for i, b, k in zip(IDS, seen[0], keep) if k},
-            {i: float(w) for i, w, k in zip(IDS, widths[0], keep) if k})
+    return ({i: float(b) for i, b, k in zip(ids, seen[0], keep) if k},
+            {i: float(w) for i, w, k in zip(ids, widths[0], keep) if k})
+
+
+def _home(aut: HybridAutomaton, start: tuple[float, float],
+          landmarks: np.ndarray = LAB_LANDMARKS, ids: tuple[str, ...] = IDS) -> tuple:
+    """Drive a body on ``aut``'s motion until REACHED or LOST; the last decision, where.
+
+    The body never touches a landmark (asserted at every step).
+    """
+    p = np.array(start)
+    decision = None
+    for _ in range(6000):
+        decision = aut.step_partial(*_body_view(p, landmarks, ids))
+        if decision.state in (State.REACHED, State.LOST):
+            break
+        gap = np.linalg.norm(landmarks - p, axis=1).min() - 0.41
+        step = min(0.02, 0.2 * max(gap, 0.01), 0.5 * max(decision.error, 1e-4))
+        p = p + step * decision.motion / max(np.linalg.norm(decision.motion), 1e-12)
+        assert np.linalg.norm(landmarks - p, axis=1).min() > 0.41
+    return decision, p
 
 
 def _shadow_goal(p: np.ndarray) -> tuple[Snapshot, dict[str, float], dict[str, str]]:
@@ -219,17 +239,7 @@ def test_hybrid_automaton_reaches_a_goal_in_a_shadow() -> None:
     for start in ((10.0, 2.0), (4.0, 7.5), (1.0, 1.0)):
         aut = HybridAutomaton(goal, config, goal_widths=goal_widths,
                               goal_occluders=occluders)
-        p = np.array(start)
-        decision = None
-        for _ in range(6000):
-            bearings, widths = _body_view(p)
-            decision = aut.step_partial(bearings, widths)
-            if decision.state in (State.REACHED, State.LOST):
-                break
-            gap = np.linalg.norm(LAB_LANDMARKS - p, axis=1).min() - 0.41
-            step = min(0.02, 0.2 * max(gap, 0.01), 0.5 * max(decision.error, 1e-4))
-            p = p + step * decision.motion / max(np.linalg.norm(decision.motion), 1e-12)
-            assert np.linalg.norm(LAB_LANDMARKS - p, axis=1).min() > 0.41
+        decision, p = _home(aut, start)
         assert decision is not None and decision.state == State.REACHED, (start, p)
         assert decision.extras.get("occluded") == 1.0  # reached on the bridged view
         assert np.linalg.norm(p - goal_xy) < 0.05, (start, p)
@@ -439,18 +449,10 @@ def test_a_goal_landmark_wholly_hidden_at_the_goal_is_left_out_with_four() -> No
         assert not (result.exit_code == COLLISION).any()
 
 
-def _four_view(p: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
-    d = np.linalg.norm(FOUR - p, axis=1)
-    seen, widths = silhouettes(bearings_at(FOUR, p)[None], d[None], 0.15, 0.0123)
-    keep = np.isfinite(seen[0])
-    return ({i: float(b) for i, b, k in zip(FOUR_IDS, seen[0], keep) if k},
-            {i: float(w) for i, w, k in zip(FOUR_IDS, widths[0], keep) if k})
-
-
 def test_hybrid_automaton_leaves_out_a_goal_landmark_hidden_at_the_goal() -> None:
     """The node's automaton: L4 hidden at the goal is neither bridged nor tested."""
     goal_xy = L4_SHADOW_GOALS[0]
-    bearings, goal_widths = _four_view(goal_xy)
+    bearings, goal_widths = _body_view(goal_xy, FOUR, FOUR_IDS)
     assert "L4" not in bearings
     goal = Snapshot.from_mapping({**bearings, "L4": bearings["L2"] + BRIDGE_SIDE_OFFSET},
                                  FOUR_IDS)
@@ -460,16 +462,7 @@ def test_hybrid_automaton_leaves_out_a_goal_landmark_hidden_at_the_goal() -> Non
                               goal_occluders={"L4": "L2"})
         assert aut.goal_ignored.tolist() == [False, False, False, True]
         assert not aut.goal_bridged  # no width matching against L2
-        p = np.array(start)
-        decision = None
-        for _ in range(6000):
-            decision = aut.step_partial(*_four_view(p))
-            if decision.state in (State.REACHED, State.LOST):
-                break
-            gap = np.linalg.norm(FOUR - p, axis=1).min() - 0.41
-            step = min(0.02, 0.2 * max(gap, 0.01), 0.5 * max(decision.error, 1e-4))
-            p = p + step * decision.motion / max(np.linalg.norm(decision.motion), 1e-12)
-            assert np.linalg.norm(FOUR - p, axis=1).min() > 0.41
+        decision, p = _home(aut, start, FOUR, FOUR_IDS)
         assert decision is not None and decision.state == State.REACHED, (start, p)
-        assert "L4" not in _four_view(p)[0]  # reached with L4 out of sight
+        assert "L4" not in _body_view(p, FOUR, FOUR_IDS)[0]  # reached with L4 out of sight
         assert np.linalg.norm(p - goal_xy) < 0.05, (start, p)
