@@ -309,12 +309,14 @@ def test_homing_run_capture_then_cmd_vel_toward_goal(source: str, tmp_path: Path
         # Homing starts once the run's bearings flow, as an operator starts it with the
         # camera running: started while the bag is paused, the first /clock of the run
         # would age the last goal-view bearings past bearings_timeout (a correct stop).
+        # In real time: a faster replay ages bearings past the 0.5 s timeout (simulated)
+        # in transit on a loaded machine, and the node stops, correctly, on stale data.
         with got.lock:
             got.cmd.clear()
         run_start = t0 + int(goal_view_end * 1e9)
         player = _Player(lambda: _play("homing_run", ros_env, "--start-offset",
-                                       str(goal_view_end), "--rate", "3", source=source,
-                                       clock_readers=1 + len(procs)))
+                                       str(goal_view_end), source=source,
+                                       clock_readers=1 + len(procs), timeout=45.0))
         assert _wait_for(lambda: any(s >= run_start for s, _ in got.bearings), 15.0), procs
         assert _call(node, "/start_homing").success
         player.join()
