@@ -28,6 +28,7 @@ from anglenav_ros.nav.solid_landmarks import (
     bridged_goal_motion,
     cut_edge_weight,
     silhouettes,
+    uncover_motion,
     whole_edge_bearings,
     width_match_motion,
 )
@@ -221,3 +222,10 @@ class BodyView:
         if self.keep_out is None:
             return motion
         return self.keep_out.apply(motion, bearings, widths, uncertain)[0]
+
+    def uncover(self, motion: FloatArray, bearings: FloatArray) -> FloatArray:
+        """:func:`~anglenav_ros.nav.solid_landmarks.uncover_motion` for these robots."""
+        if self.body.landmark_radius <= 0:
+            return motion
+        return uncover_motion(motion, bearings, self.bridge.occluder, self.goal_occluders,
+                              self.ignored)[0]

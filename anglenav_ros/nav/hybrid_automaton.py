@@ -25,6 +25,7 @@ from anglenav_ros.nav.solid_landmarks import (
     cut_edge_weight,
     cut_sides,
     ignored_goal_landmarks,
+    uncover_motion,
     whole_edge_bearings,
     width_match_motion,
 )
@@ -266,7 +267,17 @@ class HybridAutomaton:
         # the same way (same hidden landmarks, same occluders).
         as_goal = self.goal_bridged and bool(np.all(self._bridge.occluders()
                                                     == self.goal_occluders))
-        decision = self.step(Snapshot.from_mapping(filled, ids), widths, goal_test=as_goal,
-                             bridged_as_goal=as_goal)
-        return Decision(decision.state, decision.motion, decision.error, decision.law,
-                        decision.rule, {**decision.extras, "occluded": 1.0})
+        view = Snapshot.from_mapping(filled, ids)
+        decision = self.step(view, widths, goal_test=as_goal, bridged_as_goal=as_goal)
+        extras = {**decision.extras, "occluded": 1.0}
+        motion = decision.motion
+        if decision.state != State.REACHED:
+            backed, acted = uncover_motion(motion[None, :], view.bearings[None, :],
+                                           self._bridge.occluders()[None, :],
+                                           self.goal_occluders[None, :],
+                                           self.goal_ignored[None, :])
+            if acted[0]:
+                motion = backed[0]
+                extras["uncover"] = 1.0
+        return Decision(decision.state, motion, decision.error, decision.law,
+                        decision.rule, extras)

@@ -409,7 +409,8 @@ class _Robots:
         motion[moving] = self.view.bridged_goal(motion, bearings, widths, self.auto.goal,
                                                 as_goal)[moving]
         uncertain = self.auto.state == BASIC_UNCERTAIN
-        return self.view.bend(motion, bearings, widths, uncertain), lost
+        bent = self.view.bend(motion, bearings, widths, uncertain)
+        return self.view.uncover(bent, bearings), lost
 
 
 def _excluded(cfg: SimConfig, landmarks: FloatArray, goals: FloatArray,

@@ -12,7 +12,8 @@ study's body mode (vectorised over goals).
   until the landmark looks narrow again.
 * :class:`BatchOcclusionBridge` (:class:`OcclusionBridge` for one robot): one landmark
   hidden behind a nearer one is carried at the occluder's bearing instead of stopping
-  the robot in its shadow for ever.
+  the robot in its shadow for ever; :func:`uncover_motion` backs away from one that
+  hides all the others.
 * :func:`silhouettes`: what a panoramic camera at the robot's centre sees of solid
   cylinders (bearing and width of each landmark's visible part; hidden ones missing),
   for the study's body mode.
@@ -31,7 +32,8 @@ from anglenav_ros.nav.laws import basic_motion, bend_away
 __all__ = ["BRIDGE_SIDE_OFFSET", "BatchOcclusionBridge", "KeepOut", "OcclusionBridge",
            "apparent_widths", "bridge_hidden", "bridged_goal_bearings", "bridged_goal_motion",
            "cut_edge_weight", "cut_sides", "goal_shadow_motion", "hidden_occluders",
-           "ignored_goal_landmarks", "silhouettes", "whole_edge_bearings", "width_match_motion"]
+           "UNCOVER_MOTION", "ignored_goal_landmarks", "silhouettes", "uncover_motion",
+           "whole_edge_bearings", "width_match_motion"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -373,9 +375,12 @@ def goal_shadow_motion(bearings: ArrayLike, goal_separations: ArrayLike,
     sink is the goal, plus :func:`width_match_motion`'s term, is used there whatever
     the automaton's law.  The shadow is a strip about a landmark wide running away
     from O, the goal in it: while O's width is off by more than ``SHADOW_ALIGN_ERROR``
-    the basic law's part across O's direction is scaled down (to nothing at twice
-    that), so the robot runs along the strip to the goal's distance instead of leaving
-    it sideways, and corrects the angle A-O near there.
+    the part across O's direction of the basic law and of the width term (the other
+    landmarks' widths pull sideways too) is scaled down (to nothing at twice that), so
+    the robot runs along the strip to the goal's distance instead of leaving it
+    sideways, and corrects the angle A-O near there.  (Scaling the basic law's part
+    alone left robots at the strip's edge, the width term pushing them out and the law
+    outside pulling them back in.)
     """
     b = np.array(bearings, dtype=float, ndmin=2)
     basic = np.asarray(basic_motion(b, goal_separations))
@@ -383,11 +388,12 @@ def goal_shadow_motion(bearings: ArrayLike, goal_separations: ArrayLike,
     first = np.take_along_axis(occ, np.argmax(occ >= 0, axis=-1)[:, None], axis=-1)[:, 0]
     at = np.take_along_axis(b, np.maximum(first, 0)[:, None], axis=-1)[:, 0]
     u = np.stack((np.cos(at), np.sin(at)), axis=-1)
-    radial = (basic * u).sum(axis=-1, keepdims=True) * u
+    total = basic + np.asarray(width_motion)
+    radial = (total * u).sum(axis=-1, keepdims=True) * u
     e = np.asarray(width_error, dtype=float).reshape(-1)
     keep = np.clip(2.0 - np.abs(e) / SHADOW_ALIGN_ERROR, 0.0, 1.0)[:, None]
     keep = np.where((first >= 0)[:, None], keep, 1.0)
-    return np.asarray(radial + keep * (basic - radial) + np.asarray(width_motion))
+    return np.asarray(radial + keep * (total - radial))
 
 
 def bridged_goal_motion(motion: ArrayLike, bearings: ArrayLike, widths: ArrayLike,
@@ -668,3 +674,42 @@ def ignored_goal_landmarks(occluders: NDArray[np.intp]) -> NDArray[np.bool_]:
     if hidden.shape[-1] < 4:
         return np.zeros(hidden.shape, dtype=bool)
     return hidden & ((~hidden).sum(axis=-1) >= 3)[..., None]
+
+
+UNCOVER_MOTION = 1e-6  # |M| at or below which the robot stands (the shaper's min_motion)
+
+
+def uncover_motion(motion: ArrayLike, bearings: ArrayLike, occluders: ArrayLike,
+                   goal_occluders: ArrayLike, ignored: ArrayLike | None = None
+                   ) -> tuple[FloatArray, BoolArray]:
+    """Back away from a landmark that hides every other one; which rows did.
+
+    Close to a landmark that looks wide, the others can all go behind it.  Bridged at
+    its bearing (:class:`BatchOcclusionBridge`), they make every separation zero: the
+    law's motion vanishes (or points anywhere), and a robot there stays for ever,
+    until the bridge's frames run out and it stops.  Where at most one landmark is
+    seen (``occluders`` (G, n), -1 = seen; ``ignored`` ones left out of the goal do
+    not count), the goal's view (``goal_occluders``) had at least two, and the motion
+    is no more than ``UNCOVER_MOTION`` (a base would not follow it), the motion is a
+    unit vector straight away from the occluder's bearing: the landmark looks
+    narrower at every step and the hidden ones come out from behind it.  (A motion
+    that still moves the robot is kept: next to a goal close to that landmark the
+    law's motion, bent round it by the keep-out, is the way there; backing away from
+    every such view lost those goals.)  Other rows keep ``motion``.
+    """
+    m = np.array(motion, dtype=float, ndmin=2).copy()
+    b = np.array(bearings, dtype=float, ndmin=2)
+    occ = np.array(occluders, dtype=np.intp, ndmin=2)
+    goal_occ = np.broadcast_to(np.array(goal_occluders, dtype=np.intp, ndmin=2), occ.shape)
+    left_out = np.zeros(occ.shape, dtype=bool) if ignored is None else np.broadcast_to(
+        np.array(ignored, dtype=bool, ndmin=2), occ.shape)
+    seen_now = ((occ < 0) & ~left_out).sum(axis=-1)
+    seen_at_goal = ((goal_occ < 0) & ~left_out).sum(axis=-1)
+    still = np.sqrt((m * m).sum(axis=-1)) <= UNCOVER_MOTION
+    rows = still & (seen_now <= 1) & (seen_at_goal >= 2) & (occ >= 0).any(axis=-1)
+    if rows.any():
+        first = np.argmax(occ[rows] >= 0, axis=-1)
+        by = np.take_along_axis(occ[rows], first[:, None], axis=-1)
+        at = np.take_along_axis(b[rows], by, axis=-1)[:, 0]
+        m[rows] = -np.stack((np.cos(at), np.sin(at)), axis=-1)
+    return m, np.asarray(rows)

@@ -33,6 +33,7 @@ from anglenav_ros.nav.solid_landmarks import (
     cut_sides,
     ignored_goal_landmarks,
     silhouettes,
+    uncover_motion,
     whole_edge_bearings,
     width_match_motion,
 )
@@ -466,3 +467,67 @@ def test_hybrid_automaton_leaves_out_a_goal_landmark_hidden_at_the_goal() -> Non
         assert decision is not None and decision.state == State.REACHED, (start, p)
         assert "L4" not in _body_view(p, FOUR, FOUR_IDS)[0]  # reached with L4 out of sight
         assert np.linalg.norm(p - goal_xy) < 0.05, (start, p)
+
+
+OBTUSE = np.array([[3.0, 4.0], [9.0, 4.0], [6.0, 5.2]])
+# L2 wholly behind L1 there; on the way in, from T, L3 goes behind L1 too
+OBTUSE_BEHIND_L1 = np.array([2.04, 4.08])
+
+
+def test_uncover_backs_away_from_a_landmark_that_hides_every_other() -> None:
+    motion = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.3, 0.1]])
+    bearings = np.deg2rad([[30.0, 30.0, 30.0], [30.0, 30.0, 80.0], [30.0, 30.0, 30.0],
+                           [30.0, 30.0, 30.0]])
+    occluders = np.array([[-1, 0, 0], [-1, 0, -1], [-1, 0, 0], [-1, 0, 0]])
+    goal_occluders = np.array([[-1, 0, -1], [-1, 0, -1], [-1, 0, 0], [-1, 0, -1]])
+    out, acted = uncover_motion(motion, bearings, occluders, goal_occluders)
+    # row 0: only L1 seen, the goal saw two, the law stands: straight away from L1
+    # row 1: two seen; row 2: the goal itself is hidden alike; row 3: the law still
+    # moves the robot (round L1, towards a goal near it): all keep their motion
+    assert acted.tolist() == [True, False, False, False]
+    np.testing.assert_allclose(out[0], -np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)]))
+    np.testing.assert_array_equal(out[1:], motion[1:])
+    # a landmark the goal leaves out does not count as seen
+    four = uncover_motion(np.zeros((1, 2)), np.zeros((1, 4)), [[-1, 0, 0, -1]],
+                          [[-1, 0, -1, -1]], ignored=[[False, False, False, True]])[1]
+    assert four.tolist() == [True]
+
+
+def test_the_study_backs_out_when_every_other_landmark_goes_behind_one() -> None:
+    """Obtuse triangle, from T: without uncover the body stops 0.68 m from L1 for good."""
+    cfg = SimConfig(body=B21R)
+    occluders = goal_view(OBTUSE, OBTUSE_BEHIND_L1[None], cfg)[3]
+    assert occluders.tolist() == [[-1, 0, -1]]
+    result = simulate(OBTUSE, (6.0, 4.4), OBTUSE_BEHIND_L1[None], "hybrid", cfg)
+    assert result.reached.all(), result.final
+    assert not (result.exit_code == COLLISION).any()
+
+
+def test_hybrid_automaton_backs_out_when_every_other_landmark_goes_behind_one() -> None:
+    """The node's automaton, on the complementary law 0.68 m from L1 with L2 and L3 behind it.
+
+    Bridged at L1's bearing they cancel in Algorithm 1: without uncover the robot
+    stands there until the bridge's frames run out and it is LOST.
+    """
+    bearings, goal_widths = _body_view(OBTUSE_BEHIND_L1, OBTUSE)
+    assert "L2" not in bearings
+    goal = Snapshot.from_mapping({**bearings, "L2": bearings["L1"] - BRIDGE_SIDE_OFFSET},
+                                 IDS)
+    config = AutomatonConfig(bridge_occlusion=True)
+    aut = HybridAutomaton(goal, config, law="complementary", goal_widths=goal_widths,
+                          goal_occluders={"L2": "L1"})
+    p = np.array([2.337, 3.8685])
+    assert list(_body_view(p, OBTUSE)[0]) == ["L1"]
+    decision = None
+    for _ in range(config.bridge_first_frames + 5):
+        seen, widths = _body_view(p, OBTUSE)
+        decision = aut.step_partial(seen, widths)
+        assert decision.state != State.LOST
+        if len(seen) > 1:
+            break
+        assert decision.extras.get("uncover") == 1.0
+        away = (p - OBTUSE[0]) / np.linalg.norm(p - OBTUSE[0])
+        direction = decision.motion / np.linalg.norm(decision.motion)
+        np.testing.assert_allclose(direction, away, atol=0.05)
+        p = p + 0.02 * direction
+    assert len(_body_view(p, OBTUSE)[0]) > 1  # L3 came out from behind L1
