@@ -54,7 +54,8 @@ class KeepOut:
 
     ``side`` (G, n) remembers the way round each landmark (+1 CCW, -1 CW, 0 = not
     near it): chosen when the landmark first looks wider than its start width while M
-    heads toward it (M's side of it), kept until it looks narrow again.
+    heads toward it (M's side of it), kept until it looks narrow again or M runs
+    mostly tangent the other way round (``TURN_SLOPE``), where it turns with M.
 
     ``goal_widths`` (G, n), optional: each landmark's apparent width in the goal's own
     view.  A goal near landmark k (seen wider than ``start_width`` from the goal) must
@@ -64,6 +65,10 @@ class KeepOut:
     """
 
     AWAY_COS = 0.5  # M pointing within 60 deg of straight away from a landmark: left alone
+    # the side turns with M where M's part across a landmark's direction is more than
+    # this times its part towards it (45 deg off; 63 deg for rows going round one)
+    TURN_SLOPE = 1.0
+    TURN_SLOPE_GOING_ROUND = 2.0
 
     def __init__(self, count: int, n: int, start_width: float, full_width: float,
                  goal_widths: ArrayLike | None = None,
@@ -133,6 +138,15 @@ class KeepOut:
         across = m[:, 1:] * cos - m[:, :1] * sin
         new = near & (side == 0.0) & (towards > 0.0)
         side[new] = np.where(across[new] < 0.0, -1.0, 1.0)
+        # M mostly tangent the other way round: the law itself now goes round that
+        # way (the side is for M pointing at the landmark); turning M over would make
+        # the robot shuttle on the keep-out ring.  Rows going round a landmark (below)
+        # must keep circling for rule 4b: they turn only when M is nearer tangent.
+        slope = np.full(m.shape[0], self.TURN_SLOPE) if going_round is None else np.where(
+            going_round, self.TURN_SLOPE_GOING_ROUND, self.TURN_SLOPE)
+        turned = near & (side != 0.0) & (across * side < 0.0) & (
+            np.abs(across) > slope[:, None] * towards)
+        side[turned] = -side[turned]
         self.side[rows] = side
         if going_round is not None:
             m = self._keep_going_round(m, near & going_round[:, None], side, towards, across,

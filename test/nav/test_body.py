@@ -531,3 +531,22 @@ def test_hybrid_automaton_backs_out_when_every_other_landmark_goes_behind_one() 
         np.testing.assert_allclose(direction, away, atol=0.05)
         p = p + 0.02 * direction
     assert len(_body_view(p, OBTUSE)[0]) > 1  # L3 came out from behind L1
+
+
+def test_keep_out_follows_the_law_round_the_other_way_unless_going_round() -> None:
+    cfg = AutomatonConfig()
+    width = 0.5 * (cfg.keepout_start_width + cfg.keepout_full_width)
+    b, w = np.zeros((1, 3)), np.array([[width, 0.05, 0.05]])
+    b[0, 1:] = (2.0, -2.0)  # L2, L3 far off to the sides, narrow
+    at_l1_ccw = np.array([[1.0, 0.2]])  # heading at L1, a little CCW: side +1 taken
+    # then mostly tangent, CW: 59 deg off L1's direction, past the 45 deg at which the
+    # side turns, short of the 63 deg for a row going round L1 (rule 4b's winding)
+    cw_tangent = np.array([[0.6, -1.0]])
+    for going_round, ccw_after in ((False, False), (True, True)):
+        keep = KeepOut(1, 3, cfg.keepout_start_width, cfg.keepout_full_width)
+        keep.apply(at_l1_ccw, b, w, [going_round])
+        assert keep.side[0, 0] == 1.0
+        out = keep.apply(cw_tangent, b, w, [going_round])[0][0]
+        # across L1's direction (bearing 0): +y is CCW
+        assert (out[1] > 0.0) == ccw_after, (going_round, out)
+        assert keep.side[0, 0] == (1.0 if ccw_after else -1.0)
