@@ -217,8 +217,8 @@ class HybridAutomaton:
 
         Every goal landmark seen: :meth:`step` on that snapshot (with ``widths``).
         Otherwise LOST (zero motion, as :meth:`step` with ``None``), unless
-        ``config.bridge_occlusion`` is on, exactly one landmark j is missing, and a
-        visible landmark i hides it: at the last complete observation j's bearing lay
+        ``config.bridge_occlusion`` is on and a visible landmark i hides each missing
+        landmark j: at j's last sighting (or where it was last bridged) its bearing lay
         within the apparent width of i, which looked wider than j (their silhouettes
         touched or nearly so), plus how far i has moved since against the other
         visible landmark (a turn of the robot does not count); of several such i, the
@@ -241,7 +241,10 @@ class HybridAutomaton:
         LOST after all.  Without bridging a robot stopped in a landmark's shadow sees
         the same thing for ever; with it, the law keeps moving it, and the shadow (a
         strip about one landmark wide) is left within a few observations.  For any
-        n >= 3 (one landmark missing at a time).
+        n >= 3.  Where every other landmark is behind one and the law's motion
+        vanishes, the robot backs straight away from it
+        (:func:`~anglenav_ros.nav.solid_landmarks.uncover_motion`,
+        ``extras["uncover"]`` 1).
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}

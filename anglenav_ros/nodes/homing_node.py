@@ -557,7 +557,7 @@ class HomingNode(LifecycleNode):
             return
         try:
             if self._solid:
-                # Keep-out around near landmarks; a single hidden landmark is bridged.
+                # Keep-out around near landmarks; hidden landmarks are bridged.
                 decision = self._automaton.step_partial(obs.bearings, obs.widths)
             else:
                 current = Snapshot.from_mapping({k: obs.bearings[k] for k in goal.ids},
@@ -573,6 +573,9 @@ class HomingNode(LifecycleNode):
         if decision.extras.get("occluded"):
             self._log("info", f"goal landmark(s) {missing} hidden behind a nearer landmark: "
                       "carried at its bearing", every=2.0, key="occluded")
+        if decision.extras.get("uncover"):
+            self._log("info", "every other goal landmark is behind one: backing away from it",
+                      every=2.0, key="uncover")
         no_scan = self._scan_problem(now)
         if no_scan and decision.state != State.REACHED:
             self._go_lost(no_scan, now)
