@@ -91,6 +91,7 @@ class BatchAutomaton:
         self.error_f = np.zeros((g, n))
         self.error = np.full(g, np.inf)
         self.fresh = np.ones(g, dtype=bool)
+        self._estimated = np.zeros(g, dtype=bool)  # this step's ``estimated``
         self.reached_streak = np.zeros(g, dtype=np.int32)
         self.rule2_streak = np.zeros(g, dtype=np.int32)
         self.rule3_armed = np.zeros(g, dtype=bool)
@@ -141,7 +142,8 @@ class BatchAutomaton:
             self.fresh[np.asarray(rows, dtype=np.intp)] = True
 
     def step(self, bearings: ArrayLike, goal_test: bool | ArrayLike = True,
-             extra_error: ArrayLike | None = None) -> FloatArray:
+             extra_error: ArrayLike | None = None,
+             estimated: bool | ArrayLike = False) -> FloatArray:
         """Advance every row by one observation; return motion vectors (G, 2).
 
         ``goal_test`` (bool or (G,) bools): where False, this observation cannot count
@@ -149,7 +151,13 @@ class BatchAutomaton:
         which a hidden landmark's bearing was filled in.  ``extra_error`` (G,),
         optional: a further error the goal test needs under the tolerance, kept in
         ``error`` (the width match of a goal recorded with a landmark bridged,
-        :func:`anglenav_ros.nav.solid_landmarks.width_match_motion`).
+        :func:`anglenav_ros.nav.solid_landmarks.width_match_motion`).  ``estimated``
+        (bool or (G,) bools): the bearings hold a hidden landmark carried at its
+        occluder's bearing (off by up to the occluder's half width) or a partly hidden
+        one estimated from its sliver; rule 4's rising
+        error is not watched on such an observation (its streak and running minimum
+        are kept as they were): the jump at a shadow's edge is the estimate's, not the
+        law's, and it made rule 4 give up goals the basic law reaches.
         """
         cfg = self.config
         b = np.asarray(bearings, dtype=float)
@@ -182,6 +190,7 @@ class BatchAutomaton:
 
         uncertain = state == BASIC_UNCERTAIN
         if uncertain.any():
+            self._estimated = np.broadcast_to(np.asarray(estimated, dtype=bool), state.shape)
             self._apply_rules(np.flatnonzero(uncertain), sep)
         self.prev_sep = sep
 
@@ -273,10 +282,13 @@ class BatchAutomaton:
             near = at_nlp_circle(nlp_err, cfg.nlp_threshold, was=mon > 0)
             mon = np.where(near, np.minimum(mon + 1, cfg.confirm_count), 0)
             watching = mon >= cfg.confirm_count
-            run_min = np.where(watching, np.minimum(self.run_min[rows], other), np.inf)
-            rising = watching & rule4_unreachable(other, run_min, cfg.rise_margin,
-                                                  cfg.rise_ratio)
-            streak = np.where(rising, self.rise_streak[rows] + 1, 0)
+            held = self._estimated[rows]
+            run_min = np.where(watching, np.where(held, self.run_min[rows], np.minimum(
+                self.run_min[rows], other)), np.inf)
+            rising = watching & ~held & rule4_unreachable(other, run_min, cfg.rise_margin,
+                                                          cfg.rise_ratio)
+            streak = np.where(rising, self.rise_streak[rows] + 1,
+                              np.where(watching & held, self.rise_streak[rows], 0))
             self.monitoring[rows] = mon
             self.run_min[rows] = run_min
             self.rise_streak[rows] = streak

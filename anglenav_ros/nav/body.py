@@ -27,6 +27,7 @@ from anglenav_ros.nav.solid_landmarks import (
     apparent_widths,
     bridged_goal_motion,
     cut_edge_weight,
+    cut_sides,
     silhouettes,
     uncover_motion,
     whole_edge_bearings,
@@ -131,6 +132,7 @@ class BodyView:
                                                                                 dtype=float)
         self.goal_bridged: BoolArray = np.asarray((self.goal_occluders >= 0).any(axis=-1))
         self.edge_errors = (config.cut_edge_full_error, config.cut_edge_none_error)
+        self.cut_tolerance = config.cut_touch_tolerance
         self.keep_out: KeepOut | None = None
         if body.landmark_radius > 0 and goal_widths is not None:
             self.keep_out = KeepOut(
@@ -139,6 +141,8 @@ class BodyView:
         self.cost = np.ones(g)
         self.bridge = BatchOcclusionBridge(g, n, config.bridge_max_frames,
                                            config.bridge_first_frames)
+        # rows whose last observe() held a bearing estimated for a hidden or cut landmark
+        self.estimated: BoolArray = np.zeros(g, dtype=bool)
 
     def select(self, keep: NDArray[np.bool_]) -> None:
         """Keep only the rows ``keep``, in place."""
@@ -177,6 +181,7 @@ class BodyView:
         r = self.body.landmark_radius
         if r <= 0:
             none = np.zeros(bearings.shape[0], dtype=bool)
+            self.estimated = none
             return bearings, np.full(bearings.shape, np.nan), ~none, none
         seen, widths = silhouettes(bearings, distances, r, self.body.min_visible_width)
         if self.ignored.any():
@@ -187,7 +192,11 @@ class BodyView:
             seen = np.where(gone, np.where(self.bridge.seen, self.bridge.last_bearings,
                                            bearings), seen)
         cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
-        filled, _, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
+        filled, bridged, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
+        # bearings the law gets that are estimates: a hidden landmark at its occluder,
+        # a partly hidden one at its sliver (shifted to its whole edge below)
+        cut = np.any(cut_sides(seen, widths, self.cut_tolerance) != 0.0, axis=-1)
+        self.estimated = bridged | cut
         filled[lost] = bearings[lost]
         weight = None if error is None else cut_edge_weight(error, *self.edge_errors)
         filled = whole_edge_bearings(filled, widths, self.goal_cuts, weight)

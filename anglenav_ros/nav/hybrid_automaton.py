@@ -142,7 +142,7 @@ class HybridAutomaton:
 
     def step(self, current: Snapshot | None,
              widths: Mapping[str, float] | None = None, goal_test: bool = True,
-             bridged_as_goal: bool = False) -> Decision:
+             bridged_as_goal: bool = False, estimated: bool = False) -> Decision:
         """Process one observation; return the state, motion vector and error.
 
         ``widths`` (optional): apparent angular width (rad) of each landmark, e.g. the
@@ -152,7 +152,10 @@ class HybridAutomaton:
         unknown.  ``goal_test`` False: this observation cannot count toward the goal test.
         ``bridged_as_goal``: the observation is bridged exactly as the goal snapshot was
         (:meth:`step_partial` says so); a goal recorded bridged is reached only then, and
-        only then is its occluder's width matched.
+        only then is its occluder's width matched.  ``estimated``: a hidden landmark's
+        bearing was filled in (:meth:`step_partial`; a landmark cut by a wider one
+        counts too, from ``widths``); rule 4 does not watch the error rise on it
+        (:meth:`BatchAutomaton.step`).
         """
         if current is None:
             if self.state not in (State.LOST, State.IDLE, State.REACHED):
@@ -172,6 +175,9 @@ class HybridAutomaton:
                                                    for i in current.ids])
         width_error: FloatArray | None = None
         w_now = np.full(self.goal.n, np.nan) if w is None else w
+        if w is not None and np.any(cut_sides(current.bearings[None, :], w[None, :],
+                                              self.config.cut_touch_tolerance) != 0.0):
+            estimated = True  # a partly hidden landmark: its sliver's centre is no bearing
         if w is not None and np.any(self.goal_cuts != 0.0):
             # n >= 4: the per-triple automaton's error jumps as triples change; full shift
             weight = None if self.goal.n != 3 else cut_edge_weight(
@@ -188,7 +194,7 @@ class HybridAutomaton:
                 # no goal test, but the error stays the bearings' own, which sets the
                 # speed on the robot (an infinite one would stop the base for good)
                 goal_test, width_error = False, None
-        motion = batch.step(current.bearings[None, :], goal_test, width_error)[0]
+        motion = batch.step(current.bearings[None, :], goal_test, width_error, estimated)[0]
         self.last_error = float(batch.error[0])
         state = STATES[int(batch.state[0])]
         self._enter(state)
@@ -271,7 +277,8 @@ class HybridAutomaton:
         as_goal = self.goal_bridged and bool(np.all(self._bridge.occluders()
                                                     == self.goal_occluders))
         view = Snapshot.from_mapping(filled, ids)
-        decision = self.step(view, widths, goal_test=as_goal, bridged_as_goal=as_goal)
+        decision = self.step(view, widths, goal_test=as_goal, bridged_as_goal=as_goal,
+                             estimated=True)
         extras = {**decision.extras, "occluded": 1.0}
         motion = decision.motion
         if decision.state != State.REACHED:

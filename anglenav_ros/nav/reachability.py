@@ -404,7 +404,8 @@ class _Robots:
         bearings, widths, as_goal, lost = self.view.observe(
             observed, self.view.distances(positions), error)
         motion = self.auto.step(bearings, goal_test=as_goal,
-                                extra_error=self.view.width_error(bearings, widths))
+                                extra_error=self.view.width_error(bearings, widths),
+                                estimated=self.view.estimated)
         moving = self.auto.state != REACHED
         motion[moving] = self.view.bridged_goal(motion, bearings, widths, self.auto.goal,
                                                 as_goal)[moving]

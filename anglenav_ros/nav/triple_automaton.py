@@ -110,11 +110,13 @@ class BatchTripleAutomaton:
             auto.mark_stale(rows)
 
     def step(self, bearings: ArrayLike, goal_test: bool | ArrayLike = True,
-             extra_error: ArrayLike | None = None) -> FloatArray:
+             extra_error: ArrayLike | None = None,
+             estimated: bool | ArrayLike = False) -> FloatArray:
         """Advance every row by one observation; return motion vectors (G, 2).
 
-        ``goal_test`` and ``extra_error`` as in :meth:`BatchAutomaton.step` (False: this
-        observation counts for no goal test, the triple's nor the all-pair one).
+        ``goal_test``, ``extra_error`` and ``estimated`` as in
+        :meth:`BatchAutomaton.step` (False: this observation counts for no goal test,
+        the triple's nor the all-pair one).
         """
         cfg = self.config
         b = np.asarray(bearings, dtype=float)
@@ -125,7 +127,7 @@ class BatchTripleAutomaton:
             if not rows.any():
                 continue
             m = auto.step(np.take_along_axis(b, self.triples[:, s], axis=1), goal_test,
-                          extra_error)
+                          extra_error, estimated)
             motion[rows] = m[rows]
             self.state[rows] = auto.state[rows]
             self.decided_by[rows] = auto.decided_by[rows]

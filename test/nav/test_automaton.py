@@ -9,6 +9,7 @@ from numpy.testing import assert_allclose
 from anglenav_ros.common.errors import ConfigError, SnapshotError
 from anglenav_ros.nav.angles import cyclic_separations
 from anglenav_ros.nav.automaton import (
+    STATES,
     AutomatonConfig,
     BatchAutomaton,
     HybridAutomaton,
@@ -22,6 +23,7 @@ from anglenav_ros.nav.automaton import (
     rule4_unreachable,
 )
 from anglenav_ros.nav.laws import basic_law, complementary_law
+from anglenav_ros.nav.rules import RuleId
 from anglenav_ros.nav.snapshot import Snapshot, bearings_at, snapshot_at
 
 LAB = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0]])
@@ -436,3 +438,41 @@ def test_bridging_before_any_complete_view_is_short_lived() -> None:
     assert states[:4] == [State.BASIC_UNCERTAIN] * 4 and states[4:] == [State.LOST] * 2
     with pytest.raises(ConfigError, match="bridge_first_frames"):
         AutomatonConfig(bridge_first_frames=0)
+
+
+def _along_the_nlp_circle(goal: np.ndarray, nlp: int, offsets: np.ndarray) -> np.ndarray:
+    """Points on the circle through the goal's NLP landmarks and the goal."""
+    p1, p2 = LAB[nlp], LAB[(nlp + 1) % 3]
+    m = 2.0 * np.array([p2 - p1, goal - p1])
+    centre = np.linalg.solve(m, np.array([p2 @ p2 - p1 @ p1, goal @ goal - p1 @ p1]))
+    radius = np.linalg.norm(p1 - centre)
+    t = np.arctan2(*(goal - centre)[::-1]) + offsets
+    return centre + radius * np.stack((np.cos(t), np.sin(t)), axis=-1)
+
+
+def test_rule4_does_not_watch_the_error_rise_on_estimated_bearings() -> None:
+    """Rule 4 fires on the error rising along the NLP circle, not on bridged estimates."""
+    goal = np.array([10.0, 2.0])
+    separations = cyclic_separations(bearings_at(LAB, goal[None]))
+    offsets = np.concatenate([np.linspace(0.6, 0.3, 8), np.linspace(0.3, 0.9, 12)])
+    for estimated_from, gives_up in ((len(offsets), True), (8, False)):
+        aut = BatchAutomaton(separations, AutomatonConfig(), "hybrid")
+        path = _along_the_nlp_circle(goal, int(aut.nlp[0]), offsets)
+        for k, p in enumerate(path):  # closer to the goal, then away from it
+            aut.step(bearings_at(LAB, p[None]), estimated=k >= estimated_from)
+        assert (aut.decided_by[0] == RuleId.UNREACHABLE) == gives_up
+        assert (STATES[int(aut.state[0])] == State.COMPLEMENTARY) == gives_up
+
+
+def test_per_robot_automaton_passes_estimated_views_to_rule4() -> None:
+    goal = np.array([10.0, 2.0])
+    ids = ("L1", "L2", "L3")
+    goal_snapshot = Snapshot(ids, bearings_at(LAB, goal[None])[0])
+    offsets = np.concatenate([np.linspace(0.6, 0.3, 8), np.linspace(0.3, 0.9, 12)])
+    for estimated, final in ((False, State.COMPLEMENTARY), (True, State.BASIC_UNCERTAIN)):
+        aut = HybridAutomaton(goal_snapshot, AutomatonConfig())
+        path = _along_the_nlp_circle(goal, aut.nlp, offsets)
+        for k, p in enumerate(path):
+            view = Snapshot(ids, bearings_at(LAB, p[None])[0])
+            decision = aut.step(view, estimated=estimated and k >= 8)
+        assert decision.state == final

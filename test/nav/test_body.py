@@ -550,3 +550,15 @@ def test_keep_out_follows_the_law_round_the_other_way_unless_going_round() -> No
         # across L1's direction (bearing 0): +y is CCW
         assert (out[1] > 0.0) == ccw_after, (going_round, out)
         assert keep.side[0, 0] == (1.0 if ccw_after else -1.0)
+
+
+def test_rule4_does_not_give_up_an_h_goal_on_a_shadows_estimates() -> None:
+    """Obtuse triangle, from (6, 2) to H beyond L1: rule 4 held on the shadow's estimates.
+
+    The way in passes L3's shadow behind L1, then both others cut by it; rule 4
+    watching those estimates sent the robot on the complementary law, 4.8 m off at
+    the budget.
+    """
+    goal = np.array([[1.08, 3.44]])
+    result = simulate(OBTUSE, (6.0, 2.0), goal, "hybrid", SimConfig(body=B21R))
+    assert result.reached.all(), result.final
