@@ -154,10 +154,10 @@ class BatchAutomaton:
         :func:`anglenav_ros.nav.solid_landmarks.width_match_motion`).  ``estimated``
         (bool or (G,) bools): the bearings hold a hidden landmark carried at its
         occluder's bearing (off by up to the occluder's half width) or a partly hidden
-        one estimated from its sliver; rule 4's rising
-        error is not watched on such an observation (its streak and running minimum
-        are kept as they were): the jump at a shadow's edge is the estimate's, not the
-        law's, and it made rule 4 give up goals the basic law reaches.
+        one estimated from its sliver; rule 4's rising error is not watched on such an
+        observation (its streak and running minimum are kept as they were): the jump
+        at a shadow's edge is the estimate's, not the law's, and it made rule 4 give
+        up goals the basic law reaches.
         """
         cfg = self.config
         b = np.asarray(bearings, dtype=float)
