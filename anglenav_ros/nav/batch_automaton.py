@@ -91,7 +91,6 @@ class BatchAutomaton:
         self.error_f = np.zeros((g, n))
         self.error = np.full(g, np.inf)
         self.fresh = np.ones(g, dtype=bool)
-        self._estimated = np.zeros(g, dtype=bool)  # this step's ``estimated``
         self.reached_streak = np.zeros(g, dtype=np.int32)
         self.rule2_streak = np.zeros(g, dtype=np.int32)
         self.rule3_armed = np.zeros(g, dtype=bool)
@@ -190,8 +189,8 @@ class BatchAutomaton:
 
         uncertain = state == BASIC_UNCERTAIN
         if uncertain.any():
-            self._estimated = np.broadcast_to(np.asarray(estimated, dtype=bool), state.shape)
-            self._apply_rules(np.flatnonzero(uncertain), sep)
+            held = np.broadcast_to(np.asarray(estimated, dtype=bool), state.shape)
+            self._apply_rules(np.flatnonzero(uncertain), sep, held)
         self.prev_sep = sep
 
         moving = (state == BASIC_UNCERTAIN) | (state == BASIC_CERTAIN) | (state == COMPLEMENTARY)
@@ -215,11 +214,13 @@ class BatchAutomaton:
                                                      self.nlp[comp_rows])
         return motion
 
-    def _apply_rules(self, rows: NDArray[np.intp], sep: FloatArray) -> None:
+    def _apply_rules(self, rows: NDArray[np.intp], sep: FloatArray,
+                     estimated: BoolArray) -> None:
         """Rules 1-4 (Sec. IV-B) for the basic-uncertain ``rows``, in the paper's order.
 
         The rules see the filtered separations; each one that must hold
-        ``confirm_count`` observations keeps its streak here.
+        ``confirm_count`` observations keeps its streak here.  ``estimated`` (G,):
+        :meth:`step`'s, which rule 4 does not watch.
         """
         cfg = self.config
         state = self.state
@@ -282,7 +283,7 @@ class BatchAutomaton:
             near = at_nlp_circle(nlp_err, cfg.nlp_threshold, was=mon > 0)
             mon = np.where(near, np.minimum(mon + 1, cfg.confirm_count), 0)
             watching = mon >= cfg.confirm_count
-            held = self._estimated[rows]
+            held = estimated[rows]
             run_min = np.where(watching, np.where(held, self.run_min[rows], np.minimum(
                 self.run_min[rows], other)), np.inf)
             rising = watching & ~held & rule4_unreachable(other, run_min, cfg.rise_margin,

@@ -184,13 +184,8 @@ class BodyView:
             self.estimated = none
             return bearings, np.full(bearings.shape, np.nan), ~none, none
         seen, widths = silhouettes(bearings, distances, r, self.body.min_visible_width)
-        if self.ignored.any():
-            # An ignored landmark out of sight is no gap to bridge: the law does not use
-            # its bearing, and with no width it hides nothing and bends nothing.
-            # It stays where it was last seen (as the node does), with no width.
-            gone = self.ignored & ~np.isfinite(seen)
-            seen = np.where(gone, np.where(self.bridge.seen, self.bridge.last_bearings,
-                                           bearings), seen)
+        if self.ignored.any():  # (never seen yet: where it truly is)
+            seen = self.bridge.hold_left_out(seen, self.ignored, bearings)
         cost = self.cost if self.cost.shape[0] == seen.shape[0] else 1.0
         filled, bridged, lost = self.bridge.fill(seen, widths, cost, self.goal_occluders)
         # bearings the law gets that are estimates: a hidden landmark at its occluder,

@@ -254,15 +254,14 @@ class HybridAutomaton:
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
-        for k in np.flatnonzero(self.goal_ignored):
-            # Left out of the goal: out of sight it stays where it was last seen, with
-            # no width (it hides and bends nothing), and the law does not use it.
-            if ids[k] not in seen:
-                last = self._bridge.batch
-                seen[ids[k]] = float(last.last_bearings[0, k] if last.seen[0, k]
-                                     else self.goal.bearings[k])
-                if widths is not None:
-                    widths = {i: w for i, w in widths.items() if i != ids[k]}
+        left_out = [ids[k] for k in np.flatnonzero(self.goal_ignored) if ids[k] not in seen]
+        if left_out:  # held where last seen (never seen yet: at the goal's bearing)
+            held = self._bridge.batch.hold_left_out(
+                [[seen.get(i, np.nan) for i in ids]], self.goal_ignored[None, :],
+                self.goal.bearings[None, :])[0]
+            seen.update({i: float(held[ids.index(i)]) for i in left_out})
+            if widths is not None:
+                widths = {i: w for i, w in widths.items() if i not in left_out}
         missing = [i for i in ids if i not in seen]
         if not missing:
             self._bridge.fill(seen, widths)  # remembered as the last complete view

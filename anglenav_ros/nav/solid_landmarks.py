@@ -494,6 +494,20 @@ class BatchOcclusionBridge:
         self.side[:] = 0.0
         self.side_of[:] = -1
 
+    def hold_left_out(self, bearings: ArrayLike, left_out: ArrayLike,
+                      fallback: ArrayLike) -> FloatArray:
+        """``bearings`` (G, n) with each left-out landmark out of sight held in place.
+
+        A landmark the goal leaves out (:func:`ignored_goal_landmarks`) is no gap to
+        bridge: the law does not use its bearing.  Missing, it stays where the bridge
+        last saw it (``fallback`` (G, n) if never), with no width, so it hides nothing
+        and bends nothing.
+        """
+        b = np.array(bearings, dtype=float, ndmin=2)
+        gone = np.asarray(left_out, dtype=bool) & ~np.isfinite(b)
+        return np.where(gone, np.where(self.seen, self.last_bearings,
+                                       np.asarray(fallback, dtype=float)), b)
+
     def occluders(self, bearings: ArrayLike, widths: ArrayLike) -> NDArray[np.intp]:
         """Occluder index (G, n) of each missing landmark; -1 where seen or none found.
 
