@@ -56,6 +56,13 @@ class AutomatonConfig:
         on the line through two landmarks, about 9 % of the lab room) can need a
         B21R's half turn plus a slow drive along the strip, and 300 ran out on one
         such start in the noise sweep; lower it for a stricter start rule.
+    triple_handover_frames: n >= 4 (:meth:`~anglenav_ros.nav.triple_automaton.
+        BatchTripleAutomaton.hand_over`): observations in a row (100: 10 s at 10 Hz)
+        the current triple may hold a landmark out of view before the robot moves
+        to the next triple wholly in view.  Behind a wide landmark the bridged
+        bearing is up to half its width off, and robots near it held still on that
+        estimate until the bridge ran out; much sooner (30) cut short triples that
+        were only passing behind a landmark on their way.
     cut_touch_tolerance: landmark arcs whose ends are this close (rad) touch: a goal
         landmark whose arc touches a wider one's is taken as partly hidden (cut), and
         with the goal's widths it is seen at its whole edge, in the goal snapshot and in
@@ -93,6 +100,7 @@ class AutomatonConfig:
     bridge_occlusion: bool = False
     bridge_max_frames: int = 900
     bridge_first_frames: int = 900
+    triple_handover_frames: int = 100
     cut_touch_tolerance: float = float(2.0 * 2.0 * np.pi / 1024)
     cut_edge_full_error: float = float(np.deg2rad(2.0))
     cut_edge_none_error: float = float(np.deg2rad(5.0))
@@ -130,7 +138,7 @@ class AutomatonConfig:
                 f"cut_edge_none_error, got {self.cut_edge_full_error!r}, "
                 f"{self.cut_edge_none_error!r}")
         for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames",
-                     "bridge_first_frames"):
+                     "bridge_first_frames", "triple_handover_frames"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")

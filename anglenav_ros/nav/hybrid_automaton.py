@@ -115,6 +115,14 @@ class HybridAutomaton:
             return int(batch.autos[int(batch.stage[0])].nlp[0])
         return int(batch.nlp[0])
 
+    @property
+    def triple(self) -> tuple[str, ...]:
+        """Ids of the landmarks the law runs on: the active triple (n >= 4), else all."""
+        batch = self._batch
+        if isinstance(batch, BatchTripleAutomaton):
+            return tuple(self.goal.ids[int(k)] for k in batch.triples[0, int(batch.stage[0])])
+        return self.goal.ids
+
     def reset(self) -> None:
         """Forget everything but the goal: back to IDLE."""
         self._batch: BatchAutomaton | BatchTripleAutomaton
@@ -217,6 +225,16 @@ class HybridAutomaton:
         rule = RuleId(int(batch.decided_by[0])).label
         return Decision(state, motion, self.last_error, law, rule, extras)
 
+    def _hand_over(self, in_view: NDArray[np.bool_]) -> bool:
+        """Count this observation against the triple (n >= 4); True if it handed over.
+
+        :meth:`~anglenav_ros.nav.triple_automaton.BatchTripleAutomaton.hand_over`.
+        """
+        batch = self._batch
+        if not isinstance(batch, BatchTripleAutomaton) or self.state == State.REACHED:
+            return False
+        return bool(batch.hand_over(in_view[None, :])[0])
+
     def step_partial(self, bearings: Mapping[str, float],
                      widths: Mapping[str, float] | None = None) -> Decision:
         """Step on whatever landmarks were seen: ``{id: bearing}`` (missing ids absent).
@@ -250,7 +268,9 @@ class HybridAutomaton:
         n >= 3.  Where every other landmark is behind one and the law's motion
         vanishes, the robot backs straight away from it
         (:func:`~anglenav_ros.nav.solid_landmarks.uncover_motion`,
-        ``extras["uncover"]`` 1).
+        ``extras["uncover"]`` 1).  With n >= 4, a triple that has held a landmark
+        hidden for ``triple_handover_frames`` observations hands over to the next
+        triple wholly in view (``extras["triple_handover"]`` 1).
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
@@ -265,6 +285,7 @@ class HybridAutomaton:
         missing = [i for i in ids if i not in seen]
         if not missing:
             self._bridge.fill(seen, widths)  # remembered as the last complete view
+            self._hand_over(np.ones(self.goal.n, dtype=bool))
             return self.step(Snapshot.from_mapping(seen, ids), widths)
         expected = self.goal_occluders if self.goal_bridged else None
         filled = self._bridge.fill(seen, widths, expected) \
@@ -276,9 +297,12 @@ class HybridAutomaton:
         as_goal = self.goal_bridged and bool(np.all(self._bridge.occluders()
                                                     == self.goal_occluders))
         view = Snapshot.from_mapping(filled, ids)
+        handed_over = self._hand_over(self._bridge.occluders() < 0)
         decision = self.step(view, widths, goal_test=as_goal, bridged_as_goal=as_goal,
                              estimated=True)
         extras = {**decision.extras, "occluded": 1.0}
+        if handed_over:
+            extras["triple_handover"] = 1.0
         motion = decision.motion
         if decision.state != State.REACHED:
             backed, acted = uncover_motion(motion[None, :], view.bearings[None, :],

@@ -403,6 +403,9 @@ class _Robots:
         error = self.auto.error if self.landmarks.shape[0] == 3 else None
         bearings, widths, as_goal, lost = self.view.observe(
             observed, self.view.distances(positions), error)
+        if isinstance(self.auto, BatchTripleAutomaton):
+            # n >= 4: a triple long without one of its landmarks hands over
+            self.auto.hand_over(self.view.bridge.occluder < 0, self.view.cost)
         motion = self.auto.step(bearings, goal_test=as_goal,
                                 extra_error=self.view.width_error(bearings, widths),
                                 estimated=self.view.estimated)

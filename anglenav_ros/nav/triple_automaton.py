@@ -37,6 +37,10 @@ class BatchTripleAutomaton:
     landmarks); when that triple's goal test holds but the separations of all n
     cyclic pairs do not (the robot stopped at the wrong point of the triple's
     circle), it switches to the next triple and starts again from IDLE there.
+    A robot with a body can lose one of its triple's landmarks behind another for
+    long (the bridge holds it at the occluder's bearing, up to half that one's width
+    off, and the law can hold still on that estimate): :meth:`hand_over` then moves
+    it to the next triple wholly in view.
     REACHED needs every |Delta theta| of the n cyclic pairs under the tolerance.
     Same interface as :class:`BatchAutomaton`, but built from goal *bearings*.
     """
@@ -83,6 +87,8 @@ class BatchTripleAutomaton:
         self.error = np.full(g, np.inf)
         self.full_streak = np.zeros(g, dtype=np.int32)
         self.last_law = np.zeros(g, dtype=np.int8)
+        # observations in a row the current triple has held a landmark out of view
+        self.hidden_frames = np.zeros(g)
 
     def _kept_separations(self, bearings: FloatArray) -> FloatArray:
         """(G, n) cyclic separations of each row's kept landmarks, zero-padded."""
@@ -101,8 +107,40 @@ class BatchTripleAutomaton:
         for auto in self.autos:
             auto.select(keep)
         for name in ("triples", "kept", "kept_count", "goal", "stage", "state",
-                     "decided_by", "error", "full_streak", "last_law"):
+                     "decided_by", "error", "full_streak", "last_law", "hidden_frames"):
             setattr(self, name, getattr(self, name)[keep])
+
+    def hand_over(self, in_view: ArrayLike, frames: ArrayLike = 1.0) -> NDArray[np.bool_]:
+        """Count the current triples' hidden observations; move the rows that hit the limit.
+
+        ``in_view`` (G, n): landmarks seen in this observation (a bridged one is not);
+        ``frames`` (G,) or scalar: observations it stands for (1 on the robot).  A row
+        whose triple has held a landmark out of view for ``config.triple_handover_frames``
+        observations in a row goes to the first later triple whose three landmarks
+        are all in view, and starts again from IDLE there (Fig. 6 from where it
+        stands); with none it keeps its triple.  Call it before :meth:`step` with the
+        same observation.  Returns the rows moved.
+        """
+        seen = np.asarray(in_view, dtype=bool)
+        r = np.arange(self.stage.shape[0])
+        whole = np.stack([np.all(seen[r[:, None], self.triples[:, s]], axis=-1)
+                          for s in range(len(self.autos))], axis=-1)  # (G, T)
+        own = whole[r, self.stage]
+        self.hidden_frames = np.where(own, 0.0, self.hidden_frames
+                                      + np.broadcast_to(np.asarray(frames, dtype=float),
+                                                        own.shape))
+        due = (self.hidden_frames >= self.config.triple_handover_frames) & \
+            (self.state != REACHED)
+        later = whole & (np.arange(len(self.autos))[None, :] > self.stage[:, None])
+        moved = due & later.any(axis=-1)
+        if moved.any():
+            rows = np.flatnonzero(moved)
+            self.stage[rows] = np.argmax(later[rows], axis=-1)
+            for s, auto in enumerate(self.autos):
+                auto.reset_rows(rows[self.stage[rows] == s])
+            self.state[rows] = IDLE
+            self.hidden_frames[rows] = 0.0
+        return moved
 
     def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:
         """Re-seed the filters of every triple at the next observation."""

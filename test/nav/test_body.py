@@ -10,7 +10,13 @@ import pytest
 
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.nav.angles import wrap_pi_array
-from anglenav_ros.nav.automaton import AutomatonConfig, HybridAutomaton, State
+from anglenav_ros.nav.automaton import (
+    REACHED,
+    AutomatonConfig,
+    BatchTripleAutomaton,
+    HybridAutomaton,
+    State,
+)
 from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
     COLLISION,
@@ -562,3 +568,63 @@ def test_rule4_does_not_give_up_an_h_goal_on_a_shadows_estimates() -> None:
     goal = np.array([[1.08, 3.44]])
     result = simulate(OBTUSE, (6.0, 2.0), goal, "hybrid", SimConfig(body=B21R))
     assert result.reached.all(), result.final
+
+
+FOUR = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0], [9.0, 6.5]])
+FOUR_IDS = ("L1", "L2", "L3", "L4")
+# H goals north-east of L4: on the way in, L2 goes behind L4 (22 deg wide 0.7 m off)
+L2_BEHIND_L4_GOALS = np.array([[10.44, 7.28], [9.96, 7.12], [9.96, 6.16]])
+
+
+def test_a_triple_long_without_a_landmark_hands_over_to_one_in_view() -> None:
+    goals = L2_BEHIND_L4_GOALS[:2]
+    config = AutomatonConfig(triple_handover_frames=10)
+    auto = BatchTripleAutomaton(bearings_at(FOUR, goals), config)
+    l2_out = np.array([[True, False, True, True]] * 2)
+    every = np.ones((2, 4), dtype=bool)
+    assert auto.triples[0].tolist() == [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]
+    for _ in range(3):  # 9 frames, a complete view, 9 more: the count starts again
+        assert not auto.hand_over(l2_out, 3.0).any()
+    assert not auto.hand_over(every).any() and auto.hidden_frames.tolist() == [0.0, 0.0]
+    for _ in range(9):
+        assert not auto.hand_over(l2_out).any()
+    auto.state[1] = REACHED  # a row at its goal stays
+    moved = auto.hand_over(l2_out)
+    assert moved.tolist() == [True, False]
+    # (0, 1, 3) still holds L2: the first later triple wholly in view is (0, 2, 3)
+    assert auto.stage.tolist() == [2, 0] and auto.hidden_frames[0] == 0.0
+    # on the last triple with one of its own out of view there is none later: it stays
+    auto.stage[0] = 3
+    for _ in range(12):
+        assert not auto.hand_over(np.array([[True, True, False, True]] * 2))[0]
+    assert auto.stage[0] == 3
+
+
+def test_the_study_reaches_h_goals_where_a_triples_landmark_hides_long() -> None:
+    """Four landmarks, from T: L2 behind L4 held the robots still until they were lost."""
+    cfg = SimConfig(body=B21R)
+    result = simulate(FOUR, (6.0, 4.2), L2_BEHIND_L4_GOALS, "hybrid", cfg)
+    assert result.reached.all(), result.final
+    never = SimConfig(body=B21R, automaton=AutomatonConfig(triple_handover_frames=10 ** 9))
+    held = simulate(FOUR, (6.0, 4.2), L2_BEHIND_L4_GOALS, "hybrid", never)
+    assert not held.reached.any(), held.final
+
+
+def test_hybrid_automaton_hands_over_when_a_triples_landmark_stays_hidden() -> None:
+    """The node's automaton 0.4 m from an H goal with L2 behind L4: it changes triple."""
+    goal_seen, goal_widths = _body_view(L2_BEHIND_L4_GOALS[0], FOUR, FOUR_IDS)
+    assert set(goal_seen) == set(FOUR_IDS)
+    config = AutomatonConfig(bridge_occlusion=True)
+    aut = HybridAutomaton(Snapshot.from_mapping(goal_seen, FOUR_IDS), config,
+                          goal_widths=goal_widths)
+    assert aut.triple == ("L1", "L2", "L3")
+    p = np.array([10.3, 7.64])
+    seen, widths = _body_view(p, FOUR, FOUR_IDS)
+    assert "L2" not in seen and len(seen) == 3
+    for k in range(config.triple_handover_frames):
+        decision = aut.step_partial(seen, widths)
+        assert decision.state != State.LOST
+        last = k == config.triple_handover_frames - 1
+        assert decision.extras.get("triple_handover") == (1.0 if last else None), k
+    assert aut.triple == ("L1", "L3", "L4")
+    assert decision.state == State.BASIC_UNCERTAIN  # Fig. 6 afresh from where it stands
