@@ -57,12 +57,13 @@ class AutomatonConfig:
         B21R's half turn plus a slow drive along the strip, and 300 ran out on one
         such start in the noise sweep; lower it for a stricter start rule.
     triple_handover_frames: n >= 4 (:meth:`~anglenav_ros.nav.triple_automaton.
-        BatchTripleAutomaton.hand_over`): observations in a row (100: 10 s at 10 Hz)
-        the current triple may hold a landmark out of view before the robot moves
-        to the next triple wholly in view.  Behind a wide landmark the bridged
-        bearing is up to half its width off, and robots near it held still on that
-        estimate until the bridge ran out; much sooner (30) cut short triples that
-        were only passing behind a landmark on their way.
+        BatchTripleAutomaton.hand_over`): observations (100: 10 s at 10 Hz; each one
+        with the triple whole takes half of one off) the current triple may hold a
+        landmark out of view before the robot moves to the next triple wholly in
+        view.  Behind a wide landmark the bridged bearing is up to half its width
+        off, and robots near it held still on that estimate until the bridge ran
+        out; much sooner (30) cut short triples that were only passing behind a
+        landmark on their way.
     cut_touch_tolerance: landmark arcs whose ends are this close (rad) touch: a goal
         landmark whose arc touches a wider one's is taken as partly hidden (cut), and
         with the goal's widths it is seen at its whole edge, in the goal snapshot and in

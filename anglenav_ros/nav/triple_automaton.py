@@ -18,10 +18,12 @@ from anglenav_ros.nav.batch_automaton import (
 )
 from anglenav_ros.nav.laws import basic_motion
 
-__all__ = ["TRIPLE_SWITCH_FACTOR", "BatchTripleAutomaton"]
+__all__ = ["HANDOVER_RECOVERY", "TRIPLE_SWITCH_FACTOR", "BatchTripleAutomaton"]
 
 FloatArray = NDArray[np.float64]
 
+# Hidden observations a view with the whole triple in sight takes off the hand-over count.
+HANDOVER_RECOVERY = 0.5
 # A triple whose own goal test holds is left for the next one only while the all-pair
 # error is above this many goal tolerances (else the robot is nearly there).
 TRIPLE_SWITCH_FACTOR = 10.0
@@ -46,13 +48,16 @@ class BatchTripleAutomaton:
     """
 
     def __init__(self, goal_bearings: ArrayLike, config: AutomatonConfig | None = None,
-                 law: str = "hybrid", max_triples: int = 4,
+                 law: str = "hybrid", max_triples: int | None = None,
                  ignore: ArrayLike | None = None) -> None:
         """Build the triples' automata for goals (G, n) of bearings.
 
         ``ignore`` (G, n) bools, optional: goal landmarks a row leaves out (at least
         three others kept): its triples, its all-pair goal test and its finishing law
         use the other landmarks only (a landmark wholly hidden at the goal).
+        ``max_triples``: how many triples a row may go through, in combination order
+        of its kept landmarks (None: all of them; with five landmarks the first four
+        all hold L1, and a robot with L1 hidden had none to hand over to).
         """
         b = np.array(goal_bearings, dtype=float, ndmin=2)
         g, n = b.shape
@@ -64,7 +69,7 @@ class BatchTripleAutomaton:
             raise ConfigError("BatchTripleAutomaton: every goal needs 3 landmarks kept")
         self.config = config or AutomatonConfig()
         every = np.array(list(combinations(range(n), 3)), dtype=np.intp)
-        count = min(max_triples, every.shape[0])
+        count = every.shape[0] if max_triples is None else min(max_triples, every.shape[0])
         # Row g's k-th triple: the k-th (configured order) of those it keeps whole.
         usable = ~skip[:, every].any(axis=-1)  # (G, T)
         rank = np.cumsum(usable, axis=-1) - 1
@@ -87,7 +92,8 @@ class BatchTripleAutomaton:
         self.error = np.full(g, np.inf)
         self.full_streak = np.zeros(g, dtype=np.int32)
         self.last_law = np.zeros(g, dtype=np.int8)
-        # observations in a row the current triple has held a landmark out of view
+        # observations the current triple has held a landmark out of view (net of
+        # HANDOVER_RECOVERY per observation with it whole)
         self.hidden_frames = np.zeros(g)
 
     def _kept_separations(self, bearings: FloatArray) -> FloatArray:
@@ -114,9 +120,13 @@ class BatchTripleAutomaton:
         """Count the current triples' hidden observations; move the rows that hit the limit.
 
         ``in_view`` (G, n): landmarks seen in this observation (a bridged one is not);
-        ``frames`` (G,) or scalar: observations it stands for (1 on the robot).  A row
+        ``frames`` (G,) or scalar: observations it stands for (1 on the robot).  Each
+        observation with the triple wholly in view takes ``HANDOVER_RECOVERY`` of one
+        off the count: a robot that shuttles in and out of a shadow's edge (the bridged
+        estimate turns the law back each time) hands over too, one that passes behind
+        a landmark now and then on its way does not.  A row
         whose triple has held a landmark out of view for ``config.triple_handover_frames``
-        observations in a row goes to the first later triple whose three landmarks
+        observations goes to the first later triple whose three landmarks
         are all in view, and starts again from IDLE there (Fig. 6 from where it
         stands); with none it keeps its triple.  Call it before :meth:`step` with the
         same observation.  Returns the rows moved.
@@ -126,9 +136,10 @@ class BatchTripleAutomaton:
         whole = np.stack([np.all(seen[r[:, None], self.triples[:, s]], axis=-1)
                           for s in range(len(self.autos))], axis=-1)  # (G, T)
         own = whole[r, self.stage]
-        self.hidden_frames = np.where(own, 0.0, self.hidden_frames
-                                      + np.broadcast_to(np.asarray(frames, dtype=float),
-                                                        own.shape))
+        f = np.broadcast_to(np.asarray(frames, dtype=float), own.shape)
+        self.hidden_frames = np.where(
+            own, np.maximum(self.hidden_frames - HANDOVER_RECOVERY * f, 0.0),
+            self.hidden_frames + f)
         due = (self.hidden_frames >= self.config.triple_handover_frames) & \
             (self.state != REACHED)
         later = whole & (np.arange(len(self.autos))[None, :] > self.stage[:, None])

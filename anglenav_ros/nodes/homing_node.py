@@ -576,6 +576,10 @@ class HomingNode(LifecycleNode):
         if decision.extras.get("uncover"):
             self._log("info", "every other goal landmark is behind one: backing away from it",
                       every=2.0, key="uncover")
+        if decision.extras.get("triple_handover"):
+            self._log("info", f"a landmark of the triple stayed hidden: homing on "
+                      f"{', '.join(self._automaton.triple)} from here", every=2.0,
+                      key="triple_handover")
         no_scan = self._scan_problem(now)
         if no_scan and decision.state != State.REACHED:
             self._go_lost(no_scan, now)

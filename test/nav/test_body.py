@@ -583,8 +583,9 @@ def test_a_triple_long_without_a_landmark_hands_over_to_one_in_view() -> None:
     l2_out = np.array([[True, False, True, True]] * 2)
     every = np.ones((2, 4), dtype=bool)
     assert auto.triples[0].tolist() == [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]
-    for _ in range(3):  # 9 frames, a complete view, 9 more: the count starts again
+    for _ in range(3):  # 9 hidden observations, then 18 whole ones: back to zero
         assert not auto.hand_over(l2_out, 3.0).any()
+    assert not auto.hand_over(every, 17.0).any() and auto.hidden_frames.tolist() == [0.5, 0.5]
     assert not auto.hand_over(every).any() and auto.hidden_frames.tolist() == [0.0, 0.0]
     for _ in range(9):
         assert not auto.hand_over(l2_out).any()
@@ -598,6 +599,14 @@ def test_a_triple_long_without_a_landmark_hands_over_to_one_in_view() -> None:
     for _ in range(12):
         assert not auto.hand_over(np.array([[True, True, False, True]] * 2))[0]
     assert auto.stage[0] == 3
+    # shuttling in and out of a shadow's edge (one hidden, one whole) adds up
+    shuttle = BatchTripleAutomaton(bearings_at(FOUR, goals[:1]), config)
+    moved_at = None
+    for k in range(60):
+        if shuttle.hand_over(l2_out[:1] if k % 2 == 0 else every[:1])[0]:
+            moved_at = k
+            break
+    assert moved_at == 36 and shuttle.stage[0] == 2  # 19 hidden, 18 whole: 19 - 9 = 10
 
 
 def test_the_study_reaches_h_goals_where_a_triples_landmark_hides_long() -> None:
@@ -628,3 +637,16 @@ def test_hybrid_automaton_hands_over_when_a_triples_landmark_stays_hidden() -> N
         assert decision.extras.get("triple_handover") == (1.0 if last else None), k
     assert aut.triple == ("L1", "L3", "L4")
     assert decision.state == State.BASIC_UNCERTAIN  # Fig. 6 afresh from where it stands
+
+
+def test_with_five_landmarks_a_hidden_l1_has_a_triple_to_hand_over_to() -> None:
+    """Every triple is kept: the first four of five landmarks' ten all hold L1."""
+    five = np.array([[8.29, 6.48], [3.95, 3.39], [1.87, 3.46], [2.66, 6.33], [6.35, 4.25]])
+    config = AutomatonConfig(triple_handover_frames=5)
+    auto = BatchTripleAutomaton(bearings_at(five, np.array([[6.6, 3.6]])), config)
+    assert auto.triples.shape == (1, 10, 3)
+    l1_l3_out = np.array([[False, True, False, True, True]])
+    for _ in range(4):
+        assert not auto.hand_over(l1_l3_out)[0]
+    assert auto.hand_over(l1_l3_out)[0]
+    assert auto.triples[0, auto.stage[0]].tolist() == [1, 3, 4]

@@ -4,7 +4,10 @@
 # uniformly in [1.5, 10.5] x [1.5, 6.5] m, kept when every pair is at least 2 m apart and
 # the first three's circumradius is under 6 m), one start in each region (of the grid
 # points 0.25 m apart at least 1 m from every landmark and 0.3 m off the circle, the
-# one farthest from the landmarks).  Same settings as run_matrix.sh.
+# one farthest from the landmarks).  Then two more four-landmark layouts and a second
+# five-landmark one, drawn after the triples' hand-over was written to check it on
+# layouts it was not worked on (draw_layout.py with seeds 25, 26 and 27; it prints
+# the landmarks and starts below).  Same settings as run_matrix.sh.
 # Run from the repository root: bash docs/results/reachability/body/run_extra.sh
 set -euo pipefail
 out=docs/results/reachability/body
@@ -24,3 +27,12 @@ run rand3_T "$rand3" 8.25,3;       run rand3_circle "$rand3" 9,2
 run rand3_H "$rand3" 2.25,7.75;    run rand3_rest "$rand3" 0.25,7.75
 run five_T "$five" 8.5,2.5;        run five_circle "$five" 0.25,0.25
 run five_H "$five" 11.75,7.75;     run five_rest "$five" 0.25,2.25
+fourb=1.77,4.66,8.36,4.42,4.97,5.80,4.16,2.43
+fourc=7.06,4.05,3.79,4.07,9.02,1.51,3.46,6.33
+fiveb=8.29,6.48,3.95,3.39,1.87,3.46,2.66,6.33,6.35,4.25
+run fourb_T "$fourb" 6.5,4.5;       run fourb_circle "$fourb" 9.5,0.25
+run fourb_H "$fourb" 10.25,7.75;    run fourb_rest "$fourb" 11.75,0.25
+run fourc_T "$fourc" 5.5,3.25;      run fourc_circle "$fourc" 2.25,0.25
+run fourc_H "$fourc" 11.75,7.75;    run fourc_rest "$fourc" 0.25,0.25
+run fiveb_T "$fiveb" 4.75,4.75;     run fiveb_circle "$fiveb" 5.5,7.75
+run fiveb_H "$fiveb" 11.75,0.25;    run fiveb_rest "$fiveb" 11.75,3.25
