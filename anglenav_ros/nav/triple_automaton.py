@@ -124,12 +124,11 @@ class BatchTripleAutomaton:
         observation with the triple wholly in view takes ``HANDOVER_RECOVERY`` of one
         off the count: a robot that shuttles in and out of a shadow's edge (the bridged
         estimate turns the law back each time) hands over too, one that passes behind
-        a landmark now and then on its way does not.  A row
-        whose triple has held a landmark out of view for ``config.triple_handover_frames``
-        observations goes to the first later triple whose three landmarks
-        are all in view, and starts again from IDLE there (Fig. 6 from where it
-        stands); with none it keeps its triple.  Call it before :meth:`step` with the
-        same observation.  Returns the rows moved.
+        a landmark now and then on its way does not.  A row whose count reaches
+        ``config.triple_handover_frames`` goes to the first later triple whose three
+        landmarks are all in view and starts again from IDLE there (Fig. 6 from where
+        it stands); with none it keeps its triple.  Call it before :meth:`step` with
+        the same observation.  Returns the rows moved.
         """
         seen = np.asarray(in_view, dtype=bool)
         r = np.arange(self.stage.shape[0])
