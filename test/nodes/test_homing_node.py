@@ -169,12 +169,16 @@ def test_reached_gives_zero_twist_and_state_reached(ros_context, tmp_path: Path)
         assert h.call("start_homing").success
         h.stream(bearings_from(3.0, 6.0, 1.0), 0.5)
         h.wait_state("reached")
-        t = time.monotonic()
-        time.sleep(0.3)
-        held = h.cmds_since(t)
-        assert held and all(is_zero(c) for c in held)  # zero commands keep coming...
-        time.sleep(0.6)
-        assert not h.cmds_since(time.monotonic() - 0.2)  # ...then the node goes quiet
+        # Timed from when "reached" arrived, not from when this thread woke up: on a
+        # loaded machine the wait can return after the 0.5 s hold is already over.
+        with h.rx.lock:
+            reached_at = next(when for when, s in h.rx.state if s == "reached")
+        time.sleep(max(0.0, reached_at + 1.3 - time.monotonic()))
+        with h.rx.lock:
+            after = [(when, c) for when, c in h.rx.cmd if when >= reached_at]
+        held = [c for when, c in after if when <= reached_at + 0.3]
+        assert held and all(is_zero(c) for _, c in after)  # zero commands keep coming...
+        assert not [when for when, _ in after if when > reached_at + 1.0]  # ...then quiet
 
 
 def test_stale_bearings_zero_within_0_6_s_then_resume(ros_context, tmp_path: Path) -> None:
