@@ -11,6 +11,7 @@ import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
 from anglenav_ros.common.progress import Progress
+from anglenav_ros.nav.automaton_config import TRIPLE_ORDERS, AutomatonConfig
 from anglenav_ros.nav.body import BodyConfig
 from anglenav_ros.nav.reachability import (
     COLLISION,
@@ -95,6 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compare-point", action="store_true",
                    help="body mode: also run the point robot on the same grid and write "
                         "compare.png (point map beside the body map) and point_map.npy")
+    p.add_argument("--triple-order", choices=TRIPLE_ORDERS, default=AutomatonConfig.triple_order,
+                   help="n >= 4: the order each goal goes through the landmark triples in: "
+                        "spread (default: the triple the goal sees widest first) or "
+                        "configured (L1, L2, L3 first: the paper's Sec. VI)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -120,7 +125,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     cfg = SimConfig(goal_tolerance=args.goal_tolerance,
                     position_tolerance=args.position_tolerance,
                     max_iterations=args.max_iterations,
-                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed, body=body)
+                    bearing_noise=float(np.deg2rad(args.noise)), seed=args.seed, body=body,
+                    automaton=AutomatonConfig(triple_order=args.triple_order))
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     goals = goal_grid(extent, args.grid)
@@ -138,6 +144,7 @@ def run(args: argparse.Namespace) -> dict[str, object]:
                  "body: contact ends the run, widths, occlusion and keep-out",
         **region_summary(result, landmarks),
         "bearing_noise_deg": args.noise,
+        **({"triple_order": args.triple_order} if landmarks.shape[0] > 3 else {}),
         "reach_tolerance": {"goal_tolerance_rad": cfg.automaton_config().goal_tolerance,
                             "position_tolerance_circumradius": cfg.position_tolerance},
         "iteration_budget": cfg.max_iterations,

@@ -8,7 +8,9 @@ import numpy as np
 
 from anglenav_ros.common.errors import ConfigError
 
-__all__ = ["AutomatonConfig", "keep_out_widths"]
+__all__ = ["TRIPLE_ORDERS", "AutomatonConfig", "keep_out_widths"]
+
+TRIPLE_ORDERS = ("spread", "configured")
 
 
 @dataclass
@@ -64,6 +66,18 @@ class AutomatonConfig:
         off, and robots near it held still on that estimate until the bridge ran
         out; much sooner (30) cut short triples that were only passing behind a
         landmark on their way.
+    triple_stall_frames: n >= 4: observations (1000: 100 s at 10 Hz) the all-pair
+        error may go without coming under 0.9 of its best before the robot moves to
+        the next triple wholly in view (``hand_over``).  With a body, a triple's law
+        can hold the robot on a landmark's keep-out ring or shuttle it near one until
+        the budget ran out; a point robot is carried through instead.
+    triple_order: n >= 4, the order the robot goes through the triples in.
+        ``"spread"`` (default): widest first, by the angle the goal sees the triple's
+        three landmarks spread over (2 pi minus their widest gap: above pi when the
+        goal lies in their triangle), so a goal runs first on the triple around it
+        or nearest it.  ``"configured"``: combination order of the landmarks, (L1,
+        L2, L3) first.  With five landmarks far goals on (L1, L2, L3) made the
+        basic law's far excursions, where a body's camera lost the landmarks.
     cut_touch_tolerance: landmark arcs whose ends are this close (rad) touch: a goal
         landmark whose arc touches a wider one's is taken as partly hidden (cut), and
         with the goal's widths it is seen at its whole edge, in the goal snapshot and in
@@ -102,6 +116,8 @@ class AutomatonConfig:
     bridge_max_frames: int = 900
     bridge_first_frames: int = 900
     triple_handover_frames: int = 100
+    triple_stall_frames: int = 1000
+    triple_order: str = "spread"
     cut_touch_tolerance: float = float(2.0 * 2.0 * np.pi / 1024)
     cut_edge_full_error: float = float(np.deg2rad(2.0))
     cut_edge_none_error: float = float(np.deg2rad(5.0))
@@ -138,8 +154,12 @@ class AutomatonConfig:
                 "automaton cut edge errors need 0 <= cut_edge_full_error < "
                 f"cut_edge_none_error, got {self.cut_edge_full_error!r}, "
                 f"{self.cut_edge_none_error!r}")
+        if self.triple_order not in TRIPLE_ORDERS:
+            raise ConfigError(f"automaton triple_order must be one of {TRIPLE_ORDERS}, "
+                              f"got {self.triple_order!r}")
         for name in ("reached_count", "confirm_count", "loop_count", "bridge_max_frames",
-                     "bridge_first_frames", "triple_handover_frames"):
+                     "bridge_first_frames", "triple_handover_frames",
+                     "triple_stall_frames"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ConfigError(f"automaton {name} must be an integer >= 1, got {value!r}")

@@ -18,15 +18,29 @@ from anglenav_ros.nav.batch_automaton import (
 )
 from anglenav_ros.nav.laws import basic_motion
 
-__all__ = ["HANDOVER_RECOVERY", "TRIPLE_SWITCH_FACTOR", "BatchTripleAutomaton"]
+__all__ = ["HANDOVER_RECOVERY", "STALL_IMPROVEMENT", "TRIPLE_SWITCH_FACTOR",
+           "BatchTripleAutomaton", "triple_spreads"]
 
 FloatArray = NDArray[np.float64]
 
 # Hidden observations a view with the whole triple in sight takes off the hand-over count.
 HANDOVER_RECOVERY = 0.5
+# The stall count restarts when the all-pair error comes under this share of its best.
+STALL_IMPROVEMENT = 0.9
 # A triple whose own goal test holds is left for the next one only while the all-pair
 # error is above this many goal tolerances (else the robot is nearly there).
 TRIPLE_SWITCH_FACTOR = 10.0
+
+
+def triple_spreads(goal_bearings: FloatArray, triples: NDArray[np.intp]) -> FloatArray:
+    """(G, T) angle each goal sees each triple's landmarks spread over, up to 4 pi / 3.
+
+    2 pi minus the widest gap between the three bearings: above pi exactly when the
+    goal lies inside the triple's triangle (widest gap under pi), small far from it.
+    """
+    t = np.sort(np.mod(goal_bearings[:, triples], 2.0 * np.pi), axis=-1)  # (G, T, 3)
+    gaps = np.diff(np.concatenate((t, t[..., :1] + 2.0 * np.pi), axis=-1), axis=-1)
+    return np.asarray(2.0 * np.pi - gaps.max(axis=-1))
 
 
 class BatchTripleAutomaton:
@@ -35,10 +49,12 @@ class BatchTripleAutomaton:
     Three landmarks leave one ambiguity, their circle, where every point has the
     goal's separations.  With more landmarks every triple has its own circle, and
     two such circles meet only at landmarks, so a goal is near at most one of
-    them.  The automaton runs on the first triple (the first three configured
-    landmarks); when that triple's goal test holds but the separations of all n
-    cyclic pairs do not (the robot stopped at the wrong point of the triple's
-    circle), it switches to the next triple and starts again from IDLE there.
+    them.  Each goal ranks its triples by how widely its snapshot sees them spread
+    (``AutomatonConfig.triple_order``: the triangle around the goal first, then
+    the nearest; :func:`triple_spreads`).  The automaton runs on the first; when
+    that triple's goal test holds but the separations of all n cyclic pairs do not
+    (the robot stopped at the wrong point of the triple's circle), it switches to
+    the next triple and starts again from IDLE there.
     A robot with a body can lose one of its triple's landmarks behind another for
     long (the bridge holds it at the occluder's bearing, up to half that one's width
     off, and the law can hold still on that estimate): :meth:`hand_over` then moves
@@ -55,9 +71,10 @@ class BatchTripleAutomaton:
         ``ignore`` (G, n) bools, optional: goal landmarks a row leaves out (at least
         three others kept): its triples, its all-pair goal test and its finishing law
         use the other landmarks only (a landmark wholly hidden at the goal).
-        ``max_triples``: how many triples a row may go through, in combination order
-        of its kept landmarks (None: all of them; with five landmarks the first four
-        all hold L1, and a robot with L1 hidden had none to hand over to).
+        ``max_triples``: how many triples a row may go through, in
+        ``config.triple_order`` (None: all of them; with five landmarks the first four
+        in combination order all hold L1, and a robot with L1 hidden had none to hand
+        over to).
         """
         b = np.array(goal_bearings, dtype=float, ndmin=2)
         g, n = b.shape
@@ -70,14 +87,16 @@ class BatchTripleAutomaton:
         self.config = config or AutomatonConfig()
         every = np.array(list(combinations(range(n), 3)), dtype=np.intp)
         count = every.shape[0] if max_triples is None else min(max_triples, every.shape[0])
-        # Row g's k-th triple: the k-th (configured order) of those it keeps whole.
+        # Row g's k-th triple: the k-th in config.triple_order of those it keeps whole.
         usable = ~skip[:, every].any(axis=-1)  # (G, T)
-        rank = np.cumsum(usable, axis=-1) - 1
+        score = triple_spreads(b, every) if self.config.triple_order == "spread" else \
+            np.broadcast_to(-np.arange(every.shape[0], dtype=float), usable.shape)
+        score = np.where(usable, score, -np.inf)
+        order = np.argsort(-score, axis=-1, kind="stable")
         last = usable.sum(axis=-1) - 1
         self.triples = np.empty((g, count, 3), dtype=np.intp)
         for k in range(count):
-            pick = np.argmax(usable & (rank == np.minimum(k, last)[:, None]), axis=-1)
-            self.triples[:, k] = every[pick]
+            self.triples[:, k] = every[order[np.arange(g), np.minimum(k, last)]]
         self.autos = [BatchAutomaton(
             cyclic_separations(np.take_along_axis(b, self.triples[:, k], axis=1)),
             self.config, law) for k in range(count)]
@@ -95,6 +114,10 @@ class BatchTripleAutomaton:
         # observations the current triple has held a landmark out of view (net of
         # HANDOVER_RECOVERY per observation with it whole)
         self.hidden_frames = np.zeros(g)
+        # best all-pair error since the start or the last hand-over, and observations
+        # since the error last came under STALL_IMPROVEMENT of it
+        self.best_error = np.full(g, np.inf)
+        self.stall_frames = np.zeros(g)
 
     def _kept_separations(self, bearings: FloatArray) -> FloatArray:
         """(G, n) cyclic separations of each row's kept landmarks, zero-padded."""
@@ -113,43 +136,67 @@ class BatchTripleAutomaton:
         for auto in self.autos:
             auto.select(keep)
         for name in ("triples", "kept", "kept_count", "goal", "stage", "state",
-                     "decided_by", "error", "full_streak", "last_law", "hidden_frames"):
+                     "decided_by", "error", "full_streak", "last_law", "hidden_frames",
+                     "best_error", "stall_frames"):
             setattr(self, name, getattr(self, name)[keep])
 
     def hand_over(self, in_view: ArrayLike, frames: ArrayLike = 1.0) -> NDArray[np.bool_]:
-        """Count the current triples' hidden observations; move the rows that hit the limit.
+        """Count the current triples' hidden and stalled observations; move rows at a limit.
 
         ``in_view`` (G, n): landmarks seen in this observation (a bridged one is not);
-        ``frames`` (G,) or scalar: observations it stands for (1 on the robot).  Each
-        observation with the triple wholly in view takes ``HANDOVER_RECOVERY`` of one
-        off the count: a robot that shuttles in and out of a shadow's edge (the bridged
-        estimate turns the law back each time) hands over too, one that passes behind
-        a landmark now and then on its way does not.  A row whose count reaches
-        ``config.triple_handover_frames`` goes to the first later triple whose three
-        landmarks are all in view and starts again from IDLE there (Fig. 6 from where
-        it stands); with none it keeps its triple.  Call it before :meth:`step` with
-        the same observation.  Returns the rows moved.
+        ``frames`` (G,) or scalar: observations it stands for (1 on the robot).  Call it
+        before :meth:`step` with the same observation.  Returns the rows moved.
+
+        *Hidden:* each observation with a landmark of the triple out of view adds
+        ``frames``; each with the triple wholly in view takes ``HANDOVER_RECOVERY`` of
+        that off (a robot that shuttles in and out of a shadow's edge, the bridged
+        estimate turning the law back each time, hands over too; one that passes
+        behind a landmark now and then on its way does not).  At
+        ``config.triple_handover_frames`` the row goes to the first later triple whose
+        three landmarks are all in view.
+        *Stalled:* observations since the all-pair error last came under
+        ``STALL_IMPROVEMENT`` times its best (since the start or the last hand-over)
+        count, at least one per call (a robot standing still still looks).  At
+        ``config.triple_stall_frames`` the row goes to the next triple wholly in view
+        after its own, wrapping round: a triple whose law holds the robot on a
+        landmark's keep-out ring, or shuttling, gets nowhere however long it runs.
+        A moved row starts Fig. 6 again from IDLE, from where it stands; a row at
+        REACHED, or with no triple to go to, stays.
         """
         seen = np.asarray(in_view, dtype=bool)
+        count = len(self.autos)
         r = np.arange(self.stage.shape[0])
         whole = np.stack([np.all(seen[r[:, None], self.triples[:, s]], axis=-1)
-                          for s in range(len(self.autos))], axis=-1)  # (G, T)
+                          for s in range(count)], axis=-1)  # (G, T)
         own = whole[r, self.stage]
         f = np.broadcast_to(np.asarray(frames, dtype=float), own.shape)
         self.hidden_frames = np.where(
             own, np.maximum(self.hidden_frames - HANDOVER_RECOVERY * f, 0.0),
             self.hidden_frames + f)
-        due = (self.hidden_frames >= self.config.triple_handover_frames) & \
-            (self.state != REACHED)
-        later = whole & (np.arange(len(self.autos))[None, :] > self.stage[:, None])
-        moved = due & later.any(axis=-1)
+        running = self.state != REACHED
+        index = np.arange(count)[None, :]
+        later = whole & (index > self.stage[:, None])
+        hidden = (self.hidden_frames >= self.config.triple_handover_frames) & running & \
+            later.any(axis=-1)
+        better = self.error < STALL_IMPROVEMENT * self.best_error
+        self.best_error = np.where(better, self.error, self.best_error)
+        self.stall_frames = np.where(better, 0.0, self.stall_frames + np.maximum(f, 1.0))
+        other = whole & (index != self.stage[:, None])
+        stalled = (self.stall_frames >= self.config.triple_stall_frames) & running & \
+            ~hidden & other.any(axis=-1)
+        moved = hidden | stalled
         if moved.any():
+            # hidden: the first later triple in view; stalled: the same, else the first
             rows = np.flatnonzero(moved)
-            self.stage[rows] = np.argmax(later[rows], axis=-1)
+            ahead = later[rows].any(axis=-1)
+            self.stage[rows] = np.where(ahead, np.argmax(later[rows], axis=-1),
+                                        np.argmax(other[rows], axis=-1))
             for s, auto in enumerate(self.autos):
                 auto.reset_rows(rows[self.stage[rows] == s])
             self.state[rows] = IDLE
             self.hidden_frames[rows] = 0.0
+            self.stall_frames[rows] = 0.0
+            self.best_error[rows] = np.inf
         return moved
 
     def mark_stale(self, rows: NDArray[np.intp] | None = None) -> None:

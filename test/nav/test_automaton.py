@@ -224,23 +224,31 @@ def test_batch_agrees_with_scalar_automata() -> None:
 
 
 def test_four_landmarks_reach_a_goal_on_the_triangle_circle() -> None:
-    """Sec. VI: a 4th landmark resolves the circle; the triple automaton switches triples."""
+    """Sec. VI: a 4th landmark resolves the circle; the triple automaton switches triples.
+
+    In the paper's order (L1, L2, L3 first) the first triple stops on the wrong point
+    of its circle and the robot moves on; the default order reaches it as well.
+    """
     four = np.vstack((LAB, [[9.0, 6.5]]))
     ids = ("L1", "L2", "L3", "L4")
     centre, radius = np.array([6.0, 4.5625]), 1.5625
     goal_xy = centre + radius * np.array([np.cos(2.4), np.sin(2.4)])  # on the L1L2L3 circle
-    aut = HybridAutomaton(snapshot_at(four, goal_xy, ids=ids))
-    p = np.array([10.0, 1.0])
-    for _ in range(6000):
-        d = aut.step(snapshot_at(four, p, heading=0.3, ids=ids))
-        if d.state == State.REACHED:
-            break
-        m = np.array([[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]]) @ d.motion
-        r = np.linalg.norm(four - p, axis=1).min()
-        p = p + min(0.03, 0.2 * r, 0.3 * np.linalg.norm(m) * r) * m / max(np.linalg.norm(m), 1e-12)
-    assert d.state == State.REACHED
-    assert np.linalg.norm(p - goal_xy) < 0.05
-    assert aut._batch.stage[0] >= 1  # the first triple stopped on the wrong circle point
+    for order in ("configured", "spread"):
+        aut = HybridAutomaton(snapshot_at(four, goal_xy, ids=ids),
+                              AutomatonConfig(triple_order=order))
+        p = np.array([10.0, 1.0])
+        for _ in range(6000):
+            d = aut.step(snapshot_at(four, p, heading=0.3, ids=ids))
+            if d.state == State.REACHED:
+                break
+            m = np.array([[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]]) @ d.motion
+            r = np.linalg.norm(four - p, axis=1).min()
+            step = min(0.03, 0.2 * r, 0.3 * np.linalg.norm(m) * r)
+            p = p + step * m / max(np.linalg.norm(m), 1e-12)
+        assert d.state == State.REACHED, order
+        assert np.linalg.norm(p - goal_xy) < 0.05, order
+        if order == "configured":
+            assert aut._batch.stage[0] >= 1  # the first triple stopped on the wrong point
 
 
 def test_triple_automaton_never_reports_a_triple_goal_as_reached() -> None:
@@ -251,7 +259,8 @@ def test_triple_automaton_never_reports_a_triple_goal_as_reached() -> None:
     landmarks = np.array([[4.5, 5.0], [7.5, 5.0], [6.0, 3.0], [9.0, 6.5]])
     centre, radius = np.array([6.0, 4.5625]), 1.5625
     goal = centre + radius * np.array([np.cos(2.2), np.sin(2.2)])  # on the L1L2L3 circle
-    auto = BatchTripleAutomaton(bearings_at(landmarks, goal)[None], law="hybrid",
+    auto = BatchTripleAutomaton(bearings_at(landmarks, goal)[None],
+                                AutomatonConfig(triple_order="configured"), law="hybrid",
                                 max_triples=1)
     position = np.array([2.0, 2.0])
     tolerance = auto.config.goal_tolerance
@@ -280,7 +289,8 @@ def test_triple_automaton_leaves_out_the_ignored_landmarks_of_a_row() -> None:
     ignore = np.array([[False, True, False, False], [False] * 4])
     auto = BatchTripleAutomaton(bearings_at(landmarks, goals), ignore=ignore)
     assert auto.triples[0].tolist() == [[0, 2, 3]] * 4  # its one triple without L2
-    assert auto.triples[1].tolist() == [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]
+    # the other row: widest spread first, as (3, 2) sees them 45, 29.7, 45, 18.4 deg wide
+    assert auto.triples[1].tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 3], [1, 2, 3]]
     rng = np.random.default_rng(3)
     position = np.repeat([[10.0, 1.0]], 2, axis=0)
     for _ in range(6000):

@@ -43,6 +43,7 @@ from anglenav_ros.nav.solid_landmarks import (
     whole_edge_bearings,
     width_match_motion,
 )
+from anglenav_ros.nav.triple_automaton import triple_spreads
 
 B21R = BodyConfig(robot_radius=0.26, landmark_radius=0.15)
 IDS = ("L1", "L2", "L3")
@@ -578,7 +579,8 @@ L2_BEHIND_L4_GOALS = np.array([[10.44, 7.28], [9.96, 7.12], [9.96, 6.16]])
 
 def test_a_triple_long_without_a_landmark_hands_over_to_one_in_view() -> None:
     goals = L2_BEHIND_L4_GOALS[:2]
-    config = AutomatonConfig(triple_handover_frames=10)
+    # (the combination order, to name the triples the count moves through)
+    config = AutomatonConfig(triple_handover_frames=10, triple_order="configured")
     auto = BatchTripleAutomaton(bearings_at(FOUR, goals), config)
     l2_out = np.array([[True, False, True, True]] * 2)
     every = np.ones((2, 4), dtype=bool)
@@ -610,13 +612,20 @@ def test_a_triple_long_without_a_landmark_hands_over_to_one_in_view() -> None:
 
 
 def test_the_study_reaches_h_goals_where_a_triples_landmark_hides_long() -> None:
-    """Four landmarks, from T: L2 behind L4 held the robots still until they were lost."""
-    cfg = SimConfig(body=B21R)
-    result = simulate(FOUR, (6.0, 4.2), L2_BEHIND_L4_GOALS, "hybrid", cfg)
+    """Four landmarks, from T: L2 behind L4 held the robots still until they were lost.
+
+    In the triples' combination order (L1, L2, L3) then (L1, L2, L4), and without
+    the stall hand-over (which also moves these robots on, later), the hidden count
+    alone makes the difference; the defaults reach them too.
+    """
+    result = simulate(FOUR, (6.0, 4.2), L2_BEHIND_L4_GOALS, "hybrid", SimConfig(body=B21R))
     assert result.reached.all(), result.final
-    never = SimConfig(body=B21R, automaton=AutomatonConfig(triple_handover_frames=10 ** 9))
-    held = simulate(FOUR, (6.0, 4.2), L2_BEHIND_L4_GOALS, "hybrid", never)
-    assert not held.reached.any(), held.final
+    for frames, reached in ((100, True), (10 ** 9, False)):
+        automaton = AutomatonConfig(triple_handover_frames=frames, triple_order="configured",
+                                    triple_stall_frames=10 ** 9)
+        run = simulate(FOUR, (6.0, 4.2), L2_BEHIND_L4_GOALS, "hybrid",
+                       SimConfig(body=B21R, automaton=automaton))
+        assert (run.reached.all() if reached else not run.reached.any()), (frames, run.final)
 
 
 def test_hybrid_automaton_hands_over_when_a_triples_landmark_stays_hidden() -> None:
@@ -650,3 +659,92 @@ def test_with_five_landmarks_a_hidden_l1_has_a_triple_to_hand_over_to() -> None:
         assert not auto.hand_over(l1_l3_out)[0]
     assert auto.hand_over(l1_l3_out)[0]
     assert auto.triples[0, auto.stage[0]].tolist() == [1, 3, 4]
+
+
+FIVE = np.array([[4.7, 4.09], [9.9, 1.79], [7.19, 3.76], [7.91, 6.2], [1.72, 5.72]])
+
+
+def test_each_goal_runs_first_on_the_triple_it_sees_widest() -> None:
+    """Spread: 2 pi minus the widest gap, above pi exactly inside the triangle."""
+    from itertools import combinations
+
+    goals = goal_grid(LAB_EXTENT, 12)
+    every = np.array(list(combinations(range(5), 3)))
+    bearings = bearings_at(FIVE, goals)
+    spread = triple_spreads(bearings, every)
+    a, b, c = (FIVE[every[:, k]][None] for k in range(3))  # (1, T, 2) corners
+    p = goals[:, None]
+
+    def side(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.sign((v[..., 0] - u[..., 0]) * (p[..., 1] - u[..., 1])
+                       - (v[..., 1] - u[..., 1]) * (p[..., 0] - u[..., 0]))
+
+    inside = np.abs(side(a, b) + side(b, c) + side(c, a)) == 3
+    assert np.array_equal(spread > np.pi, inside)
+    auto = BatchTripleAutomaton(bearings)
+    first = [every.tolist().index(t) for t in auto.triples[:, 0].tolist()]
+    assert np.allclose(spread[np.arange(len(goals)), first], spread.max(axis=1))
+    west = bearings_at(FIVE, np.array([[0.12, 3.92]]))
+    assert np.rad2deg(triple_spreads(west, every[:1]))[0, 0] < 16.0
+    assert BatchTripleAutomaton(west).triples[0, 0].tolist() == [0, 1, 4]
+    configured = BatchTripleAutomaton(bearings, AutomatonConfig(triple_order="configured"))
+    assert (configured.triples[:, 0] == [0, 1, 2]).all()
+    with pytest.raises(ConfigError, match="triple_order"):
+        AutomatonConfig(triple_order="nearest")
+
+
+def test_a_far_goal_is_reached_on_its_widest_triple_not_on_the_first() -> None:
+    """Five landmarks, from T, a goal 4.6 m west of L1, 2 m from L5.
+
+    On (L1, L2, L3), which that goal sees 16 deg wide, the basic law drove the robot
+    south 20 m, where the camera lost the landmarks; on the widest triple it homes.
+    """
+    goal = np.array([[0.12, 3.92]])
+    result = simulate(FIVE, (8.5, 2.5), goal, "hybrid", SimConfig(body=B21R))
+    assert result.reached.all(), result.final
+    first = SimConfig(body=B21R, automaton=AutomatonConfig(triple_order="configured"))
+    lost = simulate(FIVE, (8.5, 2.5), goal, "hybrid", first)
+    assert not lost.reached.any() and np.linalg.norm(lost.final - goal) > 10.0, lost.final
+
+
+def test_a_triple_that_gets_nowhere_hands_over_to_the_next_in_view() -> None:
+    """The stall count: no error under 0.9 of its best for triple_stall_frames observations."""
+    goals = L2_BEHIND_L4_GOALS[:2]
+    config = AutomatonConfig(triple_stall_frames=20, triple_order="configured")
+    auto = BatchTripleAutomaton(bearings_at(FOUR, goals), config)
+    every = np.ones((2, 4), dtype=bool)
+    auto.error[:] = 0.5
+    assert not auto.hand_over(every).any() and auto.best_error.tolist() == [0.5, 0.5]
+    auto.error[:] = [0.46, 0.44]  # only row 1 improves by more than a tenth
+    for _ in range(19):  # a short step still counts as one observation
+        assert not auto.hand_over(every, 0.01).any()
+    assert auto.stall_frames.tolist() == [19.0, 18.0] and auto.best_error[1] == 0.44
+    assert auto.hand_over(every).tolist() == [True, False]
+    assert auto.stage.tolist() == [1, 0] and auto.state[0] == 0  # IDLE on the next one
+    assert auto.best_error[0] == np.inf and auto.stall_frames[0] == 0.0
+    # from the last triple it wraps round to the first wholly in view; a row whose
+    # only triple in view is its own stays (row 1, on (L1, L2, L3))
+    auto.stage[0] = 3
+    l4_out = np.array([[True, True, True, False]] * 2)
+    moved_at = [k for k in range(25) if auto.hand_over(l4_out)[0]]
+    assert moved_at == [20] and auto.stage.tolist() == [0, 0]
+    assert auto.stall_frames[1] >= config.triple_stall_frames  # due, but nowhere to go
+
+
+def test_the_study_reaches_goals_whose_first_triple_holds_the_body_on_a_ring() -> None:
+    """Four landmarks, from T: the triple two goals see widest holds the body on a ring.
+
+    (L1, L2, L4) first for goals north-west of L1: its law held the robot on L1's
+    keep-out ring (the point robot runs into L1) until the budget ran out.
+    """
+    goals = np.array([[3.0, 7.6], [2.76, 7.92]])
+    assert (BatchTripleAutomaton(bearings_at(FOUR, goals)).triples[:, 0] == [0, 1, 3]).all()
+    result = simulate(FOUR, (6.0, 4.2), goals, "hybrid",
+                      SimConfig(body=B21R, max_iterations=3000))
+    assert result.reached.all(), result.final
+    never = AutomatonConfig(triple_stall_frames=10 ** 9)
+    held = simulate(FOUR, (6.0, 4.2), goals, "hybrid",
+                    SimConfig(body=B21R, automaton=never, max_iterations=3000))
+    assert not held.reached.any(), held.final
+    ring = np.linalg.norm(held.final - FOUR[0], axis=1)
+    assert ((0.41 < ring) & (ring < 0.8)).all(), ring  # on L1's keep-out ring, no contact
