@@ -31,3 +31,22 @@ def test_cli_writes_map_summary_png(tmp_path: Path) -> None:
                  "--quiet"]) == 2
     with pytest.raises(SystemExit):
         main(["--grid", "5", "--out", str(out), "--start", "1,x"])
+
+
+def test_cli_triple_order_is_chosen_and_recorded(tmp_path: Path) -> None:
+    """With n >= 4, --triple-order reaches the automaton and summary.json records it."""
+    from anglenav_ros.cli.reachability import main
+
+    four = "4.5,5,7.5,5,6,3,9,6.5"
+    maps = {}
+    for order in ("spread", "configured"):
+        out = tmp_path / order
+        assert main(["--grid", "14", "--landmarks", four, "--triple-order", order,
+                     "--out", str(out), "--quiet"]) == 0
+        assert json.loads((out / "summary.json").read_text())["triple_order"] == order
+        maps[order] = np.load(out / "map.npy")
+    assert not np.array_equal(maps["spread"], maps["configured"])  # the order matters
+    assert main(["--grid", "6", "--out", str(tmp_path / "lab"), "--quiet"]) == 0
+    assert "triple_order" not in json.loads((tmp_path / "lab" / "summary.json").read_text())
+    with pytest.raises(SystemExit):
+        main(["--grid", "6", "--out", str(tmp_path / "x"), "--triple-order", "nearest"])

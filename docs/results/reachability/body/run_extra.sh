@@ -7,7 +7,9 @@
 # one farthest from the landmarks).  Then two more four-landmark layouts and a second
 # five-landmark one, drawn after the triples' hand-over was written to check it on
 # layouts it was not worked on (draw_layout.py with seeds 25, 26 and 27; it prints
-# the landmarks and starts below).  Same settings as run_matrix.sh.
+# the landmarks and starts below).  Last, a four-, a five- and a six-landmark layout
+# drawn (seeds 28, 29, 30) after the triples' order and stall hand-over were written,
+# to check those on layouts they were not worked on.  Same settings as run_matrix.sh.
 # Run from the repository root: bash docs/results/reachability/body/run_extra.sh
 set -euo pipefail
 out=docs/results/reachability/body
@@ -31,3 +33,8 @@ layout fourb 1.77,4.66,8.36,4.42,4.97,5.80,4.16,2.43 6.5,4.5 9.5,0.25 10.25,7.75
 layout fourc 7.06,4.05,3.79,4.07,9.02,1.51,3.46,6.33 5.5,3.25 2.25,0.25 11.75,7.75 0.25,0.25
 layout fiveb 8.29,6.48,3.95,3.39,1.87,3.46,2.66,6.33,6.35,4.25 4.75,4.75 5.5,7.75 11.75,0.25 \
   11.75,3.25
+layout fourd 6.61,1.51,9.10,3.75,6.04,5.01,3.76,3.84 7.25,3.5 5.75,3.25 0.25,7.75 0.25,0.25
+layout fivec 3.98,5.87,2.25,4.86,10.41,3.06,3.45,3.09,7.73,6.48 6.25,4 7,0.25 0.25,7.75 \
+  11.75,7.75
+layout six 9.46,2.65,5.31,1.52,4.28,3.80,10.35,6.03,2.20,5.62,1.51,2.80 6.75,3.25 7,6 \
+  0.25,7.75 6.25,7.75
