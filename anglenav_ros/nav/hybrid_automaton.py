@@ -225,15 +225,21 @@ class HybridAutomaton:
         rule = RuleId(int(batch.decided_by[0])).label
         return Decision(state, motion, self.last_error, law, rule, extras)
 
-    def _hand_over(self, in_view: NDArray[np.bool_]) -> bool:
-        """Count this observation against the triple (n >= 4); True if it handed over.
+    def _hand_over(self, in_view: NDArray[np.bool_]) -> dict[str, float]:
+        """Count this observation against the triple (n >= 4); extras if it handed over.
 
-        :meth:`~anglenav_ros.nav.triple_automaton.BatchTripleAutomaton.hand_over`.
+        :meth:`~anglenav_ros.nav.triple_automaton.BatchTripleAutomaton.hand_over`:
+        ``{"triple_handover": 1}``, with ``"triple_stall": 1`` when the triple got
+        nowhere (rather than held a landmark hidden); ``{}`` otherwise.
         """
         batch = self._batch
         if not isinstance(batch, BatchTripleAutomaton) or self.state == State.REACHED:
-            return False
-        return bool(batch.hand_over(in_view[None, :])[0])
+            return {}
+        if not batch.hand_over(in_view[None, :])[0]:
+            return {}
+        if batch.stalled[0]:
+            return {"triple_handover": 1.0, "triple_stall": 1.0}
+        return {"triple_handover": 1.0}
 
     def step_partial(self, bearings: Mapping[str, float],
                      widths: Mapping[str, float] | None = None) -> Decision:
@@ -269,8 +275,9 @@ class HybridAutomaton:
         vanishes, the robot backs straight away from it
         (:func:`~anglenav_ros.nav.solid_landmarks.uncover_motion`,
         ``extras["uncover"]`` 1).  With n >= 4, a triple that has held a landmark
-        hidden for ``triple_handover_frames`` observations hands over to the next
-        triple wholly in view (``extras["triple_handover"]`` 1).
+        hidden for ``triple_handover_frames`` observations, or got nowhere for
+        ``triple_stall_frames``, hands over to the next triple wholly in view
+        (``extras["triple_handover"]`` 1; ``extras["triple_stall"]`` 1 for the second).
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
@@ -285,8 +292,12 @@ class HybridAutomaton:
         missing = [i for i in ids if i not in seen]
         if not missing:
             self._bridge.fill(seen, widths)  # remembered as the last complete view
-            self._hand_over(np.ones(self.goal.n, dtype=bool))
-            return self.step(Snapshot.from_mapping(seen, ids), widths)
+            handed_over = self._hand_over(np.ones(self.goal.n, dtype=bool))
+            decision = self.step(Snapshot.from_mapping(seen, ids), widths)
+            if not handed_over:
+                return decision
+            return Decision(decision.state, decision.motion, decision.error, decision.law,
+                            decision.rule, {**decision.extras, **handed_over})
         expected = self.goal_occluders if self.goal_bridged else None
         filled = self._bridge.fill(seen, widths, expected) \
             if self.config.bridge_occlusion else None
@@ -300,9 +311,7 @@ class HybridAutomaton:
         handed_over = self._hand_over(self._bridge.occluders() < 0)
         decision = self.step(view, widths, goal_test=as_goal, bridged_as_goal=as_goal,
                              estimated=True)
-        extras = {**decision.extras, "occluded": 1.0}
-        if handed_over:
-            extras["triple_handover"] = 1.0
+        extras = {**decision.extras, "occluded": 1.0, **handed_over}
         motion = decision.motion
         if decision.state != State.REACHED:
             backed, acted = uncover_motion(motion[None, :], view.bearings[None, :],

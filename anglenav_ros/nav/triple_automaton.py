@@ -118,6 +118,7 @@ class BatchTripleAutomaton:
         # since the error last came under STALL_IMPROVEMENT of it
         self.best_error = np.full(g, np.inf)
         self.stall_frames = np.zeros(g)
+        self.stalled = np.zeros(g, dtype=bool)
 
     def _kept_separations(self, bearings: FloatArray) -> FloatArray:
         """(G, n) cyclic separations of each row's kept landmarks, zero-padded."""
@@ -137,7 +138,7 @@ class BatchTripleAutomaton:
             auto.select(keep)
         for name in ("triples", "kept", "kept_count", "goal", "stage", "state",
                      "decided_by", "error", "full_streak", "last_law", "hidden_frames",
-                     "best_error", "stall_frames"):
+                     "best_error", "stall_frames", "stalled"):
             setattr(self, name, getattr(self, name)[keep])
 
     def hand_over(self, in_view: ArrayLike, frames: ArrayLike = 1.0) -> NDArray[np.bool_]:
@@ -185,6 +186,7 @@ class BatchTripleAutomaton:
         stalled = (self.stall_frames >= self.config.triple_stall_frames) & running & \
             ~hidden & other.any(axis=-1)
         moved = hidden | stalled
+        self.stalled = stalled  # of the last call: which moves were for a stall
         if moved.any():
             # hidden: the first later triple in view; stalled: the same, else the first
             rows = np.flatnonzero(moved)

@@ -577,9 +577,11 @@ class HomingNode(LifecycleNode):
             self._log("info", "every other goal landmark is behind one: backing away from it",
                       every=2.0, key="uncover")
         if decision.extras.get("triple_handover"):
-            self._log("info", f"a landmark of the triple stayed hidden: homing on "
-                      f"{', '.join(self._automaton.triple)} from here", every=2.0,
-                      key="triple_handover")
+            why = "the triple got no nearer the goal for long" \
+                if decision.extras.get("triple_stall") else \
+                "a landmark of the triple stayed hidden"
+            self._log("info", f"{why}: homing on {', '.join(self._automaton.triple)} "
+                      "from here", every=2.0, key="triple_handover")
         no_scan = self._scan_problem(now)
         if no_scan and decision.state != State.REACHED:
             self._go_lost(no_scan, now)

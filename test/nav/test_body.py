@@ -644,6 +644,7 @@ def test_hybrid_automaton_hands_over_when_a_triples_landmark_stays_hidden() -> N
         assert decision.state != State.LOST
         last = k == config.triple_handover_frames - 1
         assert decision.extras.get("triple_handover") == (1.0 if last else None), k
+        assert "triple_stall" not in decision.extras  # it was the hidden count
     assert aut.triple == ("L1", "L3", "L4")
     assert decision.state == State.BASIC_UNCERTAIN  # Fig. 6 afresh from where it stands
 
@@ -748,3 +749,26 @@ def test_the_study_reaches_goals_whose_first_triple_holds_the_body_on_a_ring() -
     assert not held.reached.any(), held.final
     ring = np.linalg.norm(held.final - FOUR[0], axis=1)
     assert ((0.41 < ring) & (ring < 0.8)).all(), ring  # on L1's keep-out ring, no contact
+
+
+def test_hybrid_automaton_hands_over_from_a_triple_that_gets_nowhere() -> None:
+    """The node's automaton held in one place changes triple after 1000 observations."""
+    goal_seen, goal_widths = _body_view(np.array([3.0, 7.6]), FOUR, FOUR_IDS)
+    config = AutomatonConfig(bridge_occlusion=True)
+    aut = HybridAutomaton(Snapshot.from_mapping(goal_seen, FOUR_IDS), config,
+                          goal_widths=goal_widths)
+    assert aut.triple == ("L1", "L2", "L4")  # the goal sees it widest
+    seen, widths = _body_view(np.array([3.95, 5.36]), FOUR, FOUR_IDS)  # on L1's ring
+    assert len(seen) == 4
+    moved_at = None
+    for k in range(config.triple_stall_frames + 5):
+        decision = aut.step_partial(seen, widths)  # the base does not move
+        assert decision.state != State.REACHED
+        if decision.extras.get("triple_handover"):
+            assert decision.extras.get("triple_stall") == 1.0
+            moved_at = k
+            break
+    # (the count runs before each step: the first step gives the error, the next one
+    # sets the best, and the 1000 after it hand over)
+    assert moved_at == config.triple_stall_frames + 1
+    assert aut.triple == ("L1", "L3", "L4") and decision.state == State.BASIC_UNCERTAIN
