@@ -68,9 +68,10 @@ class AutomatonConfig:
         landmark on their way.
     triple_stall_frames: n >= 4: observations (1000: 100 s at 10 Hz) the all-pair
         error may go without coming under 0.9 of its best before the robot moves to
-        the next triple wholly in view (``hand_over``).  With a body, a triple's law
-        can hold the robot on a landmark's keep-out ring or shuttle it near one until
-        the budget ran out; a point robot is carried through instead.
+        the next triple wholly in view, or starts its own afresh (``hand_over``).
+        With a body, a triple's law can hold the robot on a landmark's keep-out ring
+        or shuttle it near one until the budget ran out; a point robot is carried
+        through instead.
     triple_order: n >= 4, the order the robot goes through the triples in.
         ``"spread"`` (default): widest first, by the angle the goal sees the triple's
         three landmarks spread over (2 pi minus their widest gap: above pi when the

@@ -49,16 +49,17 @@ class BatchTripleAutomaton:
     Three landmarks leave one ambiguity, their circle, where every point has the
     goal's separations.  With more landmarks every triple has its own circle, and
     two such circles meet only at landmarks, so a goal is near at most one of
-    them.  Each goal ranks its triples by how widely its snapshot sees them spread
-    (``AutomatonConfig.triple_order``: the triangle around the goal first, then
-    the nearest; :func:`triple_spreads`).  The automaton runs on the first; when
-    that triple's goal test holds but the separations of all n cyclic pairs do not
-    (the robot stopped at the wrong point of the triple's circle), it switches to
-    the next triple and starts again from IDLE there.
+    them.  Each goal goes through its triples in ``AutomatonConfig.triple_order``:
+    ``spread``, widest first as its snapshot sees them (:func:`triple_spreads`; a
+    triangle around the goal beats any other), or ``configured``, combination order.
+    The automaton runs on the first; when that triple's goal test holds but the
+    separations of all n cyclic pairs do not (the robot stopped at the wrong point of
+    the triple's circle), it switches to the next triple and starts again from IDLE.
     A robot with a body can lose one of its triple's landmarks behind another for
     long (the bridge holds it at the occluder's bearing, up to half that one's width
-    off, and the law can hold still on that estimate): :meth:`hand_over` then moves
-    it to the next triple wholly in view.
+    off, and the law can hold still on that estimate), or be held by its triple's law
+    on a landmark's keep-out ring: :meth:`hand_over` then moves it to the next
+    triple wholly in view.
     REACHED needs every |Delta theta| of the n cyclic pairs under the tolerance.
     Same interface as :class:`BatchAutomaton`, but built from goal *bearings*.
     """
@@ -159,10 +160,12 @@ class BatchTripleAutomaton:
         ``STALL_IMPROVEMENT`` times its best (since the start or the last hand-over)
         count, at least one per call (a robot standing still still looks).  At
         ``config.triple_stall_frames`` the row goes to the next triple wholly in view
-        after its own, wrapping round: a triple whose law holds the robot on a
-        landmark's keep-out ring, or shuttling, gets nowhere however long it runs.
-        A moved row starts Fig. 6 again from IDLE, from where it stands; a row at
-        REACHED, or with no triple to go to, stays.
+        after its own, wrapping round, and with none it starts its own one again: a
+        triple whose law holds the robot on a landmark's keep-out ring, or shuttling,
+        gets nowhere however long it runs, and Fig. 6 run afresh from where it stands
+        can decide otherwise.  Not while the all-pair error is under
+        ``TRIPLE_SWITCH_FACTOR`` goal tolerances.  A moved row starts Fig. 6 again from
+        IDLE, from where it stands; a row at REACHED stays.
         """
         seen = np.asarray(in_view, dtype=bool)
         count = len(self.autos)
@@ -175,24 +178,29 @@ class BatchTripleAutomaton:
             own, np.maximum(self.hidden_frames - HANDOVER_RECOVERY * f, 0.0),
             self.hidden_frames + f)
         running = self.state != REACHED
-        index = np.arange(count)[None, :]
-        later = whole & (index > self.stage[:, None])
+        # other triples: a row with fewer triples than the others repeats its last one
+        own_triple = self.triples[r, self.stage]
+        other = whole & ~np.all(self.triples == own_triple[:, None, :], axis=-1)
+        later = other & (np.arange(count)[None, :] > self.stage[:, None])
         hidden = (self.hidden_frames >= self.config.triple_handover_frames) & running & \
             later.any(axis=-1)
         better = self.error < STALL_IMPROVEMENT * self.best_error
         self.best_error = np.where(better, self.error, self.best_error)
         self.stall_frames = np.where(better, 0.0, self.stall_frames + np.maximum(f, 1.0))
-        other = whole & (index != self.stage[:, None])
+        # nearly there (as for the switch in step): no reason to give up the triple
+        near = self.error < TRIPLE_SWITCH_FACTOR * self.config.goal_tolerance
         stalled = (self.stall_frames >= self.config.triple_stall_frames) & running & \
-            ~hidden & other.any(axis=-1)
+            ~near & ~hidden
         moved = hidden | stalled
         self.stalled = stalled  # of the last call: which moves were for a stall
         if moved.any():
             # hidden: the first later triple in view; stalled: the same, else the first
+            # other one in view, else its own one again
             rows = np.flatnonzero(moved)
             ahead = later[rows].any(axis=-1)
-            self.stage[rows] = np.where(ahead, np.argmax(later[rows], axis=-1),
-                                        np.argmax(other[rows], axis=-1))
+            elsewhere = np.where(other[rows].any(axis=-1), np.argmax(other[rows], axis=-1),
+                                 self.stage[rows])
+            self.stage[rows] = np.where(ahead, np.argmax(later[rows], axis=-1), elsewhere)
             for s, auto in enumerate(self.autos):
                 auto.reset_rows(rows[self.stage[rows] == s])
             self.state[rows] = IDLE

@@ -724,12 +724,27 @@ def test_a_triple_that_gets_nowhere_hands_over_to_the_next_in_view() -> None:
     assert auto.stage.tolist() == [1, 0] and auto.state[0] == 0  # IDLE on the next one
     assert auto.best_error[0] == np.inf and auto.stall_frames[0] == 0.0
     # from the last triple it wraps round to the first wholly in view; a row whose
-    # only triple in view is its own stays (row 1, on (L1, L2, L3))
+    # only triple in view is its own starts that one again (row 1, on (L1, L2, L3))
     auto.stage[0] = 3
+    auto.state[1] = 2  # (BASIC_CERTAIN, to see it go back to IDLE)
     l4_out = np.array([[True, True, True, False]] * 2)
-    moved_at = [k for k in range(25) if auto.hand_over(l4_out)[0]]
-    assert moved_at == [20] and auto.stage.tolist() == [0, 0]
-    assert auto.stall_frames[1] >= config.triple_stall_frames  # due, but nowhere to go
+    calls = [auto.hand_over(l4_out).tolist() for _ in range(21)]
+    assert calls[0] == [False, True] and auto.stage[1] == 0 and auto.state[1] == 0
+    assert calls[20] == [True, False] and auto.stage.tolist() == [0, 0]
+    assert [k for k, c in enumerate(calls) if c[1]] == [0]  # its count started again
+    # a row left with one triple (L2 hidden at its goal) repeats it: it starts it again
+    # every triple_stall_frames, and says so once each time
+    lone = BatchTripleAutomaton(bearings_at(FOUR, goals[:1]), config,
+                                ignore=[[False, True, False, False]])
+    assert lone.triples[0].tolist() == [[0, 2, 3]] * 4
+    lone.error[:] = 0.5
+    moves = [k for k in range(50) if lone.hand_over(every[:1])[0] and lone.stalled[0]]
+    assert moves == [20, 41] and lone.stage[0] == 0
+    # nearly at the goal (under 10 goal tolerances) a stalled row keeps its triple
+    auto.error[:] = 5.0 * config.goal_tolerance
+    auto.stall_frames[:] = config.triple_stall_frames
+    auto.best_error[:] = 0.0
+    assert not auto.hand_over(every).any()
 
 
 def test_the_study_reaches_goals_whose_first_triple_holds_the_body_on_a_ring() -> None:
