@@ -75,8 +75,8 @@ class AutomatonConfig:
     triple_order: n >= 4, the order the robot goes through the triples in.
         ``"spread"`` (default): widest first, by the angle the goal sees the triple's
         three landmarks spread over (2 pi minus their widest gap: above pi when the
-        goal lies in their triangle), so a goal runs first on the triple around it
-        or nearest it.  ``"configured"``: combination order of the landmarks, (L1,
+        goal lies in their triangle), so a goal runs first on a triple around it,
+        else on the one it sees widest.  ``"configured"``: combination order of the landmarks, (L1,
         L2, L3) first.  With five landmarks far goals on (L1, L2, L3) made the
         basic law's far excursions, where a body's camera lost the landmarks.
     cut_touch_tolerance: landmark arcs whose ends are this close (rad) touch: a goal
