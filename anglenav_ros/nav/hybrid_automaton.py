@@ -276,8 +276,9 @@ class HybridAutomaton:
         (:func:`~anglenav_ros.nav.solid_landmarks.uncover_motion`,
         ``extras["uncover"]`` 1).  With n >= 4, a triple that has held a landmark
         hidden for ``triple_handover_frames`` observations, or got nowhere for
-        ``triple_stall_frames``, hands over to the next triple wholly in view
-        (``extras["triple_handover"]`` 1; ``extras["triple_stall"]`` 1 for the second).
+        ``triple_stall_frames``, hands over to the next triple wholly in view (a stalled
+        one with none starts its own afresh; ``extras["triple_handover"]`` 1, and
+        ``extras["triple_stall"]`` 1 for a stall).
         """
         ids = self.goal.ids
         seen = {i: float(bearings[i]) for i in ids if i in bearings}
@@ -294,10 +295,9 @@ class HybridAutomaton:
             self._bridge.fill(seen, widths)  # remembered as the last complete view
             handed_over = self._hand_over(np.ones(self.goal.n, dtype=bool))
             decision = self.step(Snapshot.from_mapping(seen, ids), widths)
-            if not handed_over:
-                return decision
-            return Decision(decision.state, decision.motion, decision.error, decision.law,
-                            decision.rule, {**decision.extras, **handed_over})
+            return decision if not handed_over else Decision(
+                decision.state, decision.motion, decision.error, decision.law,
+                decision.rule, {**decision.extras, **handed_over})
         expected = self.goal_occluders if self.goal_bridged else None
         filled = self._bridge.fill(seen, widths, expected) \
             if self.config.bridge_occlusion else None

@@ -404,7 +404,7 @@ class _Robots:
         bearings, widths, as_goal, lost = self.view.observe(
             observed, self.view.distances(positions), error)
         if isinstance(self.auto, BatchTripleAutomaton):
-            # n >= 4: a triple long without one of its landmarks hands over
+            # n >= 4: a triple long without one of its landmarks, or stalled, hands over
             self.auto.hand_over(self.view.bridge.occluder < 0, self.view.cost)
         motion = self.auto.step(bearings, goal_test=as_goal,
                                 extra_error=self.view.width_error(bearings, widths),
