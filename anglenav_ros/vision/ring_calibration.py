@@ -15,7 +15,9 @@ Used by ``calibrate`` (:mod:`anglenav_ros.cli.calibrate`); ROS-free.
   ball; on the robot cameras' frames the fit agrees within 1 px from frame to frame.
   That circle may be the camera mount's opening round a much smaller lens, several
   pixels off the axis: a complete circle 0.2-0.5 of its radius across and concentric
-  with it to 0.15 of its radius (the lens pupil) then gives the centre instead.
+  with it to 0.15 of its radius (the lens pupil) then gives the centre instead.  The
+  filters, thresholds and tolerances are in pixels, set on frames 711-1072 px high, so
+  a frame under :data:`WORK_SIDE` (640 px) a side is searched upsampled to it.
 * :func:`find_mirror_rim`: the circle fitted (least squares) to the mirror's outer edge
   (bright mirror against the dark surround), leaving out edge points on the image
   border.  The rim need not be centred on the optical axis (a mirror mounted off-axis
@@ -74,6 +76,12 @@ def _grey(image: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
 
 
+#: Smaller image side (px) below which the lens search works on an upsampled copy: its
+#: median filter, Hough accumulator threshold, edge thresholds and fit tolerances are
+#: in pixels, set on images of 711-1072 px.
+WORK_SIDE = 640
+
+
 def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float = 4.0,
                      max_radius: float = 0.12, min_circles: int = 3) -> Circle:
     """Centre of the lens reflection at the mirror apex (see the module docstring).
@@ -84,9 +92,26 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
     the fit with the most edge points wins (the most complete circle: a lens edge all
     round, not arcs of the robot's parts).  ``radius`` is the fitted circle's,
     ``support`` the number of circles of its group.  Raises ImageError when no circle
-    is found near the image centre.
+    is found near the image centre.  An image whose smaller side is under
+    :data:`WORK_SIDE` px is searched upsampled to it (bicubic), ``cluster_px`` with it.
     """
-    grey = cv2.medianBlur(_grey(image), 5)
+    grey = _grey(image)
+    scale = WORK_SIDE / min(grey.shape)
+    if scale <= 1.0:
+        return _lens_centre(grey, proposals, cluster_px, max_radius, min_circles)
+    big = cv2.resize(grey, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+    found = _lens_centre(big, proposals, cluster_px * scale, max_radius, min_circles)
+
+    def back(x: float) -> float:  # pixel i covers [i - 0.5, i + 0.5] in both images
+        return (x + 0.5) / scale - 0.5
+
+    return Circle(back(found.cx), back(found.cy), found.radius / scale, found.support,
+                  None if found.pupil_radius is None else found.pupil_radius / scale)
+
+
+def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius: float,
+                 min_circles: int) -> Circle:
+    grey = cv2.medianBlur(grey, 5)
     h, w = grey.shape
     side = min(h, w)
     found = cv2.HoughCircles(grey, cv2.HOUGH_GRADIENT, dp=1, minDist=1, param1=80,

@@ -24,9 +24,9 @@ REAL = REPO / "test" / "data" / "real"
 GROUPS = ("omicron", "omicron_more", "omicron_robot_b", "omicron_handheld")
 
 
-def _evaluator() -> Any:
-    path = REPO / "docs" / "results" / "camera" / "evaluate_real_frames.py"
-    spec = importlib.util.spec_from_file_location("evaluate_real_frames", path)
+def _evaluator(name: str = "evaluate_real_frames") -> Any:
+    path = REPO / "docs" / "results" / "camera" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -119,3 +119,49 @@ def test_confidence_separates_right_from_wrong(results) -> None:
     bad = [r for r in reports if r["result"] in ("wrong", "ghost") and r["confidence"] >= 0.2]
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
     assert not bad and len(right) >= 70
+
+
+def test_a_group_written_as_another_camera_keeps_its_labels(tmp_path: Path) -> None:
+    """transform_group.py: scaled, padded and mirrored, the boxes hold the same objects.
+
+    Each box's mean colour matches the original's, and the bearing of the box centre
+    about the moved centre is the label's new bearing (180 - b, mirrored) as much as it
+    was the old one.
+    """
+    import json
+    import math
+
+    import cv2
+    import numpy as np
+
+    source = REAL / "omicron"
+    truth = _evaluator("transform_group").transform_group(
+        source, tmp_path, scale=0.6, pad=(30, 10), mirror=True, quality=95)
+    old_truth = json.loads((source / "truth.json").read_text())
+    old_boxes = json.loads((source / "boxes.json").read_text())
+    new_boxes = json.loads((tmp_path / "boxes.json").read_text())
+    assert (tmp_path / "NOTICE.md").read_text() == (source / "NOTICE.md").read_text()
+
+    def box_bearing(box: list[int], centre: list[float]) -> float:
+        u, v = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+        return math.degrees(math.atan2(centre[1] - v, u - centre[0]))
+
+    for frame, boxes in old_boxes.items():
+        if not frame.endswith(".jpg"):
+            continue
+        old = cv2.imread(str(source / frame))
+        new = cv2.imread(str(tmp_path / frame))
+        assert new.shape[:2] == (round(old.shape[0] * 0.6) + 20, round(old.shape[1] * 0.6) + 60)
+        for ident, box in boxes.items():
+            nb = new_boxes[frame][ident]
+            before = old[box[1]:box[3], box[0]:box[2]].reshape(-1, 3).mean(axis=0)
+            after = new[nb[1]:nb[3], nb[0]:nb[2]].reshape(-1, 3).mean(axis=0)
+            assert np.abs(before - after).max() < 12.0, (frame, ident)
+            label = truth["labels"][frame][ident]["bearing_deg"]
+            assert label == pytest.approx(
+                math.remainder(180.0 - old_truth["labels"][frame][ident]["bearing_deg"], 360),
+                abs=1e-3)
+            shift = math.remainder(box_bearing(box, old_truth["centre"])
+                                   - old_truth["labels"][frame][ident]["bearing_deg"], 360)
+            new_shift = math.remainder(label - box_bearing(nb, truth["centres"][frame]), 360)
+            assert abs(new_shift - shift) < 1.5, (frame, ident)

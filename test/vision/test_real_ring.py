@@ -46,6 +46,29 @@ def test_lens_reflection_gives_the_optical_centre(name: str) -> None:
     assert lens.pupil_radius is None  # the robot camera's opening is its lens barrel
 
 
+ROBOT_B = DATA.parent / "omicron_robot_b"
+VGA_CASES = [(DATA, name) for name in FRAMES] + [
+    (ROBOT_B, p.name) for p in sorted(ROBOT_B.glob("*.jpg"))]
+
+
+@pytest.mark.parametrize(("group", "name"), VGA_CASES, ids=[n for _, n in VGA_CASES])
+def test_lens_centre_of_a_vga_sized_image(group: Path, name: str) -> None:
+    """Both robot cameras' frames resampled to 480 px high: the centre within 3 px.
+
+    The search's filters and thresholds are in pixels; a frame under 640 px a side is
+    searched upsampled.  Searched as it is, 4 of these 7 frames came out 40-63 px off.
+    """
+    image = cv2.imread(str(group / name))
+    scale = 480 / image.shape[0]
+    small = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    truth = json.loads((group / "truth.json").read_text())
+    cx, cy = ((v + 0.5) * scale - 0.5 for v in truth.get("centres", {}).get(
+        name, truth.get("centre")))
+    lens = find_lens_centre(small)
+    assert math.hypot(lens.cx - cx, lens.cy - cy) <= 3.0
+    assert 40 * scale < lens.radius < 140 * scale
+
+
 HANDHELD = DATA.parent / "omicron_handheld"
 
 
