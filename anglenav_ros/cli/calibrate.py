@@ -87,6 +87,14 @@ from anglenav_ros.vision.tracker_config import (
 #: Circles of one centre the lens reflection needs (its barrel's edges, the lens rim).
 MIN_LENS_CIRCLES = 3
 
+#: ``--center auto`` warns when its two estimates (the lens circle's fit and the centre
+#: of the most complete concentric edges) lie further apart than this share of the
+#: image's smaller side.  On the package's 14 real frames and 44 copies of them
+#: resampled, padded, mirrored and recompressed, it flagged all 12 auto centres more
+#: than 7 px off (in px of a 711 px image) and 1 of the 45 within 6 px; it flagged no
+#: original frame (their two estimates lie at most 1.11 % of the side apart).
+CENTRE_CHECK_SHARE = 0.012
+
 
 def _box(text: str, what: str) -> Box:
     parts = text.split(",")
@@ -235,6 +243,7 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
                 # The circle found is a mount's opening round a smaller lens: its pupil.
                 found["centre"].update(method="lens pupil (inside the circle found)",
                                        pupil_radius=round(lens.pupil_radius, 1))
+            found["centre"]["check"] = _centre_check(image, lens)
         elif rim is not None:
             # No lens reflection: the rim's centre, good only for a mirror on the axis.
             centre = (rim.cx, rim.cy)
@@ -266,6 +275,31 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
     return CatadioptricCamera(cx, cy, r_inner, r_outer, 0.0, direction, image_width=w,
                               image_height=h, unwrap_width=args.unwrap_width,
                               unwrap_height=height)
+
+
+def _centre_check(image: np.ndarray, lens: Circle) -> dict[str, Any]:
+    """The concentric-edge estimate of the centre beside the lens fit's; warns when apart.
+
+    Two methods of :func:`find_lens_centre` that fail differently: the fit picks the
+    most complete single circle (a circle of the robot's body may beat the lens), the
+    other the point the edges ring most completely.
+    """
+    side = min(image.shape[:2])
+    try:
+        other = find_lens_centre(image, method="concentric")
+    except ImageError:
+        return {"method": "concentric edges", "found": False}
+    apart = math.hypot(other.cx - lens.cx, other.cy - lens.cy)
+    check = {"method": "concentric edges", "cx": round(other.cx, 1),
+             "cy": round(other.cy, 1), "apart_px": round(apart, 1),
+             "agrees": apart <= CENTRE_CHECK_SHARE * side}
+    if not check["agrees"]:
+        print(f"calibrate: warning: the lens circle's centre ({lens.cx:.0f}, {lens.cy:.0f}) "
+              f"and the concentric edges' ({other.cx:.0f}, {other.cy:.0f}) are "
+              f"{apart:.0f} px apart: one of them is not the optical centre; check the "
+              "preview (the cross must sit on the lens reflection) or give --center CX,CY",
+              file=sys.stderr)
+    return check
 
 
 def _camera(args: argparse.Namespace, image: np.ndarray, base: PanoramicCamera,

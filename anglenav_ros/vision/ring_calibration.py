@@ -83,24 +83,33 @@ WORK_SIDE = 640
 
 
 def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float = 4.0,
-                     max_radius: float = 0.12, min_circles: int = 3) -> Circle:
+                     max_radius: float = 0.12, min_circles: int = 3,
+                     method: str = "fit") -> Circle:
     """Centre of the lens reflection at the mirror apex (see the module docstring).
 
     The strongest ``proposals`` Hough circles (radius 4 % to ``max_radius`` of the
-    image's smaller side) are grouped by centre (within ``cluster_px``); each group of
-    at least ``min_circles`` is refined by a least-squares fit to its edge points and
-    the fit with the most edge points wins (the most complete circle: a lens edge all
-    round, not arcs of the robot's parts).  ``radius`` is the fitted circle's,
-    ``support`` the number of circles of its group.  Raises ImageError when no circle
-    is found near the image centre.  An image whose smaller side is under
+    image's smaller side) are grouped by centre (within ``cluster_px``).  ``method``
+    ``"fit"``: each group of at least ``min_circles`` is refined by a least-squares fit
+    to its edge points and the fit with the most edge points wins (the most complete
+    circle: a lens edge all round, not arcs of the robot's parts).  ``"concentric"``
+    (an independent estimate, which ``calibrate`` checks the first against): each such
+    group seeds a search for the point about which the edges form the most complete
+    concentric circles (:func:`_concentric_score`), the best point wins, and the radius
+    is that of the group circle refitted about it with the most edge points.  Either is
+    then moved to a lens pupil inside (:func:`_inner_pupil`).  ``radius`` is the fitted
+    circle's, ``support`` the number of circles of its group.  Raises ImageError when no
+    circle is found near the image centre.  An image whose smaller side is under
     :data:`WORK_SIDE` px is searched upsampled to it (bicubic), ``cluster_px`` with it.
     """
+    if method not in ("fit", "concentric"):
+        raise ValueError(f"method must be 'fit' or 'concentric', got {method!r}")
     grey = _grey(image)
     scale = WORK_SIDE / min(grey.shape)
     if scale <= 1.0:
-        return _lens_centre(grey, proposals, cluster_px, max_radius, min_circles)
+        return _lens_centre(grey, proposals, cluster_px, max_radius, min_circles, method)
     big = cv2.resize(grey, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
-    found = _lens_centre(big, proposals, cluster_px * scale, max_radius, min_circles)
+    found = _lens_centre(big, proposals, cluster_px * scale, max_radius, min_circles,
+                         method)
 
     def back(x: float) -> float:  # pixel i covers [i - 0.5, i + 0.5] in both images
         return (x + 0.5) / scale - 0.5
@@ -110,7 +119,7 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
 
 
 def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius: float,
-                 min_circles: int) -> Circle:
+                 min_circles: int, method: str) -> Circle:
     grey = cv2.medianBlur(grey, 5)
     h, w = grey.shape
     side = min(h, w)
@@ -129,6 +138,19 @@ def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius
     edges = cv2.Canny(grey, 40, 100)
     v, u = np.nonzero(edges)
     edge_points = np.column_stack([u, v]).astype(float)
+    if method == "concentric":
+        lens = _concentric_lens(grey, u, v, edge_points, circles, cluster_px, min_circles)
+    else:
+        lens = _fitted_lens(edge_points, circles, cluster_px, min_circles)
+    pupil = _inner_pupil(grey, edge_points, lens)
+    if pupil is None:
+        return lens
+    return Circle(pupil[0], pupil[1], lens.radius, lens.support, pupil[2])
+
+
+def _fitted_lens(edge_points: NDArray[np.float64], circles: NDArray[np.float32],
+                 cluster_px: float, min_circles: int) -> Circle:
+    """The ``"fit"`` method of :func:`find_lens_centre`."""
     best: tuple[tuple[bool, int, int], Circle] | None = None
     for group in _centre_groups(circles, cluster_px):
         cx, cy = float(group[:, 0].mean()), float(group[:, 1].mean())
@@ -139,10 +161,88 @@ def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius
         if best is None or score > best[0]:
             best = (score, Circle(*circle, int(group.shape[0])))
     assert best is not None
-    pupil = _inner_pupil(grey, edge_points, best[1])
-    if pupil is None:
-        return best[1]
-    return Circle(pupil[0], pupil[1], best[1].radius, best[1].support, pupil[2])
+    return best[1]
+
+
+def _concentric_lens(grey: np.ndarray, u: NDArray[np.intp], v: NDArray[np.intp],
+                     edge_points: NDArray[np.float64], circles: NDArray[np.float32],
+                     cluster_px: float, min_circles: int) -> Circle:
+    """The ``"concentric"`` method of :func:`find_lens_centre`."""
+    side = float(min(grey.shape))
+    gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)[v, u]
+    gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)[v, u]
+    norm = np.hypot(gx, gy) + 1e-6
+    normals = np.column_stack([gx / norm, gy / norm]).astype(float)
+    groups = _centre_groups(circles, cluster_px)
+    if any(g.shape[0] >= min_circles for g in groups):
+        groups = [g for g in groups if g.shape[0] >= min_circles]
+    best: tuple[float, float, float, int] | None = None
+    for group in groups:
+        score, cx, cy = _concentric_centre(edge_points, normals, float(group[:, 0].mean()),
+                                           float(group[:, 1].mean()), side)
+        if best is None or score > best[0]:
+            best = (score, cx, cy, int(group.shape[0]))
+    assert best is not None
+    _, cx, cy, support = best
+    radius, most = float(np.median(np.concatenate(groups)[:, 2])), 0
+    for group in groups:
+        fit = _refine_circle(edge_points, cx, cy, float(np.median(group[:, 2])))
+        if fit is not None and fit[0] > most \
+                and math.hypot(fit[1][0] - cx, fit[1][1] - cy) <= cluster_px:
+            most, radius = fit[0], fit[1][2]
+    return Circle(cx, cy, radius, support)
+
+
+#: Cosine of the largest angle (20 deg) between an edge's gradient and the radius for
+#: the edge to count towards a circle about the point (:func:`_concentric_score`).
+_RADIAL_COS = math.cos(math.radians(20.0))
+
+
+def _concentric_score(points: NDArray[np.float64], normals: NDArray[np.float64],
+                      cx: float, cy: float, r_low: float, r_high: float) -> float:
+    """How completely the edges ring ``(cx, cy)``: the sum of its well-covered circles.
+
+    Only edge points whose intensity gradient (unit ``normals``) lies within 20 deg of
+    the radius count: a circle about the point, not a line through it.  Each 1-px ring
+    between ``r_low`` and ``r_high`` is covered by the share of its 72 five-degree
+    sectors holding such a point (the larger of two adjacent rings: an edge spans about
+    two); the shares above 0.35 are summed.  The lens, its barrel and the mount are
+    concentric about the optical axis, a wheel or a cable is not.
+    """
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    d = np.hypot(dx, dy)
+    keep = (d > r_low) & (d < r_high)
+    dx, dy, d = dx[keep], dy[keep], d[keep]
+    radial = np.abs(dx * normals[keep, 0] + dy * normals[keep, 1]) > _RADIAL_COS * d
+    rings = d[radial].astype(int)
+    sectors = ((np.arctan2(dy[radial], dx[radial]) + math.pi) * (72 / (2 * math.pi))
+               ).astype(int) % 72
+    cells = np.unique(rings * 72 + sectors)
+    cover = np.bincount(cells // 72, minlength=int(r_high) + 2) / 72.0
+    cover = np.maximum(cover[:-1], cover[1:])
+    return float(cover[cover > 0.35].sum())
+
+
+def _concentric_centre(points: NDArray[np.float64], normals: NDArray[np.float64],
+                       cx: float, cy: float, side: float) -> tuple[float, float, float]:
+    """(score, cx, cy): :func:`_concentric_score` maximised about a seed ``(cx, cy)``.
+
+    Rings of radius 1 % to 15 % of ``side``; a grid of 7 x 7 points 0.4 % of ``side``
+    apart about the seed, then 9 x 9 points 0.1 % apart about the best of those.
+    """
+    r_low, r_high = 0.01 * side, 0.15 * side
+    near = np.hypot(points[:, 0] - cx, points[:, 1] - cy) < r_high + 0.02 * side
+    points, normals = points[near], normals[near]
+    score = _concentric_score(points, normals, cx, cy, r_low, r_high)
+    for span, step in ((0.012 * side, 0.004 * side), (0.004 * side, 0.001 * side)):
+        offsets = np.arange(-span, span + 0.5 * step, step)
+        x0, y0 = cx, cy
+        for a in offsets:
+            for b in offsets:
+                s = _concentric_score(points, normals, x0 + a, y0 + b, r_low, r_high)
+                if s > score:
+                    score, cx, cy = s, x0 + a, y0 + b
+    return score, cx, cy
 
 
 def _inner_pupil(grey: np.ndarray, edge_points: NDArray[np.float64], outer: Circle,

@@ -257,6 +257,39 @@ def test_real_ring_preview_annotations_and_size_check(ring_calibration, tmp_path
     assert sorted(p.name for p in annotate.iterdir()) == ["00001_frame05.png"]
 
 
+def test_real_ring_auto_centre_is_checked_and_a_disagreement_warned(tmp_path,
+                                                                      capsys) -> None:
+    """Frame 5 as a sensor wider than the mirror's image (black borders) and JPEG 60 gives.
+
+    The lens fit then takes a circle of the robot's body, 52 px off; the concentric-edge
+    estimate stays on the lens, and calibrate says they disagree.  On the frame as it is
+    they agree and nothing is said.
+    """
+    out = str(tmp_path / "t.yaml")
+    box = REAL_BOXES["frame05.jpg"]["Y"]
+    args = ["--camera", "catadioptric", "--center", "auto", "--radii", "auto", "--out", out]
+    assert calibrate.main([str(REAL / "frame05.jpg"), *args,
+                           "--region", "Y:" + ",".join(map(str, box))]) == 0
+    captured = capsys.readouterr()
+    check = json.loads(captured.out)["camera"]["centre"]["check"]
+    assert check["agrees"] and check["apart_px"] < 3.0
+    assert "apart" not in captured.err
+    image = cv2.imread(str(REAL / "frame05.jpg"))
+    padded = cv2.copyMakeBorder(image, 40, 40, 120, 120, cv2.BORDER_CONSTANT, value=0)
+    wide = tmp_path / "frame05_wide.jpg"
+    assert cv2.imwrite(str(wide), padded, [cv2.IMWRITE_JPEG_QUALITY, 60])
+    moved = [box[0] + 120, box[1] + 40, box[2] + 120, box[3] + 40]
+    assert calibrate.main([str(wide), *args, "--region", "Y:" + ",".join(map(str, moved))]) == 0
+    captured = capsys.readouterr()
+    centre = json.loads(captured.out)["camera"]["centre"]
+    truth = (401 + 120, 373 + 40)
+    assert math.hypot(centre["cx"] - truth[0], centre["cy"] - truth[1]) > 30  # the fit is off
+    check = centre["check"]
+    assert not check["agrees"] and check["apart_px"] > 30
+    assert math.hypot(check["cx"] - truth[0], check["cy"] - truth[1]) < 4.0
+    assert "px apart" in captured.err and "--center CX,CY" in captured.err
+
+
 def test_real_ring_calibrate_errors(tmp_path, capsys) -> None:
     out = str(tmp_path / "t.yaml")
     frame = str(REAL / "frame05.jpg")

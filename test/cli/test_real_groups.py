@@ -74,6 +74,7 @@ def test_goals_within_2_deg_and_the_auto_centre(results, name: str) -> None:
     labelled, right, wrong, median, centre = ACHIEVED[name]
     assert summary["calibrations_failed"] == 0
     assert summary["centre_error_px_max"] <= centre
+    assert summary["centre_warnings"] == 0  # no false alarm on a good auto centre
     assert summary["goals_labelled"] == labelled
     assert summary["goals_right"] >= right
     assert summary["goals_wrong"] <= wrong

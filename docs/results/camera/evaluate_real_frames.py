@@ -19,8 +19,9 @@ report over 10 deg off, or a ghost, is *another object*.  Confidence is scored b
 area under the ROC curve of right against wrong-or-ghost reports, and of right against
 other objects; given too are the ``min_confidence`` keeping the most right reports (a
 bad one counted twice) and the least ones dropping every bad report, and every report
-of another object.  Figures per group and over all groups; writes ``real_frames.json``
-and ``real_frames.md``.
+of another object.  ``centre_warnings`` counts the calibrations whose auto centre
+``calibrate`` warned about (its two estimates apart).  Figures per group and over all
+groups; writes ``real_frames.json`` and ``real_frames.md``.
 """
 
 from __future__ import annotations
@@ -187,6 +188,8 @@ def summarise(reports: list[dict[str, Any]], folds: list[dict[str, Any]]) -> dic
         "centre_error_px_median": round(statistics.median(centre_errors), 2)
         if centre_errors else None,
         "centre_error_px_max": max(centre_errors, default=None),
+        "centre_warnings": sum(f.get("centre", {}).get("check", {}).get("agrees") is False
+                               for f in folds),
         "reports": len(reports),
         "right": sum(r["result"] == "right" for r in reports),
         "wrong": sum(r["result"] == "wrong" for r in reports),
@@ -224,13 +227,17 @@ def _markdown(groups: list[dict[str, Any]], folds: list[dict[str, Any]],
     lines = ["# Tracker on real ring frames (calibrate on one, track the others)", "",
              f"Made by `{command}`.", "",
              "Per calibration frame:", "",
-             ("| group | calibration frame | centre error (px) | right | wrong | ghost "
-              "| missed | on negatives |"), "|---|---|---|---|---|---|---|---|"]
+             ("| group | calibration frame | centre error (px) | centre check apart (px) "
+              "| right | wrong | ghost | missed | on negatives |"),
+             "|---|---|---|---|---|---|---|---|---|"]
     for fold in folds:
         rs = [r["result"] for r in fold["reports"]]
         centre = "calibrate failed" if fold.get("calibrate_failed") \
             else fold["centre_error_px"]
-        lines.append(f"| {fold['group']} | {fold['calibration_frame']} | {centre} | "
+        check = fold.get("centre", {}).get("check", {})
+        apart = check.get("apart_px", "-") if check.get("agrees", True) \
+            else f"{check['apart_px']} (warned)"
+        lines.append(f"| {fold['group']} | {fold['calibration_frame']} | {centre} | {apart} | "
                      f"{rs.count('right')} | {rs.count('wrong')} | {rs.count('ghost')} | "
                      f"{rs.count('missed')} | {sum('negative' in r for r in fold['reports'])} |")
     names = [g["name"] for g in groups] + (["all"] if len(groups) > 1 else [])
