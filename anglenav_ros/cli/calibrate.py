@@ -11,7 +11,9 @@ order is the order of the ``--region`` options.
 
 * Camera.  ``--camera catadioptric``: the raw ring image of a camera and a convex
   mirror; ``--center auto`` finds the optical centre from the lens reflection at the
-  mirror apex (:func:`anglenav_ros.vision.ring_calibration.find_lens_centre`),
+  mirror apex (:func:`anglenav_ros.vision.ring_calibration.find_lens_centre`), checked
+  against the centre of the most complete concentric edges (when they disagree, a
+  warning, and the latter is taken),
   ``--radii auto`` the useful ring (outside the lens reflection, inside the mirror rim
   and the image; a rim that does not enclose the centre, as against a bright wall, is
   left out).  ``--camera cylindrical``: an unwrapped panorama of the image's
@@ -87,12 +89,12 @@ from anglenav_ros.vision.tracker_config import (
 #: Circles of one centre the lens reflection needs (its barrel's edges, the lens rim).
 MIN_LENS_CIRCLES = 3
 
-#: ``--center auto`` warns when its two estimates (the lens circle's fit and the centre
-#: of the most complete concentric edges) lie further apart than this share of the
-#: image's smaller side.  On the package's 14 real frames and 44 copies of them
-#: resampled, padded, mirrored and recompressed, it flagged all 12 auto centres more
-#: than 7 px off (in px of a 711 px image) and 1 of the 45 within 6 px; it flagged no
-#: original frame (their two estimates lie at most 1.11 % of the side apart).
+#: ``--center auto`` warns and takes the concentric edges' centre when its two estimates
+#: (the lens circle's fit and the centre of the most complete concentric edges) lie
+#: further apart than this share of the image's smaller side.  On the package's 14 real
+#: frames and 44 copies of them resampled, padded, mirrored and recompressed, that
+#: happened on all 12 whose fit was more than 7 px off (in px of a 711 px image) and on
+#: 1 of the 45 within 6 px, never on an original (at most 1.11 % of the side apart).
 CENTRE_CHECK_SHARE = 0.012
 
 
@@ -235,15 +237,21 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
             lens = None  # one stray circle is not a lens reflection
     if centre is None:
         if lens is not None:
+            check, other = _centre_check(image, lens)
+            method = "lens reflection"
+            if other is not None:
+                # The two estimates disagree: the concentric edges' fails less often.
+                lens, method = other, "concentric edges (the lens circle's fit disagreed)"
             centre = (lens.cx, lens.cy)
-            found["centre"] = {"method": "lens reflection", "cx": round(lens.cx, 1),
+            found["centre"] = {"method": method, "cx": round(lens.cx, 1),
                                "cy": round(lens.cy, 1), "lens_radius": round(lens.radius, 1),
                                "circles": lens.support}
             if lens.pupil_radius is not None:
                 # The circle found is a mount's opening round a smaller lens: its pupil.
-                found["centre"].update(method="lens pupil (inside the circle found)",
-                                       pupil_radius=round(lens.pupil_radius, 1))
-            found["centre"]["check"] = _centre_check(image, lens)
+                pupil = "lens pupil (inside the circle found)"
+                found["centre"].update(pupil_radius=round(lens.pupil_radius, 1), method=(
+                    pupil if other is None else f"{method}, {pupil}"))
+            found["centre"]["check"] = check
         elif rim is not None:
             # No lens reflection: the rim's centre, good only for a mirror on the axis.
             centre = (rim.cx, rim.cy)
@@ -277,29 +285,32 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
                               unwrap_height=height)
 
 
-def _centre_check(image: np.ndarray, lens: Circle) -> dict[str, Any]:
-    """The concentric-edge estimate of the centre beside the lens fit's; warns when apart.
+def _centre_check(image: np.ndarray, lens: Circle) -> tuple[dict[str, Any], Circle | None]:
+    """The lens fit's centre checked against the concentric edges'; (report, the latter).
 
-    Two methods of :func:`find_lens_centre` that fail differently: the fit picks the
+    Two methods of :func:`find_lens_centre` that fail differently: the fit takes the
     most complete single circle (a circle of the robot's body may beat the lens), the
-    other the point the edges ring most completely.
+    other the point the edges ring most completely.  When they lie more than
+    :data:`CENTRE_CHECK_SHARE` of the smaller side apart, a warning is printed and the
+    concentric estimate is returned to be used (on the package's frames it was the
+    better of the two in 10 of the 13 disagreements); None otherwise.  The report
+    describes the estimate not used.
     """
     side = min(image.shape[:2])
     try:
         other = find_lens_centre(image, method="concentric")
     except ImageError:
-        return {"method": "concentric edges", "found": False}
+        return {"method": "concentric edges", "found": False}, None
     apart = math.hypot(other.cx - lens.cx, other.cy - lens.cy)
-    check = {"method": "concentric edges", "cx": round(other.cx, 1),
-             "cy": round(other.cy, 1), "apart_px": round(apart, 1),
-             "agrees": apart <= CENTRE_CHECK_SHARE * side}
-    if not check["agrees"]:
-        print(f"calibrate: warning: the lens circle's centre ({lens.cx:.0f}, {lens.cy:.0f}) "
-              f"and the concentric edges' ({other.cx:.0f}, {other.cy:.0f}) are "
-              f"{apart:.0f} px apart: one of them is not the optical centre; check the "
-              "preview (the cross must sit on the lens reflection) or give --center CX,CY",
-              file=sys.stderr)
-    return check
+    if apart <= CENTRE_CHECK_SHARE * side:
+        return {"method": "concentric edges", "cx": round(other.cx, 1),
+                "cy": round(other.cy, 1), "apart_px": round(apart, 1), "agrees": True}, None
+    print(f"calibrate: warning: the lens circle's centre ({lens.cx:.0f}, {lens.cy:.0f}) and "
+          f"the concentric edges' ({other.cx:.0f}, {other.cy:.0f}) are {apart:.0f} px "
+          "apart: the concentric edges' is taken; check the preview (the cross must sit on "
+          "the lens reflection) or give --center CX,CY", file=sys.stderr)
+    return {"method": "lens circle fit", "cx": round(lens.cx, 1), "cy": round(lens.cy, 1),
+            "apart_px": round(apart, 1), "agrees": False}, other
 
 
 def _camera(args: argparse.Namespace, image: np.ndarray, base: PanoramicCamera,

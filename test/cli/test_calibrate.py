@@ -262,8 +262,8 @@ def test_real_ring_auto_centre_is_checked_and_a_disagreement_warned(tmp_path,
     """Frame 5 as a sensor wider than the mirror's image (black borders) and JPEG 60 gives.
 
     The lens fit then takes a circle of the robot's body, 52 px off; the concentric-edge
-    estimate stays on the lens, and calibrate says they disagree.  On the frame as it is
-    they agree and nothing is said.
+    estimate stays on the lens, calibrate says they disagree and takes it.  On the frame
+    as it is they agree, the fit is kept and nothing is said.
     """
     out = str(tmp_path / "t.yaml")
     box = REAL_BOXES["frame05.jpg"]["Y"]
@@ -283,11 +283,13 @@ def test_real_ring_auto_centre_is_checked_and_a_disagreement_warned(tmp_path,
     captured = capsys.readouterr()
     centre = json.loads(captured.out)["camera"]["centre"]
     truth = (401 + 120, 373 + 40)
-    assert math.hypot(centre["cx"] - truth[0], centre["cy"] - truth[1]) > 30  # the fit is off
-    check = centre["check"]
-    assert not check["agrees"] and check["apart_px"] > 30
-    assert math.hypot(check["cx"] - truth[0], check["cy"] - truth[1]) < 4.0
+    assert centre["method"].startswith("concentric edges")
+    assert math.hypot(centre["cx"] - truth[0], centre["cy"] - truth[1]) < 4.0
+    check = centre["check"]  # the estimate not used: the fit, on the robot's body
+    assert check["method"] == "lens circle fit" and not check["agrees"]
+    assert math.hypot(check["cx"] - truth[0], check["cy"] - truth[1]) > 30
     assert "px apart" in captured.err and "--center CX,CY" in captured.err
+    assert TrackerConfig.from_yaml(out).camera.cx == pytest.approx(centre["cx"], abs=0.06)
 
 
 def test_real_ring_calibrate_errors(tmp_path, capsys) -> None:

@@ -46,6 +46,17 @@ def test_lens_reflection_gives_the_optical_centre(name: str) -> None:
     assert lens.pupil_radius is None  # the robot camera's opening is its lens barrel
 
 
+@pytest.mark.parametrize("name", FRAMES)
+def test_concentric_edges_give_the_optical_centre_too(name: str) -> None:
+    """The second estimate calibrate checks the fit against: within 3 px here as well."""
+    lens = find_lens_centre(_image(name), method="concentric")
+    cx, cy = TRUTH["centre"]
+    assert math.hypot(lens.cx - cx, lens.cy - cy) <= 3.0
+    assert 40 < lens.radius < 140 and lens.pupil_radius is None
+    with pytest.raises(ValueError, match="method"):
+        find_lens_centre(_image(name), method="hough")
+
+
 ROBOT_B = DATA.parent / "omicron_robot_b"
 VGA_CASES = [(DATA, name) for name in FRAMES] + [
     (ROBOT_B, p.name) for p in sorted(ROBOT_B.glob("*.jpg"))]
