@@ -293,7 +293,7 @@ def _centre_check(image: np.ndarray, lens: Circle) -> tuple[dict[str, Any], Circ
     other the point the edges ring most completely.  When they lie more than
     :data:`CENTRE_CHECK_SHARE` of the smaller side apart, a warning is printed and the
     concentric estimate is returned to be used (on the package's frames it was the
-    better of the two in 10 of the 13 disagreements); None otherwise.  The report
+    better of the two in 11 of the 13 disagreements); None otherwise.  The report
     describes the estimate not used.
     """
     side = min(image.shape[:2])
