@@ -263,6 +263,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("data", type=Path, nargs="+", help="group directories")
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--made-by", help="the command to record as having made the "
+                        "results (default: this one, as given)")
     args = parser.parse_args(argv)
     groups = [load_group(d) for d in args.data]
     args.out.mkdir(parents=True, exist_ok=True)
@@ -275,8 +277,8 @@ def main(argv: list[str] | None = None) -> int:
         summaries[group["name"]] = summarise([r for f in own for r in f["reports"]], own)
     if len(groups) > 1:
         summaries["all"] = summarise([r for f in folds for r in f["reports"]], folds)
-    command = "python docs/results/camera/evaluate_real_frames.py " \
-        + " ".join(f"test/data/real/{g['name']}" for g in groups) + " --out docs/results/camera"
+    command = args.made_by or ("python docs/results/camera/evaluate_real_frames.py "
+                               + " ".join(str(d) for d in args.data) + f" --out {args.out}")
     (args.out / "real_frames.json").write_text(
         json.dumps({"command": command, "summary": summaries, "folds": folds}, indent=1)
         + "\n", encoding="utf-8")
