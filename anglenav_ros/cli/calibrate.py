@@ -292,9 +292,9 @@ def _centre_check(image: np.ndarray, lens: Circle) -> tuple[dict[str, Any], Circ
     most complete single circle (a circle of the robot's body may beat the lens), the
     other the point the edges ring most completely.  When they lie more than
     :data:`CENTRE_CHECK_SHARE` of the smaller side apart, a warning is printed and the
-    concentric estimate is returned to be used (on the package's frames it was the
-    better of the two in 11 of the 13 disagreements); None otherwise.  The report
-    describes the estimate not used.
+    concentric estimate is returned to be used (on the package's frames and their
+    copies it was the better of the two in most disagreements; docs/camera_setup.md);
+    None otherwise.  The report describes the estimate not used.
     """
     side = min(image.shape[:2])
     try:

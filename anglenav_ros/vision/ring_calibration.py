@@ -17,7 +17,10 @@ Used by ``calibrate`` (:mod:`anglenav_ros.cli.calibrate`); ROS-free.
   pixels off the axis: a complete circle 0.2-0.5 of its radius across and concentric
   with it to 0.15 of its radius (the lens pupil) then gives the centre instead.  The
   filters, thresholds and tolerances are in pixels, set on frames 711-1072 px high, so
-  a frame under :data:`WORK_SIDE` (640 px) a side is searched upsampled to it.
+  a frame under :data:`WORK_SIDE` (640 px) a side is searched upsampled to it.  A
+  second estimate, ``method="concentric"``, takes the point about which the edges form
+  the most complete concentric circles (lens, barrel and mount are concentric about the
+  axis, the robot's body is not); ``calibrate`` checks the fit against it.
 * :func:`find_mirror_rim`: the circle fitted (least squares) to the mirror's outer edge
   (bright mirror against the dark surround), leaving out edge points on the image
   border.  The rim need not be centred on the optical axis (a mirror mounted off-axis
@@ -91,11 +94,13 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
     image's smaller side) are grouped by centre (within ``cluster_px``).  ``method``
     ``"fit"``: each group of at least ``min_circles`` is refined by a least-squares fit
     to its edge points and the fit with the most edge points wins (the most complete
-    circle: a lens edge all round, not arcs of the robot's parts).  ``"concentric"``
-    (an independent estimate, which ``calibrate`` checks the first against): each such
-    group seeds a search for the point about which the edges form the most complete
-    concentric circles (:func:`_concentric_score`), the best point wins, and the radius
-    is that of the group circle refitted about it with the most edge points.  Either is
+    circle: a lens edge all round, not arcs of the robot's parts).  ``"concentric"`` (a
+    second estimate that fails differently, which ``calibrate`` checks the first
+    against; it shares the groups, the edges and the pupil step): each such group seeds
+    a search for the point about which the edges form the most complete concentric
+    circles (:func:`_concentric_score`), the best point wins, and the radius is that of
+    the group circle refitted about it with the most edge points (else the winning
+    group's).  Either is
     then moved to a lens pupil inside (:func:`_inner_pupil`).  ``radius`` is the fitted
     circle's, ``support`` the number of circles of its group.  Raises ImageError when no
     circle is found near the image centre.  An image whose smaller side is under
@@ -114,8 +119,9 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
     def back(x: float) -> float:  # pixel i covers [i - 0.5, i + 0.5] in both images
         return (x + 0.5) / scale - 0.5
 
-    return Circle(back(found.cx), back(found.cy), found.radius / scale, found.support,
-                  None if found.pupil_radius is None else found.pupil_radius / scale)
+    return Circle(float(back(found.cx)), float(back(found.cy)), float(found.radius / scale),
+                  found.support,
+                  None if found.pupil_radius is None else float(found.pupil_radius / scale))
 
 
 def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius: float,
@@ -176,21 +182,22 @@ def _concentric_lens(grey: np.ndarray, u: NDArray[np.intp], v: NDArray[np.intp],
     groups = _centre_groups(circles, cluster_px)
     if any(g.shape[0] >= min_circles for g in groups):
         groups = [g for g in groups if g.shape[0] >= min_circles]
-    best: tuple[float, float, float, int] | None = None
+    best: tuple[float, float, float, np.ndarray] | None = None
     for group in groups:
         score, cx, cy = _concentric_centre(edge_points, normals, float(group[:, 0].mean()),
                                            float(group[:, 1].mean()), side)
         if best is None or score > best[0]:
-            best = (score, cx, cy, int(group.shape[0]))
+            best = (score, cx, cy, group)
     assert best is not None
-    _, cx, cy, support = best
-    radius, most = float(np.median(np.concatenate(groups)[:, 2])), 0
+    _, cx, cy, winner = best
+    # Without a refit about the centre, the radius of the group that led to it.
+    radius, most = float(np.median(winner[:, 2])), 0
     for group in groups:
         fit = _refine_circle(edge_points, cx, cy, float(np.median(group[:, 2])))
         if fit is not None and fit[0] > most \
                 and math.hypot(fit[1][0] - cx, fit[1][1] - cy) <= cluster_px:
             most, radius = fit[0], fit[1][2]
-    return Circle(cx, cy, radius, support)
+    return Circle(float(cx), float(cy), float(radius), int(winner.shape[0]))
 
 
 #: Cosine of the largest angle (20 deg) between an edge's gradient and the radius for

@@ -287,7 +287,8 @@ def test_real_ring_auto_centre_is_checked_and_a_disagreement_warned(tmp_path,
     assert math.hypot(centre["cx"] - truth[0], centre["cy"] - truth[1]) < 4.0
     check = centre["check"]  # the estimate not used: the fit, on the robot's body
     assert check["method"] == "lens circle fit" and not check["agrees"]
-    assert math.hypot(check["cx"] - truth[0], check["cy"] - truth[1]) > 30
+    off = calibrate.CENTRE_CHECK_SHARE * min(padded.shape[:2])
+    assert math.hypot(check["cx"] - truth[0], check["cy"] - truth[1]) > off
     assert "px apart" in captured.err and "--center CX,CY" in captured.err
     assert TrackerConfig.from_yaml(out).camera.cx == pytest.approx(centre["cx"], abs=0.06)
 

@@ -122,6 +122,24 @@ def test_confidence_separates_right_from_wrong(results) -> None:
     assert not bad and len(right) >= 70
 
 
+def test_transform_maps_pixel_centres_and_edges_exactly() -> None:
+    """Pixel i covers [i, i + 1) as an edge and is centred at i; mirrored about the width."""
+    transform = _evaluator("transform_group").Transform
+    mirrored = transform(1.0, (0, 0), True)
+    with pytest.raises(RuntimeError, match="width"):
+        mirrored.point(0.0, 0.0)
+    import numpy as np
+
+    mirrored.image(np.zeros((10, 20, 3), np.uint8))
+    assert mirrored.point(0.0, 3.0) == (19.0, 3.0) and mirrored.edge(0.0, 3.0) == (20.0, 3.0)
+    assert mirrored.box([0, 0, 1, 1]) == [19, 0, 20, 1] and mirrored.bearing(30.0) == 150.0
+    half = transform(0.5, (4, 2), False)
+    half.image(np.zeros((10, 20, 3), np.uint8))
+    assert half.width == 18
+    assert half.point(1.0, 1.0) == (4.25, 2.25)  # (1 + 0.5) * 0.5 - 0.5, then the pad
+    assert half.edge(2.0, 2.0) == (5.0, 3.0) and half.box([1, 1, 3, 3]) == [4, 2, 6, 4]
+
+
 def test_a_group_written_as_another_camera_keeps_its_labels(tmp_path: Path) -> None:
     """transform_group.py: scaled, padded and mirrored, the boxes hold the same objects.
 

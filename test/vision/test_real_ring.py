@@ -53,8 +53,11 @@ def test_concentric_edges_give_the_optical_centre_too(name: str) -> None:
     cx, cy = TRUTH["centre"]
     assert math.hypot(lens.cx - cx, lens.cy - cy) <= 3.0
     assert 40 < lens.radius < 140 and lens.pupil_radius is None
+
+
+def test_lens_centre_refuses_an_unknown_method() -> None:
     with pytest.raises(ValueError, match="method"):
-        find_lens_centre(_image(name), method="hough")
+        find_lens_centre(_image("frame05.jpg"), method="hough")
 
 
 ROBOT_B = DATA.parent / "omicron_robot_b"

@@ -258,6 +258,14 @@ def _markdown(groups: list[dict[str, Any]], folds: list[dict[str, Any]],
     return lines
 
 
+def _shown(path: Path) -> str:
+    """``path`` as recorded: relative to the working directory when inside it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the evaluation; writes the results and prints the summary."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -278,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
     if len(groups) > 1:
         summaries["all"] = summarise([r for f in folds for r in f["reports"]], folds)
     command = args.made_by or ("python docs/results/camera/evaluate_real_frames.py "
-                               + " ".join(str(d) for d in args.data) + f" --out {args.out}")
+                               + " ".join(_shown(d) for d in args.data)
+                               + f" --out {_shown(args.out)}")
     (args.out / "real_frames.json").write_text(
         json.dumps({"command": command, "summary": summaries, "folds": folds}, indent=1)
         + "\n", encoding="utf-8")

@@ -3,7 +3,7 @@
 # the originals: each of the three cameras' groups at half size, 480 px high, padded
 # (120 px left and right, 40 px top and bottom) and saved at JPEG quality 60, and
 # mirrored.  The copies go to a temporary directory; the scores to
-# docs/results/camera/other_cameras/ (real_frames.md lists every report).  About 3 min.
+# docs/results/camera/other_cameras/ (real_frames.md lists every report).  About 1.5 min.
 # Run from the repository root: bash docs/results/camera/run_other_cameras.sh
 set -euo pipefail
 here=docs/results/camera

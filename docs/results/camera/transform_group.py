@@ -43,11 +43,15 @@ class Transform:
 
     def edge(self, x: float, y: float) -> tuple[float, float]:
         """A pixel edge (a box corner) in the new image."""
+        if self.mirror and not self.width:
+            raise RuntimeError("Transform.image must run first: mirroring needs the width")
         x, y = x * self.scale + self.pad[0], y * self.scale + self.pad[1]
         return (self.width - x if self.mirror else x), y
 
     def point(self, x: float, y: float) -> tuple[float, float]:
         """A pixel position (the ring centre) in the new image."""
+        if self.mirror and not self.width:
+            raise RuntimeError("Transform.image must run first: mirroring needs the width")
         x = (x + 0.5) * self.scale - 0.5 + self.pad[0]
         y = (y + 0.5) * self.scale - 0.5 + self.pad[1]
         return (self.width - 1.0 - x if self.mirror else x), y
@@ -93,11 +97,15 @@ def transform_group(source: Path, out: Path, height: int | None = None,
         s = scale if scale is not None else (height / image.shape[0] if height else 1.0)
         t = Transform(s, pad, mirror)
         name = Path(frame).stem + ".jpg"
+        if name in new_boxes:
+            raise SystemExit(f"{source}: two frames would both be written as {name}")
+        centre = truth.get("centres", {}).get(frame, truth.get("centre"))
+        if centre is None:
+            raise SystemExit(f"{source}: no labelled centre for {frame}")
         if not cv2.imwrite(str(out / name), t.image(image),  # sets t.width first
                            [cv2.IMWRITE_JPEG_QUALITY, quality]):
             raise SystemExit(f"{out / name}: cannot write the image")
         new_boxes[name] = {ident: t.box(box) for ident, box in boxes[frame].items()}
-        centre = truth.get("centres", {}).get(frame, truth.get("centre"))
         new_truth["centres"][name] = [round(v, 2) for v in t.point(*centre)]
         new_truth["labels"][name] = {
             ident: {"bearing_deg": t.bearing(label["bearing_deg"]),
