@@ -74,6 +74,7 @@ from anglenav_ros.vision.ring_calibration import (
     Circle,
     auto_radii,
     find_lens_centre,
+    find_lens_centres,
     find_mirror_rim,
     landmark_radii,
     landmark_rows,
@@ -223,13 +224,16 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
     h, w = image.shape[:2]
     centre = args.center
     lens: Circle | None = None
+    concentric: Circle | None = None
     try:
         rim: Circle | None = find_mirror_rim(image)
     except ImageError:
         rim = None
     if centre is None or args.radii is None:
-        try:
-            lens = find_lens_centre(image)
+        try:  # the concentric estimate only checks an auto centre
+            estimates = find_lens_centres(image, ("fit", "concentric") if centre is None
+                                          else ("fit",))
+            lens, concentric = estimates["fit"], estimates.get("concentric")
         except ImageError:
             if centre is None and rim is None:
                 raise
@@ -237,7 +241,8 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
             lens = None  # one stray circle is not a lens reflection
     if centre is None:
         if lens is not None:
-            check, other = _centre_check(image, lens)
+            assert concentric is not None  # found with the fit, from the same circles
+            check, other = _centre_check(image, lens, concentric)
             method = "lens reflection"
             if other is not None:
                 # The two estimates disagree: the concentric edges' fails less often.
@@ -285,7 +290,8 @@ def _ring_camera(args: argparse.Namespace, image: np.ndarray, direction: int,
                               unwrap_height=height)
 
 
-def _centre_check(image: np.ndarray, lens: Circle) -> tuple[dict[str, Any], Circle | None]:
+def _centre_check(image: np.ndarray, lens: Circle, other: Circle
+                  ) -> tuple[dict[str, Any], Circle | None]:
     """The lens fit's centre checked against the concentric edges'; (report, the latter).
 
     Two methods of :func:`find_lens_centre` that fail differently: the fit takes the
@@ -297,10 +303,6 @@ def _centre_check(image: np.ndarray, lens: Circle) -> tuple[dict[str, Any], Circ
     None otherwise.  The report describes the estimate not used.
     """
     side = min(image.shape[:2])
-    try:
-        other = find_lens_centre(image, method="concentric")
-    except ImageError:
-        return {"method": "concentric edges", "found": False}, None
     apart = math.hypot(other.cx - lens.cx, other.cy - lens.cy)
     if apart <= CENTRE_CHECK_SHARE * side:
         return {"method": "concentric edges", "cx": round(other.cx, 1),

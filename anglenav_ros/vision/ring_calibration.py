@@ -50,6 +50,7 @@ __all__ = [
     "Circle",
     "auto_radii",
     "find_lens_centre",
+    "find_lens_centres",
     "find_mirror_rim",
     "landmark_radii",
     "landmark_rows",
@@ -106,26 +107,35 @@ def find_lens_centre(image: np.ndarray, proposals: int = 60, cluster_px: float =
     circle is found near the image centre.  An image whose smaller side is under
     :data:`WORK_SIDE` px is searched upsampled to it (bicubic), ``cluster_px`` with it.
     """
-    if method not in ("fit", "concentric"):
-        raise ValueError(f"method must be 'fit' or 'concentric', got {method!r}")
+    return find_lens_centres(image, (method,), proposals, cluster_px, max_radius,
+                             min_circles)[method]
+
+
+def find_lens_centres(image: np.ndarray, methods: tuple[str, ...] = ("fit", "concentric"),
+                      proposals: int = 60, cluster_px: float = 4.0, max_radius: float = 0.12,
+                      min_circles: int = 3) -> dict[str, Circle]:
+    """:func:`find_lens_centre` by each of ``methods``, sharing the filters and proposals."""
+    unknown = [m for m in methods if m not in ("fit", "concentric")]
+    if unknown or not methods:
+        raise ValueError(f"method must be 'fit' or 'concentric', got {unknown or methods!r}")
     grey = _grey(image)
     scale = WORK_SIDE / min(grey.shape)
     if scale <= 1.0:
-        return _lens_centre(grey, proposals, cluster_px, max_radius, min_circles, method)
+        return _lens_centres(grey, proposals, cluster_px, max_radius, min_circles, methods)
     big = cv2.resize(grey, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
-    found = _lens_centre(big, proposals, cluster_px * scale, max_radius, min_circles,
-                         method)
+    found = _lens_centres(big, proposals, cluster_px * scale, max_radius, min_circles,
+                          methods)
 
     def back(x: float) -> float:  # pixel i covers [i - 0.5, i + 0.5] in both images
         return (x + 0.5) / scale - 0.5
 
-    return Circle(float(back(found.cx)), float(back(found.cy)), float(found.radius / scale),
-                  found.support,
-                  None if found.pupil_radius is None else float(found.pupil_radius / scale))
+    return {m: Circle(float(back(c.cx)), float(back(c.cy)), float(c.radius / scale), c.support,
+                      None if c.pupil_radius is None else float(c.pupil_radius / scale))
+            for m, c in found.items()}
 
 
-def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius: float,
-                 min_circles: int, method: str) -> Circle:
+def _lens_centres(grey: np.ndarray, proposals: int, cluster_px: float, max_radius: float,
+                  min_circles: int, methods: tuple[str, ...]) -> dict[str, Circle]:
     grey = cv2.medianBlur(grey, 5)
     h, w = grey.shape
     side = min(h, w)
@@ -144,14 +154,16 @@ def _lens_centre(grey: np.ndarray, proposals: int, cluster_px: float, max_radius
     edges = cv2.Canny(grey, 40, 100)
     v, u = np.nonzero(edges)
     edge_points = np.column_stack([u, v]).astype(float)
-    if method == "concentric":
-        lens = _concentric_lens(grey, u, v, edge_points, circles, cluster_px, min_circles)
-    else:
-        lens = _fitted_lens(edge_points, circles, cluster_px, min_circles)
-    pupil = _inner_pupil(grey, edge_points, lens)
-    if pupil is None:
-        return lens
-    return Circle(pupil[0], pupil[1], lens.radius, lens.support, pupil[2])
+    out = {}
+    for method in methods:
+        if method == "concentric":
+            lens = _concentric_lens(grey, u, v, edge_points, circles, cluster_px, min_circles)
+        else:
+            lens = _fitted_lens(edge_points, circles, cluster_px, min_circles)
+        pupil = _inner_pupil(grey, edge_points, lens)
+        out[method] = lens if pupil is None else Circle(pupil[0], pupil[1], lens.radius,
+                                                        lens.support, pupil[2])
+    return out
 
 
 def _fitted_lens(edge_points: NDArray[np.float64], circles: NDArray[np.float32],
