@@ -22,8 +22,6 @@ does not move a report across it.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import json
 import math
 import statistics
@@ -34,21 +32,20 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+from evaluate_real_frames import _quiet, load_group  # this script's directory
 
 from anglenav_ros.cli import calibrate
 from anglenav_ros.vision.tracker import BlobTracker
 from anglenav_ros.vision.tracker_config import TrackerConfig
 
 SHIFTS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
 
 
 def _calibrate(args: list[str]) -> dict[str, Any]:
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
-        if calibrate.main(args) != 0:
-            raise SystemExit(f"calibrate failed: {' '.join(args)}")
-    report: dict[str, Any] = json.loads(out.getvalue())
+    code, text = _quiet(calibrate.main, args)
+    if code != 0:
+        raise SystemExit(f"calibrate failed: {' '.join(args)}")
+    report: dict[str, Any] = json.loads(text)
     return report
 
 
@@ -72,8 +69,8 @@ def _compare(base: list[dict[str, float]], moved: list[dict[str, float]],
 
 def measure(group: Path, work: Path, out: dict[str, Any]) -> None:
     """Add one group's |ln ratio|s, found-once counts and gate changes to ``out``."""
-    boxes = json.loads((group / "boxes.json").read_text())
-    frames = sorted(k for k in boxes if k.lower().endswith(IMAGE_SUFFIXES))
+    loaded = load_group(group)
+    boxes, frames = loaded["boxes"], loaded["frames"]
     images = {f: cv2.imread(str(group / f)) for f in frames}
     for n, cal in enumerate(frames, 1):
         print(f"{group.name}: {cal} ({n}/{len(frames)})", file=sys.stderr, flush=True)
