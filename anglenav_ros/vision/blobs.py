@@ -21,7 +21,10 @@ All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
    A landmark with its own band (``label_bands``: a goal or a ball on a ring, seen
    obliquely, its edges leaning) instead gets the middle of its angular extent over the
    rows (10th percentile of the left edges to 90th of the right ones), the vote
-   ``label_votes`` of its band and the gap ``label_gaps``.
+   ``label_votes`` of its band and the gap ``label_gaps``.  With a far end
+   (``far_bands``: the rim's side of a ring landmark's band) its runs on the far end's
+   own rows, at ``far_vote`` of them, are candidates too where no band run of that
+   colour overlaps them: the landmark seen farther, thinner, than where it was labelled.
 3. *Shape* (:func:`measure_shape`, when the tracker must choose between blobs).  A strip
    of rows spanning the image around the candidate is classified, opened with a
    vertical 3x1 kernel and split into 8-connected components; the component on the
@@ -116,7 +119,8 @@ class Candidate:
     ``[u, u + 1)``); ``bearing`` (rad, (-pi, pi]) and angular ``width`` (rad); ``vote``:
     mean fraction of band rows of that colour over the run; ``edge_support``: fraction
     of band rows giving both edges; ``edge_spread``: median absolute deviation (px) of
-    the row midpoints.
+    the row midpoints; ``far``: found on the far end of its band alone (``vote`` and
+    ``edge_support`` are then fractions of the far end's rows).
     """
 
     label: int
@@ -129,6 +133,7 @@ class Candidate:
     vote: float
     edge_support: float
     edge_spread: float
+    far: bool = False
 
 
 @dataclass(frozen=True)
@@ -287,7 +292,9 @@ class BandDetector:
                  settings: DetectionSettings,
                  label_bands: Sequence[tuple[float, float] | None] | None = None,
                  label_votes: Sequence[float | None] | None = None,
-                 label_gaps: Sequence[int | None] | None = None) -> None:
+                 label_gaps: Sequence[int | None] | None = None,
+                 far_bands: Sequence[tuple[float, float] | None] | None = None,
+                 far_vote: float = 0.4) -> None:
         self.camera = camera
         self.classifier = classifier
         self.settings = settings
@@ -297,6 +304,12 @@ class BandDetector:
         bands += [None] * (self._labels - len(bands))
         per_label = [common if band is None else band_rows_between(camera, band, settings)
                      for band in bands]
+        fars = list(far_bands or [])
+        fars += [None] * (self._labels - len(fars))
+        # A far end's rows are its band's rows inside it.
+        far_rows = [None if far is None or band is None
+                    else rows[(rows >= far[0] - 0.5) & (rows <= far[1] + 0.5)]
+                    for band, far, rows in zip(bands, fars, per_label)]
         self.rows = np.unique(np.concatenate(per_label))
         # allowed[i, k]: band row i counts for label k (label 0, background, everywhere).
         allowed = np.ones((self.rows.size, self._labels + 1), bool)
@@ -327,17 +340,44 @@ class BandDetector:
         self._rad_per_px = camera.radians_per_pixel
         self._strip_rows = strip_row_indices(camera, settings)
         # Strip rows (first, last index) a blob must cross: the horizon's, or the band's.
-        self._strip_spans: list[tuple[int, int]] = []
-        for band in bands:
-            if band is None:
-                centre = _strip_horizon(camera, settings, self._strip_rows)
-                self._strip_spans.append((max(centre - 1, 0), centre + 1))
-            else:
-                inside = np.flatnonzero((self._strip_rows >= band[0])
-                                        & (self._strip_rows <= band[1]))
-                centre = int(np.argmin(np.abs(self._strip_rows - 0.5 * (band[0] + band[1]))))
-                self._strip_spans.append((int(inside[0]), int(inside[-1])) if inside.size
-                                         else (centre, centre))
+        self._strip_spans = [self._strip_span(band) for band in bands]
+        self._init_far_ends(fars, far_rows, far_vote)
+
+    def _strip_span(self, band: tuple[float, float] | None) -> tuple[int, int]:
+        """First and last shape-strip index inside ``band`` (the horizon's when None)."""
+        rows = self._strip_rows
+        if band is None:
+            centre = _strip_horizon(self.camera, self.settings, rows)
+            return max(centre - 1, 0), centre + 1
+        inside = np.flatnonzero((rows >= band[0]) & (rows <= band[1]))
+        centre = int(np.argmin(np.abs(rows - 0.5 * (band[0] + band[1]))))
+        return (int(inside[0]), int(inside[-1])) if inside.size else (centre, centre)
+
+    def _init_far_ends(self, fars: list[tuple[float, float] | None],
+                       far_rows: list[NDArray[np.intp] | None], far_vote: float) -> None:
+        """Far ends of the bands: a landmark farther away than where it was labelled.
+
+        It images thinner, on the far end of its band, and may give fewer rows than its
+        band's vote; there a column needs ``far_vote`` of the far end's own rows.
+        """
+        #: Labels (1-based) searched on a far end too.
+        self.far_labels = [k for k, rows in enumerate(far_rows, start=1) if rows is not None]
+        allowed = np.zeros((self.rows.size, self._labels + 1), bool)
+        counts = np.zeros(self._labels)
+        for k, rows in enumerate(far_rows, start=1):
+            if rows is not None:
+                allowed[:, k] = np.isin(self.rows, rows)
+                counts[k - 1] = float(rows.size)
+        self._far_allowed = allowed if self.far_labels else None
+        self._far_rows = [set(np.flatnonzero(allowed[:, k]).tolist())
+                          for k in range(1, self._labels + 1)]
+        self._far_row_counts = [float(n) for n in counts]
+        # At least two rows: one row of a colour is noise, not a landmark.
+        self._far_need = np.where(counts > 0, np.maximum(2, np.ceil(
+            far_vote * counts - 1e-9)), np.inf)
+        #: Fraction of its far end's rows each label needs (0 without a far end).
+        self.far_votes = [float(far_vote) if n > 0 else 0.0 for n in counts]
+        self._far_spans = [self._strip_span(band) for band in fars]
 
     def label_rows(self, label: int) -> NDArray[np.intp]:
         """Panorama rows searched for colour ``label`` (1-based): its band."""
@@ -350,6 +390,12 @@ class BandDetector:
 
     def column_votes(self, panorama: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The band's pixels and the votes per (column, label) (label 0 = background)."""
+        band, votes, _ = self._votes(panorama)
+        return band, votes
+
+    def _votes(self, panorama: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """:meth:`column_votes` and the far ends' votes (None without far ends)."""
         w, nl = self.camera.width, self._labels
         band = panorama[self.rows]
         labels = self.classifier.classify(band)
@@ -359,7 +405,13 @@ class BandDetector:
         # Votes per (column, label) in one bincount: key = column * (nl + 1) + label.
         votes = np.bincount((labels + self._keys).ravel(),
                             minlength=w * (nl + 1)).reshape(w, nl + 1)
-        return band, votes
+        if self._far_allowed is None:
+            return band, votes, None
+        far = np.where(np.take_along_axis(self._far_allowed, labels.astype(np.intp), 1),
+                       labels, np.uint8(0))
+        far_votes = np.bincount((far + self._keys).ravel(),
+                                minlength=w * (nl + 1)).reshape(w, nl + 1)
+        return band, votes, far_votes
 
     def columns_on(self, votes: np.ndarray) -> NDArray[np.bool_]:
         """(labels, columns): where a column has its label's vote."""
@@ -370,28 +422,37 @@ class BandDetector:
         """Band scan and sub-pixel bearings: every candidate blob of every colour."""
         settings, w = self.settings, self.camera.width
         nr = self.rows.size
-        band, votes = self.column_votes(panorama)
+        band, votes, far_votes = self._votes(panorama)
         runs = find_runs_2d(self.columns_on(votes), self.label_gaps, settings.min_width_px)
-        found = [(k + 1, s, e) for k, label_runs in enumerate(runs) for s, e in label_runs]
+        found = [(k + 1, s, e, False) for k, label_runs in enumerate(runs)
+                 for s, e in label_runs]
+        if far_votes is not None:
+            found = self._with_far_runs(found, far_votes)
         if not found:
             return []
         offsets, reach = self._offsets, int(self._offsets[-1])
         nc, nw = len(found), offsets.size
         # Windows: left edges around the run start, right ones (read leftwards) its end;
         # both start at a window's first column: start - reach, end + reach.
-        firsts = np.array([s - reach for _, s, _ in found] + [e + reach for _, _, e in found])
+        firsts = np.array([s - reach for _, s, _, _ in found]
+                          + [e + reach for _, _, e, _ in found])
         steps = np.repeat(np.array([1, -1]), nc)
         px = band[:, (firsts[:, None] + steps[:, None] * (offsets + reach)) % w]
-        wanted = np.array([k for k, _, _ in found] * 2, dtype=np.uint8)
+        wanted = np.array([k for k, _, _, _ in found] * 2, dtype=np.uint8)
         fg = self.classifier.classify(px) == wanted[None, :, None]  # (nr, 2 nc, nw)
         edges = subpixel_edges(px.reshape(-1, nw, 3), fg.reshape(-1, nw),
                                settings.edge_window).reshape(nr, 2 * nc).T.tolist()
         out = []
         allowed = self._allowed
-        for i, (k, start, end) in enumerate(found):
+        for i, (k, start, end, far) in enumerate(found):
             first_left, first_right = start - reach, end + reach + 1.0
-            rows_k = self._row_count_list[k - 1]
-            if allowed is None:
+            rows_k = self._far_row_counts[k - 1] if far else self._row_count_list[k - 1]
+            if far:
+                own = self._far_rows[k - 1]
+                pairs = [(first_left + a, first_right - b, r) for r, (a, b)
+                         in enumerate(zip(edges[i], edges[nc + i]))
+                         if r in own and first_left + a < first_right - b]
+            elif allowed is None:
                 pairs = [(first_left + a, first_right - b, r) for r, (a, b)
                          in enumerate(zip(edges[i], edges[nc + i]))
                          if first_left + a < first_right - b]  # NaN fails the comparison
@@ -412,21 +473,39 @@ class BandDetector:
             else:
                 left, right = _median(lefts), _median(rights)
                 bearing = circular_mean([self._bearing(c) for c in kept])
+            counted = far_votes if far and far_votes is not None else votes
             if end < w:
-                total = int(votes[start:end + 1, k].sum())
+                total = int(counted[start:end + 1, k].sum())
             else:
-                total = int(votes[start:, k].sum()) + int(votes[:end - w + 1, k].sum())
+                total = int(counted[start:, k].sum()) + int(counted[:end - w + 1, k].sum())
             out.append(Candidate(
                 label=k, start=start, end=end, left=left, right=right,
                 bearing=bearing, width=max(right - left, 0.0) * self._rad_per_px,
                 vote=total / float(rows_k * (end - start + 1)),
-                edge_support=len(pairs) / rows_k, edge_spread=spread))
+                edge_support=len(pairs) / rows_k, edge_spread=spread, far=far))
+        return out
+
+    def _with_far_runs(self, found: list[tuple[int, int, int, bool]], far_votes: np.ndarray
+                       ) -> list[tuple[int, int, int, bool]]:
+        """Band runs and the far ends' runs no band run of their colour overlaps."""
+        w = self.camera.width
+        far_on = (far_votes[:, 1:] >= self._far_need[None, :]).T
+        far_runs = find_runs_2d(far_on, self.label_gaps, self.settings.min_width_px)
+        out = list(found)
+        for k in self.far_labels:
+            taken = np.zeros(w, bool)
+            for label, s, e, _ in found:
+                if label == k:
+                    taken[np.arange(s, e + 1) % w] = True
+            out += [(k, s, e, True) for s, e in far_runs[k - 1]
+                    if not taken[np.arange(s, e + 1) % w].any()]
         return out
 
     def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
         """Shape of the blob through ``candidate`` (:func:`measure_shape`)."""
+        spans = self._far_spans if candidate.far else self._strip_spans
         return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
-                             self._strip_rows, self._strip_spans[candidate.label - 1])
+                             self._strip_rows, spans[candidate.label - 1])
 
 
 def strip_row_indices(camera: CylindricalCamera,

@@ -34,8 +34,9 @@ Confidence in [0, 1] is the product of the blob's colour vote, the fraction of r
 that gave both edges, the agreement of those rows, its width agreement with the track
 and its closeness to the prediction; halved for a partly hidden blob whose own edge is
 a guess.  A landmark with its own band (``calibrate`` on a ring) has its vote and edge
-support scored against twice the vote its band needs, and, when shapes are checked,
-its aspect against the one learned.  Settings and gains: :class:`TrackerConfig`
+support scored against twice the vote its band needs (a blob found on the band's far
+end alone: against its far end's rows and vote), and, when shapes are checked, its
+aspect against the one learned.  Settings and gains: :class:`TrackerConfig`
 (:mod:`anglenav_ros.vision.tracker_config`), per-landmark limits
 :class:`LandmarkSettings`.
 """
@@ -69,6 +70,8 @@ from anglenav_ros.vision.tracker_config import (
 __all__ = [
     "BlobTracker",
     "Detection",
+    "FAR_END_SHARE",
+    "FAR_END_VOTE",
     "LandmarkSettings",
     "NODE_KEYS",
     "TrackerConfig",
@@ -80,6 +83,13 @@ __all__ = [
     "nest_parameters",
     "ros_parameters",
 ]
+
+#: Share of a ring landmark's band, on the rim's side, searched as its far end: there a
+#: landmark seen thinner than it was labelled (farther away) is found on its own rows.
+#: Measured on the real frames (docs/camera_setup.md): 0.15-0.3 give the same reports.
+FAR_END_SHARE = 0.2
+#: Fraction of the far end's rows a column needs (as a band needs 40 % of the thickness).
+FAR_END_VOTE = 0.4
 
 
 @dataclass(frozen=True)
@@ -134,13 +144,18 @@ class BlobTracker:
         camera = config.camera
         self.panorama_camera = camera.panorama_camera \
             if isinstance(camera, CatadioptricCamera) else camera
+        bands = [self._band_of(s) for s in config.search]
         self.detector = BandDetector(self.panorama_camera, self.classifier, config.detection,
-                                     [self._band_of(s) for s in config.search],
-                                     [s.band_vote for s in config.search],
-                                     [s.max_gap_px for s in config.search])
+                                     bands, [s.band_vote for s in config.search],
+                                     [s.max_gap_px for s in config.search],
+                                     [self._far_end_of(s, band)
+                                      for s, band in zip(config.search, bands)],
+                                     FAR_END_VOTE)
         # Colour vote and edge support are scored against twice the vote a column needs
         # (1 for the common band's 0.5): a wide band's object covers only part of it.
         self._vote_scale = [1.0 / min(1.0, 2.0 * v) for v in self.detector.label_votes]
+        self._far_vote_scale = [1.0 / min(1.0, 2.0 * v) if v > 0 else 1.0
+                                for v in self.detector.far_votes]
         # A colour that also took much of the calibration frame is a less sure report.
         self._reliability = [1.0 / (1.0 + m.false_claims) for m in config.models]
         d = config.detection
@@ -166,6 +181,19 @@ class BlobTracker:
             near, far = (min(max(r, camera.r_inner), camera.r_outer) for r in search.radii)
             return (camera.r_outer - far) / span - 0.5, (camera.r_outer - near) / span - 0.5
         return None
+
+    def _far_end_of(self, search: LandmarkSettings, band: tuple[float, float] | None
+                    ) -> tuple[float, float] | None:
+        """The far end of a landmark's band on a ring (panorama rows), else None.
+
+        On a ring the panorama's top row is the mirror's rim, the direction of the
+        horizon: a landmark farther away than where it was labelled images thinner and
+        nearer the rim, so the far end is the band's top ``FAR_END_SHARE``.
+        """
+        if band is None or search.radii is None or FAR_END_SHARE <= 0 \
+                or not isinstance(self.config.camera, CatadioptricCamera):
+            return None
+        return band[0], band[0] + FAR_END_SHARE * (band[1] - band[0])
 
     def reset(self) -> None:
         """Forget every track (the next frame is searched afresh)."""
@@ -231,7 +259,7 @@ class BlobTracker:
         # Rows disagreeing by 1 px (or 5 % of a blob wider than 20 px): halved.
         spread = c.edge_spread / max(1.0, 0.05 * (c.right - c.left))
         agreement = 1.0 / (1.0 + spread * spread)
-        scale = self._vote_scale[c.label - 1]
+        scale = (self._far_vote_scale if c.far else self._vote_scale)[c.label - 1]
         return max(0.0, min(1.0, c.vote * scale)) * min(1.0, c.edge_support * scale) \
             * agreement
 

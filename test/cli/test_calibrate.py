@@ -172,10 +172,9 @@ def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
     """Calibrated on one frame with the documented command, tracked on the other four.
 
     Every frame takes its turn as the calibration frame (no frame is the tuned one).
-    Figures on these frames (docs/results/camera/real_frames.md): 37 of 40 labelled
-    goals within 2 deg (2 missed), median 0.75 deg, 2 wrong reports of 47 (frame07's
-    yellow goal taken at -75 deg when calibrated on frame09, and a ball reported in
-    frame06, which has none).
+    Figures on these frames (docs/results/camera/real_frames.md): 38 of 40 labelled
+    goals within 2 deg (1 missed), median 0.71 deg, 1 wrong report of 48 (frame07's
+    yellow goal taken at -75 deg when calibrated on frame09).
     """
     goals_labelled = goals_right = wrong = 0
     goal_errors = []
@@ -202,12 +201,28 @@ def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
                         goal_errors.append(error)
                         goals_right += error <= 2.0
     assert goals_labelled == 40
-    # 37 before the seeded colour fit, which loses frame08's yellow goal with frame09's
-    # set-up (below min_confidence) and gains three balls here and a ghost less
-    # (test_real_groups.py holds all four camera groups)
-    assert goals_right >= 36
+    # 36 before the far ends found frame09's far blue goal with frame07's and frame08's
+    # set-ups (test_real_groups.py holds all four camera groups)
+    assert goals_right >= 38
     assert float(np.median(goal_errors)) < 0.8
     assert wrong <= 1
+
+
+def test_real_ring_goal_labelled_near_is_found_far(ring_calibration, tmp_path,
+                                                   monkeypatch) -> None:
+    """Frame07's blue goal is near (73 px thick on the ring), frame09's far (18 px, at the rim).
+
+    With frame07's set-up the far goal gives 5 of the band's 32 rows, short of the 7 its
+    vote needs: only the band's far end finds it.
+    """
+    from anglenav_ros.vision import tracker as tracker_module
+
+    config, _ = ring_calibration("frame07.jpg")
+    label = REAL_TRUTH["frame09.jpg"]["B"]["bearing_deg"]
+    seen = _track(tmp_path, config, ["frame09.jpg"])[0]["landmarks"]
+    assert _error_deg(seen["B"]["bearing"], label) < 2.0
+    monkeypatch.setattr(tracker_module, "FAR_END_SHARE", 0.0)
+    assert "B" not in _track(tmp_path, config, ["frame09.jpg"])[0]["landmarks"]
 
 
 def test_real_ring_handedness_and_forward_axis(ring_calibration, tmp_path) -> None:

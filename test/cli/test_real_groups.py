@@ -61,7 +61,9 @@ ACHIEVED = {
     # omicron was 37 right before the seeded colour fit: frame08's yellow goal, tracked
     # with frame09's set-up, now drops below the tracker's min_confidence (its bearing
     # within 0.7 deg), while the fit gains 4 goals elsewhere, 6 balls and loses a ghost
-    "omicron": (40, 36, 1, 0.75, 3.0),
+    # and 36 before the far ends found frame09's far blue goal with frame07's and
+    # frame08's set-ups
+    "omicron": (40, 38, 1, 0.75, 3.0),
     "omicron_more": (12, 12, 0, 0.25, 3.0),
     "omicron_robot_b": (4, 4, 0, 0.7, 3.0),
     "omicron_handheld": (24, 16, 1, 0.4, 6.0),
@@ -114,12 +116,12 @@ def test_confidence_separates_right_from_wrong(results) -> None:
     _, summary = results["all"]
     assert summary["confidence_auc"] >= 0.99
     assert summary["confidence_auc_against_other_objects"] >= 0.99
-    # At the homing node's default min_confidence (0.2) every bad report goes and 70
-    # of the 76 right reports stay.
+    # At the homing node's default min_confidence (0.2) every bad report goes and 71
+    # of the 78 right reports stay.
     reports = [r for f in results["all"][0] for r in f["reports"]]
     bad = [r for r in reports if r["result"] in ("wrong", "ghost") and r["confidence"] >= 0.2]
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
-    assert not bad and len(right) >= 70
+    assert not bad and len(right) >= 71
 
 
 def test_transform_maps_pixel_centres_and_edges_exactly() -> None:

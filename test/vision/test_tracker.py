@@ -20,7 +20,7 @@ from tracker_scenes import (
 )
 
 from anglenav_ros.common.errors import ConfigError, ImageError
-from anglenav_ros.vision.blobs import find_runs
+from anglenav_ros.vision.blobs import BandDetector, find_runs
 from anglenav_ros.vision.camera import CylindricalCamera
 from anglenav_ros.vision.colour import (
     ColourClassifier,
@@ -413,3 +413,46 @@ def test_band_offset_finds_panels_above_the_camera() -> None:
     found = BlobTracker(raised).process(image)
     for ident, t in truth.items():
         assert angle_error(found[ident].bearing, t.bearing) < 0.05 * DEG
+
+
+def _far_scene(thin_rows: int) -> tuple[BandDetector, BandDetector, np.ndarray]:
+    """A landmark band over rows 0-60 and a panorama with two blobs of its colour.
+
+    Columns 100-139: a thin strip on the band's far end (rows 0 to ``thin_rows``);
+    columns 300-339: a thick blob (rows 0-40).  Detectors without and with a far end
+    (rows 0-12).
+    """
+    from anglenav_ros.vision.blobs import DetectionSettings
+
+    camera = CylindricalCamera(512, 64, 0.0, 1)
+    model = learn_colour_model("B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))
+    classifier = ColourClassifier([model])
+    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
+    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
+    panorama[0:thin_rows + 1, 100:140] = (200, 80, 30)
+    panorama[0:41, 300:340] = (200, 80, 30)
+    plain = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4])
+    far = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                       far_bands=[(0.0, 12.0)], far_vote=0.4)
+    return plain, far, panorama
+
+
+def test_a_landmark_farther_than_labelled_is_found_on_its_far_end() -> None:
+    """A ring landmark seen far is a thin strip at the band's rim end (docs/camera_setup.md).
+
+    It gives 5 of the band's 32 rows, short of its vote (13), but 5 of the far end's 7;
+    the thick blob is found once, as a band run, not again on the far end.
+    """
+    plain, far, panorama = _far_scene(thin_rows=8)
+    assert [(c.start, c.far) for c in plain.detect(panorama)] == [(300, False)]
+    found = sorted(far.detect(panorama), key=lambda c: c.start)
+    assert [(c.start, c.end, c.far) for c in found] == [(100, 139, True), (300, 339, False)]
+    strip = found[0]
+    assert strip.vote == pytest.approx(5 / 7) and strip.edge_support == pytest.approx(5 / 7)
+    assert abs(strip.left - 100.0) < 0.05 and abs(strip.right - 140.0) < 0.05
+
+
+def test_the_far_end_still_needs_its_vote() -> None:
+    """One or two rows of the colour at the rim (a reflection, a cable) are not a landmark."""
+    _, far, panorama = _far_scene(thin_rows=1)
+    assert [c.start for c in far.detect(panorama)] == [300]
