@@ -368,7 +368,9 @@ class BandDetector:
             if rows is not None:
                 allowed[:, k] = np.isin(self.rows, rows)
                 counts[k - 1] = float(rows.size)
-        self._far_allowed = allowed if self.far_labels else None
+        # Only the band rows some far end holds are counted again.
+        self._far_row_index = np.flatnonzero(allowed.any(axis=1))
+        self._far_allowed = allowed[self._far_row_index] if self.far_labels else None
         self._far_rows = [set(np.flatnonzero(allowed[:, k]).tolist())
                           for k in range(1, self._labels + 1)]
         self._far_row_counts = [float(n) for n in counts]
@@ -407,9 +409,10 @@ class BandDetector:
                             minlength=w * (nl + 1)).reshape(w, nl + 1)
         if self._far_allowed is None:
             return band, votes, None
-        far = np.where(np.take_along_axis(self._far_allowed, labels.astype(np.intp), 1),
-                       labels, np.uint8(0))
-        far_votes = np.bincount((far + self._keys).ravel(),
+        sub = labels[self._far_row_index]
+        far = np.where(np.take_along_axis(self._far_allowed, sub.astype(np.intp), 1),
+                       sub, np.uint8(0))
+        far_votes = np.bincount((far + self._keys[:sub.shape[0]]).ravel(),
                                 minlength=w * (nl + 1)).reshape(w, nl + 1)
         return band, votes, far_votes
 
