@@ -22,9 +22,11 @@ All on the standard forward panorama (:mod:`anglenav_ros.vision.camera`):
    obliquely, its edges leaning) instead gets the middle of its angular extent over the
    rows (10th percentile of the left edges to 90th of the right ones), the vote
    ``label_votes`` of its band and the gap ``label_gaps``.  With a far end
-   (``far_bands``: the rim's side of a ring landmark's band) its runs on the far end's
-   own rows, at ``far_vote`` of them, are candidates too where no band run of that
-   colour overlaps them: the landmark seen farther, thinner, than where it was labelled.
+   (``far_bands``: round the rim's side of a ring landmark's band) its runs on the far
+   end's own rows, at ``far_vote`` of them, are candidates too (the landmark seen
+   farther, thinner, than where it was labelled) where no band run of that colour
+   overlaps them, or in place of the band runs they hold when ``far_replace`` times as
+   wide as those.
 3. *Shape* (:func:`measure_shape`, when the tracker must choose between blobs).  A strip
    of rows spanning the image around the candidate is classified, opened with a
    vertical 3x1 kernel and split into 8-connected components; the component on the
@@ -294,7 +296,7 @@ class BandDetector:
                  label_votes: Sequence[float | None] | None = None,
                  label_gaps: Sequence[int | None] | None = None,
                  far_bands: Sequence[tuple[float, float] | None] | None = None,
-                 far_vote: float = 0.4) -> None:
+                 far_vote: float = 0.4, far_replace: float = 3.0) -> None:
         self.camera = camera
         self.classifier = classifier
         self.settings = settings
@@ -308,9 +310,9 @@ class BandDetector:
         fars += [None] * (self._labels - len(fars))
         # A far end's rows are its band's rows inside it.
         far_rows = [None if far is None or band is None
-                    else rows[(rows >= far[0] - 0.5) & (rows <= far[1] + 0.5)]
+                    else _far_rows(camera, band, far, rows, settings)
                     for band, far, rows in zip(bands, fars, per_label)]
-        self.rows = np.unique(np.concatenate(per_label))
+        self.rows = np.unique(np.concatenate(per_label + [r for r in far_rows if r is not None]))
         # allowed[i, k]: band row i counts for label k (label 0, background, everywhere).
         allowed = np.ones((self.rows.size, self._labels + 1), bool)
         for k, rows in enumerate(per_label, start=1):
@@ -342,6 +344,7 @@ class BandDetector:
         # Strip rows (first, last index) a blob must cross: the horizon's, or the band's.
         self._strip_spans = [self._strip_span(band) for band in bands]
         self._init_far_ends(fars, far_rows, far_vote)
+        self._far_replace = float(far_replace)
 
     def _strip_span(self, band: tuple[float, float] | None) -> tuple[int, int]:
         """First and last shape-strip index inside ``band`` (the horizon's when None)."""
@@ -400,16 +403,17 @@ class BandDetector:
         """:meth:`column_votes` and the far ends' votes (None without far ends)."""
         w, nl = self.camera.width, self._labels
         band = panorama[self.rows]
-        labels = self.classifier.classify(band)
+        classes = self.classifier.classify(band)
+        labels = classes
         if self._allowed is not None:  # a label outside its own band is background there
-            labels = np.where(np.take_along_axis(self._allowed, labels.astype(np.intp), 1),
-                              labels, np.uint8(0))
+            labels = np.where(np.take_along_axis(self._allowed, classes.astype(np.intp), 1),
+                              classes, np.uint8(0))
         # Votes per (column, label) in one bincount: key = column * (nl + 1) + label.
         votes = np.bincount((labels + self._keys).ravel(),
                             minlength=w * (nl + 1)).reshape(w, nl + 1)
         if self._far_allowed is None:
             return band, votes, None
-        sub = labels[self._far_row_index]
+        sub = classes[self._far_row_index]  # a far end may reach past its band
         far = np.where(np.take_along_axis(self._far_allowed, sub.astype(np.intp), 1),
                        sub, np.uint8(0))
         far_votes = np.bincount((far + self._keys[:sub.shape[0]]).ravel(),
@@ -490,18 +494,29 @@ class BandDetector:
 
     def _with_far_runs(self, found: list[tuple[int, int, int, bool]], far_votes: np.ndarray
                        ) -> list[tuple[int, int, int, bool]]:
-        """Band runs and the far ends' runs no band run of their colour overlaps."""
+        """Band runs and the far ends' runs.
+
+        A far run no band run of its colour overlaps is added.  One that holds the band
+        runs it overlaps and is ``far_replace`` times as wide as they are together
+        replaces them: they were the parts of the landmark thick enough for the band.
+        Otherwise the band runs stay and the far run is dropped.
+        """
         w = self.camera.width
         far_on = (far_votes[:, 1:] >= self._far_need[None, :]).T
         far_runs = find_runs_2d(far_on, self.label_gaps, self.settings.min_width_px)
         out = list(found)
         for k in self.far_labels:
-            taken = np.zeros(w, bool)
-            for label, s, e, _ in found:
-                if label == k:
-                    taken[np.arange(s, e + 1) % w] = True
-            out += [(k, s, e, True) for s, e in far_runs[k - 1]
-                    if not taken[np.arange(s, e + 1) % w].any()]
+            for s, e in far_runs[k - 1]:
+                cols = np.zeros(w, bool)
+                cols[np.arange(s, e + 1) % w] = True
+                over = [run for run in out if run[0] == k and not run[3]
+                        and cols[np.arange(run[1], run[2] + 1) % w].any()]
+                held = all(cols[np.arange(r[1], r[2] + 1) % w].all() for r in over)
+                if over and not (held and e - s + 1 >= self._far_replace * sum(
+                        r[2] - r[1] + 1 for r in over)):
+                    continue
+                out = [run for run in out if run not in over]
+                out.append((k, s, e, True))
         return out
 
     def shape(self, panorama: np.ndarray, candidate: Candidate) -> Shape | None:
@@ -509,6 +524,21 @@ class BandDetector:
         spans = self._far_spans if candidate.far else self._strip_spans
         return measure_shape(panorama, self.camera, self.classifier, candidate, self.settings,
                              self._strip_rows, spans[candidate.label - 1])
+
+
+def _far_rows(camera: CylindricalCamera, band: tuple[float, float], far: tuple[float, float],
+              rows: NDArray[np.intp], settings: DetectionSettings) -> NDArray[np.intp]:
+    """Rows of a far end ``far`` (top, bottom) of a landmark's ``band``.
+
+    The band's ``rows`` inside it and, where it reaches past the band's top, rows
+    continuing the band's spacing.
+    """
+    inside = rows[(rows >= far[0] - 0.5) & (rows <= far[1] + 0.5)]
+    spacing = (band[1] - band[0]) / max(settings.band_rows - 1, 1)
+    top = max(far[0], -0.5)
+    steps = int(math.floor((band[0] - top) / spacing + 1e-9)) if spacing > 0 else 0
+    beyond = np.rint(band[0] - spacing * np.arange(1, max(steps, 0) + 1)).astype(np.intp)
+    return np.unique(np.clip(np.concatenate([inside, beyond]), 0, camera.height - 1))
 
 
 def strip_row_indices(camera: CylindricalCamera,

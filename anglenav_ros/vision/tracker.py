@@ -70,6 +70,7 @@ from anglenav_ros.vision.tracker_config import (
 __all__ = [
     "BlobTracker",
     "Detection",
+    "FAR_END_REPLACE",
     "FAR_END_SHARE",
     "FAR_END_VOTE",
     "LandmarkSettings",
@@ -84,12 +85,16 @@ __all__ = [
     "ros_parameters",
 ]
 
-#: Share of a ring landmark's band, on the rim's side, searched as its far end: there a
-#: landmark seen thinner than it was labelled (farther away) is found on its own rows.
-#: Measured on the real frames (docs/camera_setup.md): 0.15-0.3 give the same reports.
-FAR_END_SHARE = 0.2
+#: Share of a ring landmark's band searched as its far end, either side of the band's rim
+#: side: there a landmark seen thinner than it was labelled (farther away) is found on
+#: the far end's own rows.  Measured on the real frames (docs/camera_setup.md): 0.1-0.2
+#: give the same goal reports.
+FAR_END_SHARE = 0.15
 #: Fraction of the far end's rows a column needs (as a band needs 40 % of the thickness).
 FAR_END_VOTE = 0.4
+#: A far run holding the band runs it overlaps replaces them when it is this many times
+#: as wide as they are together (they were the landmark's thick part).
+FAR_END_REPLACE = 3.0
 
 
 @dataclass(frozen=True)
@@ -150,7 +155,7 @@ class BlobTracker:
                                      [s.max_gap_px for s in config.search],
                                      [self._far_end_of(s, band)
                                       for s, band in zip(config.search, bands)],
-                                     FAR_END_VOTE)
+                                     FAR_END_VOTE, FAR_END_REPLACE)
         # Colour vote and edge support are scored against twice the vote a column needs
         # (1 for the common band's 0.5): a wide band's object covers only part of it.
         self._vote_scale = [1.0 / min(1.0, 2.0 * v) for v in self.detector.label_votes]
@@ -188,12 +193,14 @@ class BlobTracker:
 
         On a ring the panorama's top row is the mirror's rim, the direction of the
         horizon: a landmark farther away than where it was labelled images thinner and
-        nearer the rim, so the far end is the band's top ``FAR_END_SHARE``.
+        nearer the rim (or, on a tilted mirror, past the band's rim side), so the far end
+        is ``FAR_END_SHARE`` of the band either side of the band's top, inside the ring.
         """
         if band is None or search.radii is None or FAR_END_SHARE <= 0 \
                 or not isinstance(self.config.camera, CatadioptricCamera):
             return None
-        return band[0], band[0] + FAR_END_SHARE * (band[1] - band[0])
+        reach = FAR_END_SHARE * (band[1] - band[0])
+        return max(-0.5, band[0] - reach), band[0] + reach
 
     def reset(self) -> None:
         """Forget every track (the next frame is searched afresh)."""

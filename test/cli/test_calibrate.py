@@ -172,9 +172,9 @@ def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
     """Calibrated on one frame with the documented command, tracked on the other four.
 
     Every frame takes its turn as the calibration frame (no frame is the tuned one).
-    Figures on these frames (docs/results/camera/real_frames.md): 38 of 40 labelled
-    goals within 2 deg (1 missed), median 0.71 deg, 1 wrong report of 48 (frame07's
-    yellow goal taken at -75 deg when calibrated on frame09).
+    Figures on these frames (docs/results/camera/real_frames.md): 40 of 40 labelled
+    goals within 2 deg, median 0.71 deg, no wrong report (frame07's yellow goal was
+    taken at -75 deg with frame09's set-up before the bands' far ends).
     """
     goals_labelled = goals_right = wrong = 0
     goal_errors = []
@@ -201,11 +201,11 @@ def test_real_ring_calibrate_on_each_frame_track_the_others(ring_calibration,
                         goal_errors.append(error)
                         goals_right += error <= 2.0
     assert goals_labelled == 40
-    # 36 before the far ends found frame09's far blue goal with frame07's and frame08's
-    # set-ups (test_real_groups.py holds all four camera groups)
-    assert goals_right >= 38
+    # 36 before the far ends found the far goals (test_real_groups.py holds all four
+    # camera groups)
+    assert goals_right == 40
     assert float(np.median(goal_errors)) < 0.8
-    assert wrong <= 1
+    assert wrong == 0
 
 
 def test_real_ring_goal_labelled_near_is_found_far(ring_calibration, tmp_path,

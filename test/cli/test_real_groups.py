@@ -61,12 +61,14 @@ ACHIEVED = {
     # omicron was 37 right before the seeded colour fit: frame08's yellow goal, tracked
     # with frame09's set-up, now drops below the tracker's min_confidence (its bearing
     # within 0.7 deg), while the fit gains 4 goals elsewhere, 6 balls and loses a ghost
-    # and 36 before the far ends found frame09's far blue goal with frame07's and
-    # frame08's set-ups
-    "omicron": (40, 38, 1, 0.75, 3.0),
+    # and 36 with 1 wrong before the far ends (frame09's far blue goal with frame07's
+    # and frame08's set-ups, frame07's and frame08's far yellow goals with frame09's)
+    "omicron": (40, 40, 0, 0.75, 3.0),
     "omicron_more": (12, 12, 0, 0.25, 3.0),
     "omicron_robot_b": (4, 4, 0, 0.7, 3.0),
-    "omicron_handheld": (24, 16, 1, 0.4, 6.0),
+    # 16 with 1 wrong (5.2 deg) before the far ends: a goal the tilted rig puts past
+    # its band's rim side
+    "omicron_handheld": (24, 17, 0, 0.4, 6.0),
 }
 
 
@@ -89,7 +91,7 @@ def test_no_report_lands_on_a_look_alike(results, name: str) -> None:
     """Skin, cardboard, dark mirror, LEDs, cables: no report where the labels put one."""
     _, summary = results[name]
     assert summary["on_negatives"] == 0
-    assert summary["other_objects"] <= (1 if name == "omicron" else 0)
+    assert summary["other_objects"] == 0
 
 
 def test_the_handheld_rig_has_look_alikes_to_reject() -> None:
@@ -113,15 +115,17 @@ def test_balls_where_they_are_found(results) -> None:
 
 
 def test_confidence_separates_right_from_wrong(results) -> None:
+    # No wrong report is left on the original frames, so there is nothing to rank
+    # against (the AUC is measured on the other-camera copies, docs/camera_setup.md);
+    # should one come back, it must rank below the right ones.
     _, summary = results["all"]
-    assert summary["confidence_auc"] >= 0.99
-    assert summary["confidence_auc_against_other_objects"] >= 0.99
-    # At the homing node's default min_confidence (0.2) every bad report goes and 71
-    # of the 78 right reports stay.
     reports = [r for f in results["all"][0] for r in f["reports"]]
-    bad = [r for r in reports if r["result"] in ("wrong", "ghost") and r["confidence"] >= 0.2]
+    bad = [r for r in reports if r["result"] in ("wrong", "ghost")]
+    assert len(bad) == summary["wrong"] + summary["ghost"] == 0
+    assert summary["confidence_auc"] is None or summary["confidence_auc"] >= 0.99
+    # At the homing node's default min_confidence (0.2) 73 of the 81 right reports stay.
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
-    assert not bad and len(right) >= 71
+    assert len(right) >= 73
 
 
 def test_transform_maps_pixel_centres_and_edges_exactly() -> None:

@@ -456,3 +456,47 @@ def test_the_far_end_still_needs_its_vote() -> None:
     """One or two rows of the colour at the rim (a reflection, a cable) are not a landmark."""
     _, far, panorama = _far_scene(thin_rows=1)
     assert [c.start for c in far.detect(panorama)] == [300]
+
+
+def test_a_far_run_replaces_the_sliver_of_it_the_band_found() -> None:
+    """A far goal whose middle columns are just thick enough for the band's vote.
+
+    The band finds only those 10 columns; the far end finds the whole 60-column strip,
+    which holds them and is more than 3 times as wide, and replaces them.
+    """
+    from anglenav_ros.vision.blobs import DetectionSettings
+
+    camera = CylindricalCamera(512, 64, 0.0, 1)
+    classifier = ColourClassifier([learn_colour_model(
+        "B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))])
+    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
+    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
+    panorama[0:9, 100:160] = (200, 80, 30)
+    panorama[0:41, 125:135] = (200, 80, 30)
+    plain = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4])
+    assert [(c.start, c.end) for c in plain.detect(panorama)] == [(125, 134)]
+    far = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                       far_bands=[(0.0, 12.0)], far_vote=0.4)
+    assert [(c.start, c.end, c.far) for c in far.detect(panorama)] == [(100, 159, True)]
+    narrow = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                          far_bands=[(0.0, 12.0)], far_vote=0.4, far_replace=7.0)
+    assert [(c.start, c.far) for c in narrow.detect(panorama)] == [(125, False)]
+
+
+def test_a_far_end_reaches_past_the_band_towards_the_rim() -> None:
+    """A tilted mirror moves a landmark past its band's rim side: the far end looks there."""
+    from anglenav_ros.vision.blobs import DetectionSettings
+
+    camera = CylindricalCamera(512, 64, 0.0, 1)
+    classifier = ColourClassifier([learn_colour_model(
+        "B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))])
+    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
+    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
+    panorama[8:21, 100:140] = (200, 80, 30)  # rows 8-20: the band starts at row 20
+    inside = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
+                          far_bands=[(20.0, 26.0)], far_vote=0.4)
+    assert inside.detect(panorama) == []
+    reaching = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
+                            far_bands=[(14.0, 26.0)], far_vote=0.4)
+    found = reaching.detect(panorama)
+    assert [(c.start, c.end, c.far) for c in found] == [(100, 139, True)]
