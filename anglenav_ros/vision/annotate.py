@@ -8,7 +8,8 @@
   landmark's own band drawn, the detections with ids, bearings and confidences, every
   candidate blob the detector found (thin, grey when not chosen), and under it the
   unwrapped panorama and each colour model's class map (the pixels it claims, in the
-  landmark's colour);
+  landmark's colour, with its band's first and last rows drawn, and its far end's
+  dashed);
 * :func:`class_map`: the class map alone.
 
 They only read the tracker; nothing here changes a track.
@@ -140,6 +141,11 @@ def annotate_frame(tracker: BlobTracker, image: np.ndarray,
             for row in (rows[0], rows[-1]):
                 cv2.line(maps, (0, int(row)), (pano.shape[1] - 1, int(row)),
                          colours[ident], 1)
+            far = tracker.detector.far_end_rows(k + 1)
+            for row in (far[:1].tolist() + far[-1:].tolist()):  # dashed: the far end
+                for u in range(0, pano.shape[1], 12):
+                    cv2.line(maps, (u, int(row)), (min(u + 5, pano.shape[1] - 1), int(row)),
+                             colours[ident], 1)
         sheets += [_scaled(pano, w), _scaled(maps, w)]
         claimed = ", ".join(
             f"{ident} {100.0 * share:.1f}%" for ident, share in

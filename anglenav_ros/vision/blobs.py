@@ -388,6 +388,10 @@ class BandDetector:
         """Panorama rows searched for colour ``label`` (1-based): its band."""
         return self._label_rows[label - 1]
 
+    def far_end_rows(self, label: int) -> NDArray[np.intp]:
+        """Panorama rows of colour ``label``'s far end (1-based; empty without one)."""
+        return self.rows[sorted(self._far_rows[label - 1])]
+
     def _bearing(self, continuous_column: float) -> float:
         cam = self.camera
         raw = math.pi - continuous_column * self._rad_per_px

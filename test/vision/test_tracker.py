@@ -449,6 +449,9 @@ def test_a_landmark_farther_than_labelled_is_found_on_its_far_end() -> None:
     assert [(c.start, c.end, c.far) for c in found] == [(100, 139, True), (300, 339, False)]
     strip = found[0]
     assert strip.vote == pytest.approx(5 / 7) and strip.edge_support == pytest.approx(5 / 7)
+    # The far end's rows (drawn on the debug sheet): the band's rows inside rows 0-12.
+    assert far.far_end_rows(1).tolist() == [0, 2, 4, 6, 8, 10, 12]
+    assert plain.far_end_rows(1).size == 0
     assert abs(strip.left - 100.0) < 0.05 and abs(strip.right - 140.0) < 0.05
 
 
