@@ -308,9 +308,9 @@ class BandDetector:
                      for band in bands]
         fars = list(far_bands or [])
         fars += [None] * (self._labels - len(fars))
-        # A far end's rows are its band's rows inside it.
+        # A far end's rows: its band's rows inside it, and rows continuing them past it.
         far_rows = [None if far is None or band is None
-                    else _far_rows(camera, band, far, rows, settings)
+                    else _far_end_rows_of(camera, band, far, rows, settings)
                     for band, far, rows in zip(bands, fars, per_label)]
         self.rows = np.unique(np.concatenate(per_label + [r for r in far_rows if r is not None]))
         # allowed[i, k]: band row i counts for label k (label 0, background, everywhere).
@@ -343,6 +343,9 @@ class BandDetector:
         self._strip_rows = strip_row_indices(camera, settings)
         # Strip rows (first, last index) a blob must cross: the horizon's, or the band's.
         self._strip_spans = [self._strip_span(band) for band in bands]
+        if not 0.0 < far_vote <= 1.0 or not far_replace >= 1.0:
+            raise ConfigError(f"far_vote must be in (0, 1] and far_replace at least 1, got "
+                              f"{far_vote!r} and {far_replace!r}")
         self._init_far_ends(fars, far_rows, far_vote)
         self._far_replace = float(far_replace)
 
@@ -363,6 +366,8 @@ class BandDetector:
         It images thinner, on the far end of its band, and may give fewer rows than its
         band's vote; there a column needs ``far_vote`` of the far end's own rows.
         """
+        # A far end of fewer than two rows could never give its vote: none.
+        far_rows = [rows if rows is not None and rows.size >= 2 else None for rows in far_rows]
         #: Labels (1-based) searched on a far end too.
         self.far_labels = [k for k, rows in enumerate(far_rows, start=1) if rows is not None]
         allowed = np.zeros((self.rows.size, self._labels + 1), bool)
@@ -374,7 +379,7 @@ class BandDetector:
         # Only the band rows some far end holds are counted again.
         self._far_row_index = np.flatnonzero(allowed.any(axis=1))
         self._far_allowed = allowed[self._far_row_index] if self.far_labels else None
-        self._far_rows = [set(np.flatnonzero(allowed[:, k]).tolist())
+        self._far_row_sets = [set(np.flatnonzero(allowed[:, k]).tolist())
                           for k in range(1, self._labels + 1)]
         self._far_row_counts = [float(n) for n in counts]
         # At least two rows: one row of a colour is noise, not a landmark.
@@ -390,7 +395,7 @@ class BandDetector:
 
     def far_end_rows(self, label: int) -> NDArray[np.intp]:
         """Panorama rows of colour ``label``'s far end (1-based; empty without one)."""
-        return self.rows[sorted(self._far_rows[label - 1])]
+        return self.rows[sorted(self._far_row_sets[label - 1])]
 
     def _bearing(self, continuous_column: float) -> float:
         cam = self.camera
@@ -398,7 +403,11 @@ class BandDetector:
         return wrap_angle(cam.direction * raw + cam.offset)
 
     def column_votes(self, panorama: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The band's pixels and the votes per (column, label) (label 0 = background)."""
+        """The searched rows' pixels and the votes per (column, label) (label 0 = background).
+
+        The rows are every band's and far end's (:attr:`rows`); the votes count each
+        label on its band's rows only.
+        """
         band, votes, _ = self._votes(panorama)
         return band, votes
 
@@ -459,7 +468,7 @@ class BandDetector:
             first_left, first_right = start - reach, end + reach + 1.0
             rows_k = self._far_row_counts[k - 1] if far else self._row_count_list[k - 1]
             if far:
-                own = self._far_rows[k - 1]
+                own = self._far_row_sets[k - 1]
                 pairs = [(first_left + a, first_right - b, r) for r, (a, b)
                          in enumerate(zip(edges[i], edges[nc + i]))
                          if r in own and first_left + a < first_right - b]
@@ -475,7 +484,8 @@ class BandDetector:
             if not pairs:
                 continue
             lefts, rights = [a for a, _, _ in pairs], [b for _, b, _ in pairs]
-            kept, spread = _midpoint_stats(lefts, rights, [r for _, _, r in pairs])
+            kept, spread = _midpoint_stats(lefts, rights,
+                                           [int(self.rows[r]) for _, _, r in pairs])
             if self._own_band[k - 1]:
                 # A landmark seen obliquely on its own band (a near goal on a ring leans
                 # and widens row by row): the middle of its angular extent over the rows.
@@ -530,8 +540,9 @@ class BandDetector:
                              self._strip_rows, spans[candidate.label - 1])
 
 
-def _far_rows(camera: CylindricalCamera, band: tuple[float, float], far: tuple[float, float],
-              rows: NDArray[np.intp], settings: DetectionSettings) -> NDArray[np.intp]:
+def _far_end_rows_of(camera: CylindricalCamera, band: tuple[float, float],
+                     far: tuple[float, float], rows: NDArray[np.intp],
+                     settings: DetectionSettings) -> NDArray[np.intp]:
     """Rows of a far end ``far`` (top, bottom) of a landmark's ``band``.
 
     The band's ``rows`` inside it and, where it reaches past the band's top, rows
@@ -542,6 +553,7 @@ def _far_rows(camera: CylindricalCamera, band: tuple[float, float], far: tuple[f
     top = max(far[0], -0.5)
     steps = int(math.floor((band[0] - top) / spacing + 1e-9)) if spacing > 0 else 0
     beyond = np.rint(band[0] - spacing * np.arange(1, max(steps, 0) + 1)).astype(np.intp)
+    beyond = beyond[beyond <= far[1] + 0.5]
     return np.unique(np.clip(np.concatenate([inside, beyond]), 0, camera.height - 1))
 
 

@@ -131,7 +131,9 @@ def learned_limits(config: TrackerConfig, image: np.ndarray,
     search = []
     for k, ident in enumerate(config.landmark_ids, start=1):
         bearings = region_bearings(config.camera, pixels[ident])
-        blobs = [c for c in candidates if c.label == k and _in_region(c.bearing, bearings)]
+        # The limits are the landmark's as its band sees it, not a far end's view.
+        blobs = [c for c in candidates if c.label == k and not c.far
+                 and _in_region(c.bearing, bearings)]
         current = config.landmark(ident)
         if not blobs:
             search.append(current)

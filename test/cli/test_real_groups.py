@@ -61,8 +61,9 @@ ACHIEVED = {
     # omicron was 37 right before the seeded colour fit: frame08's yellow goal, tracked
     # with frame09's set-up, now drops below the tracker's min_confidence (its bearing
     # within 0.7 deg), while the fit gains 4 goals elsewhere, 6 balls and loses a ghost
-    # and 36 with 1 wrong before the far ends (frame09's far blue goal with frame07's
-    # and frame08's set-ups, frame07's and frame08's far yellow goals with frame09's)
+    # Before the bands' far ends: 36, 1 wrong, 3 missed (the far blue goal of frame09
+    # with frame07's and frame08's set-ups, the far yellow goals of frames 07 and 08
+    # with frame09's).
     "omicron": (40, 40, 0, 0.75, 3.0),
     "omicron_more": (12, 12, 0, 0.25, 3.0),
     "omicron_robot_b": (4, 4, 0, 0.7, 3.0),
@@ -114,18 +115,20 @@ def test_balls_where_they_are_found(results) -> None:
     assert handheld["ball_ghosts"] == 0
 
 
-def test_confidence_separates_right_from_wrong(results) -> None:
-    # No wrong report is left on the original frames, so there is nothing to rank
-    # against (the AUC is measured on the other-camera copies, docs/camera_setup.md);
-    # should one come back, it must rank below the right ones.
+def test_no_report_is_wrong_and_the_right_ones_pass_the_homing_default(results) -> None:
+    """No wrong or ghost report on any group; most right ones at ``min_confidence`` 0.2.
+
+    With no wrong report left there is nothing for the confidence to rank here (its
+    ROC AUC was 1.0 with the two wrong reports before the far ends; on the other-camera
+    copies it is measured by docs/results/camera/run_other_cameras.sh).
+    """
     _, summary = results["all"]
     reports = [r for f in results["all"][0] for r in f["reports"]]
-    bad = [r for r in reports if r["result"] in ("wrong", "ghost")]
-    assert len(bad) == summary["wrong"] + summary["ghost"] == 0
-    assert summary["confidence_auc"] is None or summary["confidence_auc"] >= 0.99
-    # At the homing node's default min_confidence (0.2) 73 of the 81 right reports stay.
+    assert [r for r in reports if r["result"] in ("wrong", "ghost")] == []
+    assert summary["wrong"] == summary["ghost"] == 0
+    # At the homing node's default min_confidence (0.2) 74 of the 81 right reports stay.
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
-    assert len(right) >= 73
+    assert len(right) >= 74
 
 
 def test_transform_maps_pixel_centres_and_edges_exactly() -> None:

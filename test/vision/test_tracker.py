@@ -456,9 +456,31 @@ def test_a_landmark_farther_than_labelled_is_found_on_its_far_end() -> None:
 
 
 def test_the_far_end_still_needs_its_vote() -> None:
-    """One or two rows of the colour at the rim (a reflection, a cable) are not a landmark."""
+    """One or two rows of the colour at the rim (a reflection, a cable) are not a landmark.
+
+    Of the far end's 7 rows, 1 (rows 0-1 coloured) is short of its vote (3); a far end
+    of 2 rows needs both, never 1; one of a single row is no far end at all.
+    """
+    from anglenav_ros.vision.blobs import DetectionSettings
+
     _, far, panorama = _far_scene(thin_rows=1)
     assert [c.start for c in far.detect(panorama)] == [300]
+    camera = CylindricalCamera(512, 64, 0.0, 1)
+    classifier = far.classifier
+    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
+    two = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                       far_bands=[(0.0, 2.0)], far_vote=0.4)
+    assert two.far_end_rows(1).tolist() == [0, 2]
+    assert [c.start for c in two.detect(panorama)] == [300]  # row 0 alone: 1 of 2
+    panorama[0:3, 100:140] = (200, 80, 30)
+    assert [(c.start, c.far) for c in sorted(two.detect(panorama), key=lambda c: c.start)] \
+        == [(100, True), (300, False)]
+    one = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                       far_bands=[(0.0, 0.5)], far_vote=0.4)
+    assert one.far_labels == [] and one.far_end_rows(1).size == 0
+    with pytest.raises(ConfigError, match="far_vote"):
+        BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                     far_bands=[(0.0, 12.0)], far_vote=0.0)
 
 
 def test_a_far_run_replaces_the_sliver_of_it_the_band_found() -> None:
@@ -501,5 +523,12 @@ def test_a_far_end_reaches_past_the_band_towards_the_rim() -> None:
     assert inside.detect(panorama) == []
     reaching = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
                             far_bands=[(14.0, 26.0)], far_vote=0.4)
+    # The band's rows 20-26 and, past its top, 19, 17, 16, 15 (its spacing continued).
+    assert reaching.far_end_rows(1).tolist() == [15, 16, 17, 19, 20, 21, 23, 24, 25, 26]
     found = reaching.detect(panorama)
     assert [(c.start, c.end, c.far) for c in found] == [(100, 139, True)]
+    assert found[0].vote == pytest.approx(0.5)  # rows 15-20 of the 10: 5
+    # A far end wholly above the band holds no row of the band's top or below.
+    above = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
+                         far_bands=[(8.0, 16.0)], far_vote=0.4)
+    assert above.far_end_rows(1).tolist() == [8, 10, 11, 12, 14, 15, 16]  # 20 - 1.29 j
