@@ -380,7 +380,7 @@ class BandDetector:
         self._far_row_index = np.flatnonzero(allowed.any(axis=1))
         self._far_allowed = allowed[self._far_row_index] if self.far_labels else None
         self._far_row_sets = [set(np.flatnonzero(allowed[:, k]).tolist())
-                          for k in range(1, self._labels + 1)]
+                              for k in range(1, self._labels + 1)]
         self._far_row_counts = [float(n) for n in counts]
         # At least two rows: one row of a colour is noise, not a landmark.
         self._far_need = np.where(counts > 0, np.maximum(2, np.ceil(
