@@ -532,3 +532,21 @@ def test_a_far_end_reaches_past_the_band_towards_the_rim() -> None:
     above = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
                          far_bands=[(8.0, 16.0)], far_vote=0.4)
     assert above.far_end_rows(1).tolist() == [8, 10, 11, 12, 14, 15, 16]  # 20 - 1.29 j
+
+
+def test_a_far_run_across_the_seam_replaces_the_band_sliver_there() -> None:
+    """The panorama is circular: a far goal across its seam is one run, one candidate."""
+    from anglenav_ros.vision.blobs import DetectionSettings
+
+    camera = CylindricalCamera(512, 64, 0.0, 1)
+    classifier = ColourClassifier([learn_colour_model(
+        "B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))])
+    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
+    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
+    panorama[0:9, 480:512] = panorama[0:9, 0:30] = (200, 80, 30)  # columns 480-541
+    panorama[0:41, 505:512] = panorama[0:41, 0:4] = (200, 80, 30)  # the band's 11
+    far = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
+                       far_bands=[(0.0, 12.0)], far_vote=0.4)
+    found = far.detect(panorama)
+    assert [(c.start, c.end, c.far) for c in found] == [(480, 541, True)]
+    assert abs(found[0].left - 480.0) < 0.05 and abs(found[0].right - 542.0) < 0.05
