@@ -51,6 +51,8 @@ from anglenav_ros.vision.colour import ColourClassifier
 __all__ = [
     "Candidate",
     "DetectionSettings",
+    "FAR_END_REPLACE",
+    "FAR_END_VOTE",
     "Shape",
     "band_row_indices",
     "band_rows_between",
@@ -62,6 +64,12 @@ __all__ = [
 ]
 
 _VERTICAL_OPEN = np.ones((3, 1), np.uint8)
+
+#: Fraction of a far end's rows a column needs (as a band needs 40 % of the thickness).
+FAR_END_VOTE = 0.4
+#: A far run holding the band runs it overlaps replaces them when it is this many times
+#: as wide as they are together (they were the landmark's thick part).
+FAR_END_REPLACE = 3.0
 
 
 @dataclass(frozen=True)
@@ -296,7 +304,8 @@ class BandDetector:
                  label_votes: Sequence[float | None] | None = None,
                  label_gaps: Sequence[int | None] | None = None,
                  far_bands: Sequence[tuple[float, float] | None] | None = None,
-                 far_vote: float = 0.4, far_replace: float = 3.0) -> None:
+                 far_vote: float = FAR_END_VOTE,
+                 far_replace: float = FAR_END_REPLACE) -> None:
         self.camera = camera
         self.classifier = classifier
         self.settings = settings

@@ -51,7 +51,7 @@ import numpy as np
 from anglenav_ros.common.errors import ImageError
 from anglenav_ros.nav.angles import wrap_angle
 from anglenav_ros.vision.annotate import draw_detections
-from anglenav_ros.vision.blobs import BandDetector, Candidate
+from anglenav_ros.vision.blobs import FAR_END_REPLACE, FAR_END_VOTE, BandDetector, Candidate
 from anglenav_ros.vision.camera import CatadioptricCamera
 from anglenav_ros.vision.colour import ColourClassifier
 from anglenav_ros.vision.exposure import normalise_exposure
@@ -90,11 +90,6 @@ __all__ = [
 #: the far end's own rows.  Measured on the real frames (docs/camera_setup.md): 0.1-0.2
 #: give the same goal reports.
 FAR_END_SHARE = 0.15
-#: Fraction of the far end's rows a column needs (as a band needs 40 % of the thickness).
-FAR_END_VOTE = 0.4
-#: A far run holding the band runs it overlaps replaces them when it is this many times
-#: as wide as they are together (they were the landmark's thick part).
-FAR_END_REPLACE = 3.0
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from tracker_scenes import (
 )
 
 from anglenav_ros.common.errors import ConfigError, ImageError
-from anglenav_ros.vision.blobs import BandDetector, find_runs
+from anglenav_ros.vision.blobs import BandDetector, DetectionSettings, find_runs
 from anglenav_ros.vision.camera import CylindricalCamera
 from anglenav_ros.vision.colour import (
     ColourClassifier,
@@ -415,6 +415,27 @@ def test_band_offset_finds_panels_above_the_camera() -> None:
         assert angle_error(found[ident].bearing, t.bearing) < 0.05 * DEG
 
 
+_FAR_COLOUR = (200, 80, 30)  # BGR of the one landmark colour of the far-end scenes
+
+
+def _far_panorama() -> np.ndarray:
+    """A 512 x 64 panorama of field green, for the far-end scenes to paint on."""
+    return np.full((64, 512, 3), (40, 160, 60), np.uint8)
+
+
+def _far_detector(band: tuple[float, float], far: tuple[float, float] | None = None,
+                  **kw: float) -> BandDetector:
+    """A detector of one landmark colour on ``band`` (32 rows, vote 0.4), far end ``far``."""
+    camera = CylindricalCamera(512, 64, 0.0, 1)
+    classifier = ColourClassifier([learn_colour_model(
+        "B", np.tile([list(map(float, _FAR_COLOUR))], (50, 1)))])
+    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
+    if far is None:
+        return BandDetector(camera, classifier, settings, [band], [0.4])
+    return BandDetector(camera, classifier, settings, [band], [0.4], far_bands=[far],
+                        **{"far_vote": 0.4, **kw})
+
+
 def _far_scene(thin_rows: int) -> tuple[BandDetector, BandDetector, np.ndarray]:
     """A landmark band over rows 0-60 and a panorama with two blobs of its colour.
 
@@ -422,19 +443,10 @@ def _far_scene(thin_rows: int) -> tuple[BandDetector, BandDetector, np.ndarray]:
     columns 300-339: a thick blob (rows 0-40).  Detectors without and with a far end
     (rows 0-12).
     """
-    from anglenav_ros.vision.blobs import DetectionSettings
-
-    camera = CylindricalCamera(512, 64, 0.0, 1)
-    model = learn_colour_model("B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))
-    classifier = ColourClassifier([model])
-    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
-    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
-    panorama[0:thin_rows + 1, 100:140] = (200, 80, 30)
-    panorama[0:41, 300:340] = (200, 80, 30)
-    plain = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4])
-    far = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                       far_bands=[(0.0, 12.0)], far_vote=0.4)
-    return plain, far, panorama
+    panorama = _far_panorama()
+    panorama[0:thin_rows + 1, 100:140] = _FAR_COLOUR
+    panorama[0:41, 300:340] = _FAR_COLOUR
+    return _far_detector((0.0, 60.0)), _far_detector((0.0, 60.0), (0.0, 12.0)), panorama
 
 
 def test_a_landmark_farther_than_labelled_is_found_on_its_far_end() -> None:
@@ -461,26 +473,18 @@ def test_the_far_end_still_needs_its_vote() -> None:
     Of the far end's 7 rows, 1 (rows 0-1 coloured) is short of its vote (3); a far end
     of 2 rows needs both, never 1; one of a single row is no far end at all.
     """
-    from anglenav_ros.vision.blobs import DetectionSettings
-
     _, far, panorama = _far_scene(thin_rows=1)
     assert [c.start for c in far.detect(panorama)] == [300]
-    camera = CylindricalCamera(512, 64, 0.0, 1)
-    classifier = far.classifier
-    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
-    two = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                       far_bands=[(0.0, 2.0)], far_vote=0.4)
+    two = _far_detector((0.0, 60.0), (0.0, 2.0))
     assert two.far_end_rows(1).tolist() == [0, 2]
     assert [c.start for c in two.detect(panorama)] == [300]  # row 0 alone: 1 of 2
-    panorama[0:3, 100:140] = (200, 80, 30)
+    panorama[0:3, 100:140] = _FAR_COLOUR
     assert [(c.start, c.far) for c in sorted(two.detect(panorama), key=lambda c: c.start)] \
         == [(100, True), (300, False)]
-    one = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                       far_bands=[(0.0, 0.5)], far_vote=0.4)
+    one = _far_detector((0.0, 60.0), (0.0, 0.5))
     assert one.far_labels == [] and one.far_end_rows(1).size == 0
     with pytest.raises(ConfigError, match="far_vote"):
-        BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                     far_bands=[(0.0, 12.0)], far_vote=0.0)
+        _far_detector((0.0, 60.0), (0.0, 12.0), far_vote=0.0)
 
 
 def test_a_far_run_replaces_the_sliver_of_it_the_band_found() -> None:
@@ -489,64 +493,40 @@ def test_a_far_run_replaces_the_sliver_of_it_the_band_found() -> None:
     The band finds only those 10 columns; the far end finds the whole 60-column strip,
     which holds them and is more than 3 times as wide, and replaces them.
     """
-    from anglenav_ros.vision.blobs import DetectionSettings
-
-    camera = CylindricalCamera(512, 64, 0.0, 1)
-    classifier = ColourClassifier([learn_colour_model(
-        "B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))])
-    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
-    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
-    panorama[0:9, 100:160] = (200, 80, 30)
-    panorama[0:41, 125:135] = (200, 80, 30)
-    plain = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4])
+    panorama = _far_panorama()
+    panorama[0:9, 100:160] = _FAR_COLOUR
+    panorama[0:41, 125:135] = _FAR_COLOUR
+    plain = _far_detector((0.0, 60.0))
     assert [(c.start, c.end) for c in plain.detect(panorama)] == [(125, 134)]
-    far = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                       far_bands=[(0.0, 12.0)], far_vote=0.4)
+    far = _far_detector((0.0, 60.0), (0.0, 12.0))
     assert [(c.start, c.end, c.far) for c in far.detect(panorama)] == [(100, 159, True)]
-    narrow = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                          far_bands=[(0.0, 12.0)], far_vote=0.4, far_replace=7.0)
+    narrow = _far_detector((0.0, 60.0), (0.0, 12.0), far_replace=7.0)
     assert [(c.start, c.far) for c in narrow.detect(panorama)] == [(125, False)]
 
 
 def test_a_far_end_reaches_past_the_band_towards_the_rim() -> None:
     """A tilted mirror moves a landmark past its band's rim side: the far end looks there."""
-    from anglenav_ros.vision.blobs import DetectionSettings
-
-    camera = CylindricalCamera(512, 64, 0.0, 1)
-    classifier = ColourClassifier([learn_colour_model(
-        "B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))])
-    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
-    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
-    panorama[8:21, 100:140] = (200, 80, 30)  # rows 8-20: the band starts at row 20
-    inside = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
-                          far_bands=[(20.0, 26.0)], far_vote=0.4)
+    panorama = _far_panorama()
+    panorama[8:21, 100:140] = _FAR_COLOUR  # rows 8-20: the band starts at row 20
+    inside = _far_detector((20.0, 60.0), (20.0, 26.0))
     assert inside.detect(panorama) == []
-    reaching = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
-                            far_bands=[(14.0, 26.0)], far_vote=0.4)
+    reaching = _far_detector((20.0, 60.0), (14.0, 26.0))
     # The band's rows 20-26 and, past its top, 19, 17, 16, 15 (its spacing continued).
     assert reaching.far_end_rows(1).tolist() == [15, 16, 17, 19, 20, 21, 23, 24, 25, 26]
     found = reaching.detect(panorama)
     assert [(c.start, c.end, c.far) for c in found] == [(100, 139, True)]
     assert found[0].vote == pytest.approx(0.5)  # rows 15-20 of the 10: 5
     # A far end wholly above the band holds no row of the band's top or below.
-    above = BandDetector(camera, classifier, settings, [(20.0, 60.0)], [0.4],
-                         far_bands=[(8.0, 16.0)], far_vote=0.4)
+    above = _far_detector((20.0, 60.0), (8.0, 16.0))
     assert above.far_end_rows(1).tolist() == [8, 10, 11, 12, 14, 15, 16]  # 20 - 1.29 j
 
 
 def test_a_far_run_across_the_seam_replaces_the_band_sliver_there() -> None:
     """The panorama is circular: a far goal across its seam is one run, one candidate."""
-    from anglenav_ros.vision.blobs import DetectionSettings
-
-    camera = CylindricalCamera(512, 64, 0.0, 1)
-    classifier = ColourClassifier([learn_colour_model(
-        "B", np.tile([[200.0, 80.0, 30.0]], (50, 1)))])
-    settings = DetectionSettings(band_rows=32, min_aspect=0.0)
-    panorama = np.full((64, 512, 3), (40, 160, 60), np.uint8)
-    panorama[0:9, 480:512] = panorama[0:9, 0:30] = (200, 80, 30)  # columns 480-541
-    panorama[0:41, 505:512] = panorama[0:41, 0:4] = (200, 80, 30)  # the band's 11
-    far = BandDetector(camera, classifier, settings, [(0.0, 60.0)], [0.4],
-                       far_bands=[(0.0, 12.0)], far_vote=0.4)
+    panorama = _far_panorama()
+    panorama[0:9, 480:512] = panorama[0:9, 0:30] = _FAR_COLOUR  # columns 480-541
+    panorama[0:41, 505:512] = panorama[0:41, 0:4] = _FAR_COLOUR  # the band's 11
+    far = _far_detector((0.0, 60.0), (0.0, 12.0))
     found = far.detect(panorama)
     assert [(c.start, c.end, c.far) for c in found] == [(480, 541, True)]
     assert abs(found[0].left - 480.0) < 0.05 and abs(found[0].right - 542.0) < 0.05
