@@ -85,6 +85,8 @@ _DESCRIPTIONS = {
                  "detection.band_vote)",
     "max_gap_px": "gap (panorama columns) closed inside its runs (unset: "
                   "detection.max_gap_px)",
+    "band_shifts": "its band is also searched moved by its length this many times toward "
+                   "and away from the horizon (a ball; unset: 0)",
     "min_aspect": "least height / width of its blob (unset: detection.min_aspect)",
     "max_aspect": "largest height / width of its blob (unset: no limit)",
     "min_fill": "least fill of its blob's bounding box (unset: detection.min_fill)",

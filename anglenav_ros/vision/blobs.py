@@ -130,7 +130,8 @@ class Candidate:
     mean fraction of band rows of that colour over the run; ``edge_support``: fraction
     of band rows giving both edges; ``edge_spread``: median absolute deviation (px) of
     the row midpoints; ``far``: found on the far end of its band alone (``vote`` and
-    ``edge_support`` are then fractions of the far end's rows).
+    ``edge_support`` are then fractions of the far end's rows); ``window``: 0 when found
+    on its band, else which moved copy of the band found it (the detector's ``window``).
     """
 
     label: int
@@ -144,6 +145,7 @@ class Candidate:
     edge_support: float
     edge_spread: float
     far: bool = False
+    window: int = 0
 
 
 @dataclass(frozen=True)
@@ -295,7 +297,9 @@ class BandDetector:
     """Candidate blobs of every landmark colour in panoramas of one camera (stages 1-2).
 
     Everything that depends only on the camera and settings (band rows, vote keys,
-    edge windows) is computed once here.
+    edge windows) is computed once here.  With ``labels``, :meth:`detect` returns only
+    those labels' candidates (a moved copy of one landmark's band), ``window`` stamped
+    on them.
     """
 
     def __init__(self, camera: CylindricalCamera, classifier: ColourClassifier,
@@ -305,8 +309,13 @@ class BandDetector:
                  label_gaps: Sequence[int | None] | None = None,
                  far_bands: Sequence[tuple[float, float] | None] | None = None,
                  far_vote: float = FAR_END_VOTE,
-                 far_replace: float = FAR_END_REPLACE) -> None:
+                 far_replace: float = FAR_END_REPLACE,
+                 labels: Sequence[int] | None = None, window: int = 0) -> None:
         self.camera = camera
+        #: Labels (1-based) whose candidates :meth:`detect` returns (None: every one).
+        self.labels = None if labels is None else frozenset(int(k) for k in labels)
+        #: Stamped on the candidates (:attr:`Candidate.window`).
+        self.window = int(window)
         self.classifier = classifier
         self.settings = settings
         common = band_row_indices(camera, settings)
@@ -457,6 +466,8 @@ class BandDetector:
                  for s, e in label_runs]
         if far_votes is not None:
             found = self._with_far_runs(found, far_votes)
+        if self.labels is not None:
+            found = [run for run in found if run[0] in self.labels]
         if not found:
             return []
         offsets, reach = self._offsets, int(self._offsets[-1])
@@ -512,7 +523,8 @@ class BandDetector:
                 label=k, start=start, end=end, left=left, right=right,
                 bearing=bearing, width=max(right - left, 0.0) * self._rad_per_px,
                 vote=total / float(rows_k * (end - start + 1)),
-                edge_support=len(pairs) / rows_k, edge_spread=spread, far=far))
+                edge_support=len(pairs) / rows_k, edge_spread=spread, far=far,
+                window=self.window))
         return out
 
     def _with_far_runs(self, found: list[tuple[int, int, int, bool]], far_votes: np.ndarray

@@ -31,7 +31,8 @@ Used by ``calibrate`` (:mod:`anglenav_ros.cli.calibrate`); ROS-free.
 * :func:`auto_radii`: the useful ring about a centre: outside the lens reflection,
   inside the mirror rim and the image.
 * :func:`landmark_radii` (ring) and :func:`landmark_rows` (panorama): a landmark's own
-  band and band vote from where its labelled pixels lie.
+  band and band vote from where its labelled pixels lie; :func:`is_compact`: whether
+  it is a ball (searched on moved copies of its band too, ``band_shifts``).
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ __all__ = [
     "find_lens_centre",
     "find_lens_centres",
     "find_mirror_rim",
+    "is_compact",
     "landmark_radii",
     "landmark_rows",
     "plausible_rim",
@@ -410,6 +412,12 @@ def auto_radii(image_size: tuple[int, int], cx: float, cy: float,
     return float(inner), float(outer)
 
 
+#: A landmark is compact (:func:`is_compact`) when its labelled pixels' extent across
+#: the ring (arc length at their median radius) is under this many times their radial
+#: extent.  The real frames' balls measure 1.0-1.2, their goals 2.7-6.2.
+COMPACT_SHAPE = 2.0
+
+
 def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_], reach: float = 1.0
                    ) -> tuple[tuple[float, float], float]:
     """A landmark's radial band and band vote from its labelled pixels (``mask``).
@@ -421,6 +429,23 @@ def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_], reach: f
     v, u = np.nonzero(mask)
     return _band(np.hypot(u - camera.cx, v - camera.cy), camera.r_inner, camera.r_outer,
                  reach, "ring")
+
+
+def is_compact(camera: CatadioptricCamera, mask: NDArray[np.bool_]) -> bool:
+    """Whether a landmark's labelled pixels (``mask``) form a compact blob on the ring.
+
+    Compact: as wide across the ring as it is thick along it, within
+    :data:`COMPACT_SHAPE` (a ball, which rolls nearer and farther; a goal is wide).
+    """
+    v, u = np.nonzero(mask)
+    if v.size < 20:
+        return False  # too few to say (:func:`landmark_radii` refuses them)
+    radius = np.hypot(u - camera.cx, v - camera.cy)
+    angle = np.arctan2(v - camera.cy, u - camera.cx)
+    turned = np.remainder(angle - angle[0] + math.pi, 2.0 * math.pi)  # no seam inside
+    low, high = np.percentile(radius, [2, 98])
+    across = float(np.subtract(*np.percentile(turned, [98, 2]))) * float(np.median(radius))
+    return across < COMPACT_SHAPE * max(float(high - low), 4.0)
 
 
 def landmark_rows(height: int, mask: NDArray[np.bool_], reach: float = 1.0

@@ -151,6 +151,8 @@ class BlobTracker:
                                      [self._far_end_of(s, band)
                                       for s, band in zip(config.search, bands)],
                                      FAR_END_VOTE, FAR_END_REPLACE)
+        #: Moved copies of landmarks' bands (``band_shifts``): (label, window) -> detector.
+        self.windows = self._band_windows(bands)
         # Colour vote and edge support are scored against twice the vote a column needs
         # (1 for the common band's 0.5): a wide band's object covers only part of it.
         self._vote_scale = [1.0 / min(1.0, 2.0 * v) for v in self.detector.label_votes]
@@ -181,6 +183,35 @@ class BlobTracker:
             near, far = (min(max(r, camera.r_inner), camera.r_outer) for r in search.radii)
             return (camera.r_outer - far) / span - 0.5, (camera.r_outer - near) / span - 0.5
         return None
+
+    def _band_windows(self, bands: list[tuple[float, float] | None]
+                      ) -> dict[tuple[int, int], BandDetector]:
+        """A detector per moved copy of a band, for landmarks with ``band_shifts``.
+
+        Copies ``i`` band lengths toward the panorama's top (window ``2 i - 1``) and
+        bottom (``2 i``) that lie inside the panorama; each has the band's vote and gap
+        and returns that landmark's candidates only.
+        """
+        config, height = self.config, self.panorama_camera.height
+        labels = len(config.landmark_ids)
+        windows = {}
+        for k, (s, band) in enumerate(zip(config.search, bands), start=1):
+            if not s.band_shifts or band is None:
+                continue
+            length = band[1] - band[0]
+            for i in range(1, s.band_shifts + 1):
+                for window, moved in ((2 * i - 1, -i * length), (2 * i, i * length)):
+                    top, bottom = band[0] + moved, band[1] + moved
+                    if top < -0.5 or bottom > height - 0.5:
+                        continue
+                    windows[(k, window)] = BandDetector(
+                        self.panorama_camera, self.classifier, config.detection,
+                        [(top, bottom)] * labels, [s.band_vote] * labels,
+                        [s.max_gap_px] * labels, labels=(k,), window=window)
+        return windows
+
+    def _detector_of(self, c: Candidate) -> BandDetector:
+        return self.detector if c.window == 0 else self.windows[(c.label, c.window)]
 
     def _far_end_of(self, search: LandmarkSettings, band: tuple[float, float] | None
                     ) -> tuple[float, float] | None:
@@ -222,7 +253,7 @@ class BlobTracker:
             if self._time is not None and now < self._time:
                 self.reset()  # time went backwards (a bag looped): start afresh
         self._time = now
-        candidates = self.detector.detect(panorama)
+        candidates = self._with_windows(self.detector.detect(panorama), panorama)
         self.last_panorama = panorama
         self.last_candidates = candidates
         by_label: dict[int, list[Candidate]] = {}
@@ -255,6 +286,24 @@ class BlobTracker:
                 self._tracks[k].missing = True
         return out
 
+    def _with_windows(self, candidates: list[Candidate], panorama: np.ndarray
+                      ) -> list[Candidate]:
+        """The band's candidates and the moved bands' ones that overlap none of them.
+
+        Where blobs of one landmark found on different bands overlap (a ball across two),
+        the one of the best blob quality is kept.
+        """
+        if not self.windows:
+            return candidates
+        out = list(candidates)
+        width = self.panorama_camera.width
+        for detector in self.windows.values():
+            for c in detector.detect(panorama):
+                over = [o for o in out if o.label == c.label and _overlap(o, c, width)]
+                if all(self._blob_quality(c) > self._blob_quality(o) for o in over):
+                    out = [o for o in out if o not in over] + [c]
+        return out
+
     # -- choice of a blob per landmark ------------------------------------------------------
 
     def _blob_quality(self, c: Candidate) -> float:
@@ -271,7 +320,7 @@ class BlobTracker:
         With both aspect limits of its own, the fill is weighed by how near the aspect is
         to their geometric middle (the aspect learned): exp(-(ln ratio)^2 / (2 * 0.5^2)).
         """
-        shape = self.detector.shape(panorama, c)
+        shape = self._detector_of(c).shape(panorama, c)
         min_aspect, max_aspect, min_fill, _, _ = self._shape_limits[c.label - 1]
         if shape is None or not min_aspect <= shape.aspect <= max_aspect \
                 or shape.fill < min_fill:
@@ -466,3 +515,10 @@ class BlobTracker:
         return Detection(bearing=c.bearing if bearing is None else bearing,
                          confidence=float(max(0.0, min(1.0, confidence))), width=c.width,
                          column=column, recaptured=recaptured)
+
+
+def _overlap(a: Candidate, b: Candidate, width: int) -> bool:
+    """Whether two runs share a panorama column (runs may cross the seam)."""
+    cols = np.zeros(width, bool)
+    cols[np.arange(a.start, a.end + 1) % width] = True
+    return bool(cols[np.arange(b.start, b.end + 1) % width].any())

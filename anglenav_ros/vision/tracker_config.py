@@ -126,14 +126,15 @@ class TrackingSettings:
 LANDMARK_PARAMETER_KINDS = {
     "open_saturation": "bool", "false_claims": "double", "radii": "double_array",
     "rows": "double_array",
-    "band_vote": "double", "max_gap_px": "integer", "min_aspect": "double",
+    "band_vote": "double", "max_gap_px": "integer", "band_shifts": "integer",
+    "min_aspect": "double",
     "max_aspect": "double", "min_fill": "double", "min_width_deg": "double",
     "max_width_deg": "double",
 }
 
 #: Optional keys of ``landmarks.<id>`` beside the colour model's (:class:`LandmarkSettings`).
-LANDMARK_SEARCH_KEYS = ("radii", "rows", "band_vote", "max_gap_px", "min_aspect",
-                        "max_aspect", "min_fill", "min_width_deg", "max_width_deg")
+LANDMARK_SEARCH_KEYS = ("radii", "rows", "band_vote", "max_gap_px", "band_shifts",
+                        "min_aspect", "max_aspect", "min_fill", "min_width_deg", "max_width_deg")
 
 
 def _pair(value: object, where: str, low: float = 0.0) -> tuple[float, float] | None:
@@ -172,6 +173,10 @@ class LandmarkSettings:
     its colour for a column to count (a wide band for an object that moves across it
     needs less than the common ``detection.band_vote``) and ``max_gap_px`` the gap
     (panorama columns) closed inside its runs (a goal split by a robot in front of it).
+    ``band_shifts``: the band is also searched moved by its own length this many times
+    toward the horizon and this many away, where the moved band fits the panorama (a
+    ball rolls across the field, nearer and farther than where it was labelled; each
+    moved band keeps the band's vote, which one wide band would dilute).
     ``min_aspect``/``max_aspect`` (height / width in the unwrapped panorama),
     ``min_fill`` and ``min_width_deg``/``max_width_deg`` (apparent width) replace the
     common ``detection.*`` shape limits; unset ones fall back to them.
@@ -188,6 +193,7 @@ class LandmarkSettings:
     min_fill: float | None = None
     min_width_deg: float | None = None
     max_width_deg: float | None = None
+    band_shifts: int | None = None
 
     def __post_init__(self) -> None:
         where = f"landmarks.{self.ident}"
@@ -208,6 +214,16 @@ class LandmarkSettings:
                 raise ConfigError(f"{where}.max_gap_px: expected an integer in [0, 256], "
                                   f"got {gap!r}")
             object.__setattr__(self, "max_gap_px", int(gap))
+        if self.band_shifts is not None:
+            shifts = self.band_shifts
+            if isinstance(shifts, bool) or not isinstance(shifts, (int, float)) \
+                    or shifts != int(shifts) or not 0 <= shifts <= 4:
+                raise ConfigError(f"{where}.band_shifts: expected an integer in [0, 4], "
+                                  f"got {shifts!r}")
+            if self.radii is None and self.rows is None:
+                raise ConfigError(f"{where}.band_shifts: needs the landmark's own band "
+                                  "(radii or rows)")
+            object.__setattr__(self, "band_shifts", int(shifts))
         for low_name, high_name in (("min_aspect", "max_aspect"),
                                     ("min_width_deg", "max_width_deg")):
             low, high = getattr(self, low_name), getattr(self, high_name)
