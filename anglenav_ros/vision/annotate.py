@@ -8,8 +8,8 @@
   landmark's own band drawn, the detections with ids, bearings and confidences, every
   candidate blob the detector found (thin, grey when not chosen), and under it the
   unwrapped panorama and each colour model's class map (the pixels it claims, in the
-  landmark's colour, with its band's first and last rows drawn, and its far end's
-  dashed);
+  landmark's colour, with its band's first and last rows drawn, its far end's
+  dashed and its moved bands' (``band_shifts``) dotted);
 * :func:`class_map`: the class map alone.
 
 They only read the tracker; nothing here changes a track.
@@ -146,6 +146,11 @@ def annotate_frame(tracker: BlobTracker, image: np.ndarray,
                 for u in range(0, pano.shape[1], 12):
                     cv2.line(maps, (u, int(row)), (min(u + 5, pano.shape[1] - 1), int(row)),
                              colours[ident], 1)
+            for (label, _), detector in tracker.windows.items():  # dotted: moved bands
+                if label == k + 1:
+                    moved = detector.label_rows(label)
+                    for row in (int(moved[0]), int(moved[-1])):
+                        maps[row, ::6] = colours[ident]
         sheets += [_scaled(pano, w), _scaled(maps, w)]
         claimed = ", ".join(
             f"{ident} {100.0 * share:.1f}%" for ident, share in

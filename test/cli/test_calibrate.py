@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -223,6 +224,26 @@ def test_real_ring_goal_labelled_near_is_found_far(ring_calibration, tmp_path,
     assert _error_deg(seen["B"]["bearing"], label) < 2.0
     monkeypatch.setattr(tracker_module, "FAR_END_SHARE", 0.0)
     assert "B" not in _track(tmp_path, config, ["frame09.jpg"])[0]["landmarks"]
+
+
+def test_real_ring_ball_rolled_nearer_is_found_on_its_band_moved(ring_calibration,
+                                                                 tmp_path) -> None:
+    """Frame07's ball lies 235-266 px from the centre, frame09's nearer, 181-229 px.
+
+    The ball is compact, so calibrate also searches its band (frame07's: 201-296 px)
+    moved one length nearer and farther (``band_shifts``); the goals are wide and get
+    none.  Frame09's ball is found there, and without the moved bands it is missed.
+    """
+    config_path, _ = ring_calibration("frame07.jpg")
+    config = TrackerConfig.from_yaml(config_path)
+    assert [config.landmark(i).band_shifts for i in ("Y", "B", "O")] == [None, None, 1]
+    label = REAL_TRUTH["frame09.jpg"]["O"]["bearing_deg"]
+    seen = _track(tmp_path, config_path, ["frame09.jpg"])[0]["landmarks"]
+    assert _error_deg(seen["O"]["bearing"], label) < 2.0
+    fixed = tmp_path / "no_shifts.yaml"
+    replace(config, search=tuple(replace(s, band_shifts=None) for s in config.search)
+            ).to_yaml(fixed)
+    assert "O" not in _track(tmp_path, fixed, ["frame09.jpg"])[0]["landmarks"]
 
 
 def test_real_ring_handedness_and_forward_axis(ring_calibration, tmp_path) -> None:

@@ -104,14 +104,15 @@ def test_the_handheld_rig_has_look_alikes_to_reject() -> None:
 
 
 def test_balls_where_they_are_found(results) -> None:
-    # The robot camera's ball: 5 of the 6 labelled sightings, no report of another
-    # orange object.  The hand-held rig's small pale ball, whose colour the hand and
-    # the cardboard share: 3 of 12, never reported on them.
+    # The robot camera's ball: all 6 labelled sightings, no report of another orange
+    # object.  The hand-held rig's small pale ball, whose colour the hand and the
+    # cardboard share: 7 of 12, never reported on them.  Before the balls' moved bands
+    # (band_shifts): 5 of 6 and 3 of 12, a ball nearer or farther than labelled missed.
     _, robot = results["omicron"]
-    assert robot["balls_labelled"] == 6 and robot["balls_right"] >= 5
+    assert robot["balls_labelled"] == 6 and robot["balls_right"] == 6
     assert robot["ball_ghosts"] == 0
     _, handheld = results["omicron_handheld"]
-    assert handheld["balls_labelled"] == 12 and handheld["balls_right"] >= 3
+    assert handheld["balls_labelled"] == 12 and handheld["balls_right"] >= 7
     assert handheld["ball_ghosts"] == 0
 
 
@@ -126,9 +127,10 @@ def test_no_report_is_wrong_and_the_right_ones_pass_the_homing_default(results) 
     reports = [r for f in results["all"][0] for r in f["reports"]]
     assert [r for r in reports if r["result"] in ("wrong", "ghost")] == []
     assert summary["wrong"] == summary["ghost"] == 0
-    # At the homing node's default min_confidence (0.2) 74 of the 81 right reports stay.
+    # At the homing node's default min_confidence (0.2) 77 of the 86 right reports stay
+    # (74 of 81 before the balls' moved bands).
     right = [r for r in reports if r["result"] == "right" and r["confidence"] >= 0.2]
-    assert len(right) >= 74
+    assert len(right) >= 77
 
 
 def test_transform_maps_pixel_centres_and_edges_exactly() -> None:

@@ -177,9 +177,9 @@ def _ring_config(**landmark: object) -> TrackerConfig:
 def test_per_landmark_settings_round_trip_and_are_checked(tmp_path) -> None:
     config = _ring_config(radii=[250.0, 333.0], band_vote=0.2, max_gap_px=20,
                           min_aspect=0.2, max_aspect=1.0, min_width_deg=8.0,
-                          max_width_deg=80.0, open_saturation=True)
+                          max_width_deg=80.0, open_saturation=True, band_shifts=1)
     assert config.landmark("L1") == LandmarkSettings("L1", (250.0, 333.0), None, 0.2, 20,
-                                                     0.2, 1.0, None, 8.0, 80.0)
+                                                     0.2, 1.0, None, 8.0, 80.0, 1)
     assert config.models[0].open_saturation
     config.to_yaml(tmp_path / "t.yaml")
     assert TrackerConfig.from_yaml(tmp_path / "t.yaml") == config
@@ -187,9 +187,53 @@ def test_per_landmark_settings_round_trip_and_are_checked(tmp_path) -> None:
                          ({"band_vote": 0.0}, "band_vote"),
                          ({"max_gap_px": 2.5}, "max_gap_px"),
                          ({"min_aspect": 2.0, "max_aspect": 1.0}, "exceeds"),
-                         ({"rows": [10.0, 20.0]}, "cylindrical")):
+                         ({"rows": [10.0, 20.0]}, "cylindrical"),
+                         ({"radii": [250.0, 333.0], "band_shifts": 1.5}, "band_shifts"),
+                         ({"radii": [250.0, 333.0], "band_shifts": 5}, "band_shifts"),
+                         ({"radii": [250.0, 333.0], "band_shifts": True}, "band_shifts"),
+                         ({"band_shifts": 1}, "own band")):
         with pytest.raises(ConfigError, match=message):
             _ring_config(**bad)
+
+
+def _ball_scene(ball_radius: float, band_shifts: int | None) -> dict[str, object]:
+    """A ring ball of L1's colour at ``ball_radius`` px, its band 150-190 px, tracked.
+
+    Returns what the tracker reported for L1 (None when missing) and its candidates.
+    """
+    config = _ring_config(radii=[150.0, 190.0], band_vote=0.3, max_gap_px=3,
+                          min_aspect=0.3, max_aspect=3.0, band_shifts=band_shifts)
+    r, g = config.models[0].chromaticity
+    bgr = tuple(int(round(200.0 * c / max(r, g, 1.0 - r - g))) for c in (1.0 - r - g, g, r))
+    image = np.full((711, 791, 3), 90, np.uint8)  # grey: no landmark's colour
+    bearing = math.radians(40.0)
+    centre = (int(round(401.0 + ball_radius * math.cos(bearing))),
+              int(round(373.0 - ball_radius * math.sin(bearing))))
+    cv2.circle(image, centre, 15, bgr, -1)
+    tracker = BlobTracker(config)
+    found = tracker.process(image).get("L1")
+    return {"found": found, "candidates": [c for c in tracker.last_candidates if c.label == 1],
+            "windows": sorted(tracker.windows)}
+
+
+def test_a_ball_off_its_band_is_found_on_the_band_moved() -> None:
+    """A ball labelled 150-190 px from the centre rolls out to 195-225 px.
+
+    Its band misses it; the band moved one length (40 px) outward finds it, once.  A ball
+    across the band's edge (175-205 px) is found once, not as two competing blobs.
+    """
+    assert _ball_scene(210.0, None)["found"] is None
+    moved = _ball_scene(210.0, 1)
+    assert moved["windows"] == [(1, 1), (1, 2)]
+    assert [c.window for c in moved["candidates"]] == [1]  # rows toward the rim
+    found = moved["found"]
+    assert found is not None and abs(math.degrees(found.bearing) - 40.0) < 0.5
+    across = _ball_scene(190.0, 1)
+    assert len(across["candidates"]) == 1 and across["found"] is not None
+    assert abs(math.degrees(across["found"].bearing) - 40.0) < 0.5
+    # Only moved bands that fit the ring: twice outward (230-270 px) is window 3; twice
+    # inward (70-110 px) would pass r_inner (100 px), so there is no window 4.
+    assert _ball_scene(210.0, 2)["windows"] == [(1, 1), (1, 2), (1, 3)]
 
 
 def test_old_config_format_still_loads_with_old_behaviour() -> None:
