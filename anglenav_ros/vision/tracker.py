@@ -36,7 +36,9 @@ and its closeness to the prediction; halved for a partly hidden blob whose own e
 a guess.  A landmark with its own band (``calibrate`` on a ring) has its vote and edge
 support scored against twice the vote its band needs (a blob found on the band's far
 end alone: against its far end's rows and vote), and, when shapes are checked, its
-aspect against the one learned.  Settings and gains: :class:`TrackerConfig`
+aspect against the one learned.  A landmark with ``band_shifts`` (a ball, which rolls)
+is also searched on copies of its band moved by the band's length nearer and farther,
+each with the band's vote.  Settings and gains: :class:`TrackerConfig`
 (:mod:`anglenav_ros.vision.tracker_config`), per-landmark limits
 :class:`LandmarkSettings`.
 """
@@ -288,10 +290,10 @@ class BlobTracker:
 
     def _with_windows(self, candidates: list[Candidate], panorama: np.ndarray
                       ) -> list[Candidate]:
-        """The band's candidates and the moved bands' ones that overlap none of them.
+        """The band's candidates with the moved bands' ones added.
 
-        Where blobs of one landmark found on different bands overlap (a ball across two),
-        the one of the best blob quality is kept.
+        Of overlapping blobs of one landmark found on different bands (a ball across two),
+        only the one of the best blob quality stays: one blob, not two competing ones.
         """
         if not self.windows:
             return candidates
