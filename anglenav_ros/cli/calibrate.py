@@ -412,8 +412,13 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
             search.append(LandmarkSettings(ident))
         elif isinstance(camera, CatadioptricCamera):
             band, vote = landmark_radii(camera, pixels[ident])
-            # A ball rolls: its band is searched moved nearer and farther too.
-            shifts = COMPACT_BAND_SHIFTS if is_compact(camera, pixels[ident]) else None
+            # A ball rolls: its band is searched moved nearer and farther too, where a
+            # moved copy fits the ring.
+            length = band[1] - band[0]
+            fits = band[0] - length >= camera.r_inner - 1e-6 \
+                or band[1] + length <= camera.r_outer + 1e-6
+            shifts = COMPACT_BAND_SHIFTS if fits and is_compact(camera, pixels[ident]) \
+                else None
             search.append(LandmarkSettings(ident, radii=band, band_vote=vote,
                                            band_shifts=shifts))
         else:

@@ -146,7 +146,7 @@ def annotate_frame(tracker: BlobTracker, image: np.ndarray,
                 for u in range(0, pano.shape[1], 12):
                     cv2.line(maps, (u, int(row)), (min(u + 5, pano.shape[1] - 1), int(row)),
                              colours[ident], 1)
-            for (label, _), detector in tracker.windows.items():  # dotted: moved bands
+            for (label, _), detector in tracker.moved_bands.items():  # dotted: moved bands
                 if label == k + 1:
                     moved = detector.label_rows(label)
                     for row in (int(moved[0]), int(moved[-1])):

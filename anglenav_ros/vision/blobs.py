@@ -130,8 +130,8 @@ class Candidate:
     mean fraction of band rows of that colour over the run; ``edge_support``: fraction
     of band rows giving both edges; ``edge_spread``: median absolute deviation (px) of
     the row midpoints; ``far``: found on the far end of its band alone (``vote`` and
-    ``edge_support`` are then fractions of the far end's rows); ``window``: 0 when found
-    on its band, else which moved copy of the band found it (the detector's ``window``).
+    ``edge_support`` are then fractions of the far end's rows); ``moved``: 0 when found
+    on its band, else which moved copy of the band found it (the detector's ``moved``).
     """
 
     label: int
@@ -145,7 +145,7 @@ class Candidate:
     edge_support: float
     edge_spread: float
     far: bool = False
-    window: int = 0
+    moved: int = 0
 
 
 @dataclass(frozen=True)
@@ -298,8 +298,8 @@ class BandDetector:
 
     Everything that depends only on the camera and settings (band rows, vote keys,
     edge windows) is computed once here.  With ``labels``, :meth:`detect` returns only
-    those labels' candidates (a moved copy of one landmark's band), ``window`` stamped
-    on them.
+    those labels' candidates (a moved copy of one landmark's band); ``moved`` is stamped
+    on every candidate (0: the band itself).
     """
 
     def __init__(self, camera: CylindricalCamera, classifier: ColourClassifier,
@@ -310,12 +310,12 @@ class BandDetector:
                  far_bands: Sequence[tuple[float, float] | None] | None = None,
                  far_vote: float = FAR_END_VOTE,
                  far_replace: float = FAR_END_REPLACE,
-                 labels: Sequence[int] | None = None, window: int = 0) -> None:
+                 labels: Sequence[int] | None = None, moved: int = 0) -> None:
         self.camera = camera
         #: Labels (1-based) whose candidates :meth:`detect` returns (None: every one).
         self.labels = None if labels is None else frozenset(int(k) for k in labels)
-        #: Stamped on the candidates (:attr:`Candidate.window`).
-        self.window = int(window)
+        #: Stamped on the candidates (:attr:`Candidate.moved`).
+        self.moved = int(moved)
         self.classifier = classifier
         self.settings = settings
         common = band_row_indices(camera, settings)
@@ -524,7 +524,7 @@ class BandDetector:
                 bearing=bearing, width=max(right - left, 0.0) * self._rad_per_px,
                 vote=total / float(rows_k * (end - start + 1)),
                 edge_support=len(pairs) / rows_k, edge_spread=spread, far=far,
-                window=self.window))
+                moved=self.moved))
         return out
 
     def _with_far_runs(self, found: list[tuple[int, int, int, bool]], far_votes: np.ndarray

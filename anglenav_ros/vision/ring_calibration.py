@@ -413,8 +413,8 @@ def auto_radii(image_size: tuple[int, int], cx: float, cy: float,
 
 
 #: A landmark is compact (:func:`is_compact`) when its labelled pixels' extent across
-#: the ring (arc length at their median radius) is under this many times their radial
-#: extent.  The real frames' balls measure 1.0-1.2, their goals 2.7-6.2.
+#: the ring (arc length at their median radius) and their radial extent are within this
+#: factor of each other.  The real frames' balls measure 0.9-1.1, their goals 2.7-6.4.
 COMPACT_SHAPE = 2.0
 
 
@@ -434,8 +434,9 @@ def landmark_radii(camera: CatadioptricCamera, mask: NDArray[np.bool_], reach: f
 def is_compact(camera: CatadioptricCamera, mask: NDArray[np.bool_]) -> bool:
     """Whether a landmark's labelled pixels (``mask``) form a compact blob on the ring.
 
-    Compact: as wide across the ring as it is thick along it, within
-    :data:`COMPACT_SHAPE` (a ball, which rolls nearer and farther; a goal is wide).
+    Compact: as wide across the ring as it is thick along it, within a factor
+    :data:`COMPACT_SHAPE` either way (a ball, which rolls nearer and farther; a goal is
+    wide, a post seen on a ring long along the radius).
     """
     v, u = np.nonzero(mask)
     if v.size < 20:
@@ -445,7 +446,8 @@ def is_compact(camera: CatadioptricCamera, mask: NDArray[np.bool_]) -> bool:
     turned = np.remainder(angle - angle[0] + math.pi, 2.0 * math.pi)  # no seam inside
     low, high = np.percentile(radius, [2, 98])
     across = float(np.subtract(*np.percentile(turned, [98, 2]))) * float(np.median(radius))
-    return across < COMPACT_SHAPE * max(float(high - low), 4.0)
+    thick = max(float(high - low), 4.0)
+    return thick / COMPACT_SHAPE < across < COMPACT_SHAPE * thick
 
 
 def landmark_rows(height: int, mask: NDArray[np.bool_], reach: float = 1.0

@@ -153,8 +153,8 @@ class BlobTracker:
                                      [self._far_end_of(s, band)
                                       for s, band in zip(config.search, bands)],
                                      FAR_END_VOTE, FAR_END_REPLACE)
-        #: Moved copies of landmarks' bands (``band_shifts``): (label, window) -> detector.
-        self.windows = self._band_windows(bands)
+        #: Moved copies of landmarks' bands (``band_shifts``): (label, copy) -> detector.
+        self.moved_bands = self._moved_bands(bands)
         # Colour vote and edge support are scored against twice the vote a column needs
         # (1 for the common band's 0.5): a wide band's object covers only part of it.
         self._vote_scale = [1.0 / min(1.0, 2.0 * v) for v in self.detector.label_votes]
@@ -186,34 +186,35 @@ class BlobTracker:
             return (camera.r_outer - far) / span - 0.5, (camera.r_outer - near) / span - 0.5
         return None
 
-    def _band_windows(self, bands: list[tuple[float, float] | None]
+    def _moved_bands(self, bands: list[tuple[float, float] | None]
                       ) -> dict[tuple[int, int], BandDetector]:
         """A detector per moved copy of a band, for landmarks with ``band_shifts``.
 
-        Copies ``i`` band lengths toward the panorama's top (window ``2 i - 1``) and
+        Copies ``i`` band lengths toward the panorama's top (copy ``2 i - 1``) and
         bottom (``2 i``) that lie inside the panorama; each has the band's vote and gap
         and returns that landmark's candidates only.
         """
         config, height = self.config, self.panorama_camera.height
         labels = len(config.landmark_ids)
-        windows = {}
+        copies = {}
         for k, (s, band) in enumerate(zip(config.search, bands), start=1):
             if not s.band_shifts or band is None:
                 continue
             length = band[1] - band[0]
             for i in range(1, s.band_shifts + 1):
-                for window, moved in ((2 * i - 1, -i * length), (2 * i, i * length)):
-                    top, bottom = band[0] + moved, band[1] + moved
-                    if top < -0.5 or bottom > height - 0.5:
+                for copy, shift in ((2 * i - 1, -i * length), (2 * i, i * length)):
+                    top, bottom = band[0] + shift, band[1] + shift
+                    if top < -0.5 - 1e-6 or bottom > height - 0.5 + 1e-6:
                         continue
-                    windows[(k, window)] = BandDetector(
+                    # Every label's gap, as on the band: the edge windows reach the same.
+                    copies[(k, copy)] = BandDetector(
                         self.panorama_camera, self.classifier, config.detection,
                         [(top, bottom)] * labels, [s.band_vote] * labels,
-                        [s.max_gap_px] * labels, labels=(k,), window=window)
-        return windows
+                        [x.max_gap_px for x in config.search], labels=(k,), moved=copy)
+        return copies
 
     def _detector_of(self, c: Candidate) -> BandDetector:
-        return self.detector if c.window == 0 else self.windows[(c.label, c.window)]
+        return self.detector if c.moved == 0 else self.moved_bands[(c.label, c.moved)]
 
     def _far_end_of(self, search: LandmarkSettings, band: tuple[float, float] | None
                     ) -> tuple[float, float] | None:
@@ -255,7 +256,7 @@ class BlobTracker:
             if self._time is not None and now < self._time:
                 self.reset()  # time went backwards (a bag looped): start afresh
         self._time = now
-        candidates = self._with_windows(self.detector.detect(panorama), panorama)
+        candidates = self._with_moved_bands(self.detector.detect(panorama), panorama)
         self.last_panorama = panorama
         self.last_candidates = candidates
         by_label: dict[int, list[Candidate]] = {}
@@ -288,19 +289,22 @@ class BlobTracker:
                 self._tracks[k].missing = True
         return out
 
-    def _with_windows(self, candidates: list[Candidate], panorama: np.ndarray
+    def _with_moved_bands(self, candidates: list[Candidate], panorama: np.ndarray
                       ) -> list[Candidate]:
         """The band's candidates with the moved bands' ones added.
 
-        Of overlapping blobs of one landmark found on different bands (a ball across two),
-        only the one of the best blob quality stays: one blob, not two competing ones.
+        A moved band's blob must have its landmark's width.  Of overlapping blobs of one
+        landmark found on different bands (a ball across two), only the one of the best
+        blob quality stays: one blob, not two competing ones.
         """
-        if not self.windows:
+        if not self.moved_bands:
             return candidates
         out = list(candidates)
         width = self.panorama_camera.width
-        for detector in self.windows.values():
+        for detector in self.moved_bands.values():
             for c in detector.detect(panorama):
+                if not self._width_fits(c):
+                    continue  # it would replace a blob and then be refused itself
                 over = [o for o in out if o.label == c.label and _overlap(o, c, width)]
                 if all(self._blob_quality(c) > self._blob_quality(o) for o in over):
                     out = [o for o in out if o not in over] + [c]

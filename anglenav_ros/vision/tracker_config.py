@@ -137,6 +137,12 @@ LANDMARK_SEARCH_KEYS = ("radii", "rows", "band_vote", "max_gap_px", "band_shifts
                         "min_aspect", "max_aspect", "min_fill", "min_width_deg", "max_width_deg")
 
 
+def _whole(value: object) -> bool:
+    """Whether ``value`` is a finite whole number (not a bool)."""
+    return not isinstance(value, bool) and isinstance(value, (int, float)) \
+        and math.isfinite(value) and value == int(value)
+
+
 def _pair(value: object, where: str, low: float = 0.0) -> tuple[float, float] | None:
     if value is None or (isinstance(value, Sequence) and not isinstance(value, str)
                          and len(value) == 0):
@@ -209,15 +215,13 @@ class LandmarkSettings:
                                                      low, high))
         if self.max_gap_px is not None:
             gap = self.max_gap_px
-            if isinstance(gap, bool) or not isinstance(gap, (int, float)) or gap != int(gap) \
-                    or not 0 <= gap <= 256:
+            if not _whole(gap) or not 0 <= gap <= 256:
                 raise ConfigError(f"{where}.max_gap_px: expected an integer in [0, 256], "
                                   f"got {gap!r}")
             object.__setattr__(self, "max_gap_px", int(gap))
         if self.band_shifts is not None:
             shifts = self.band_shifts
-            if isinstance(shifts, bool) or not isinstance(shifts, (int, float)) \
-                    or shifts != int(shifts) or not 0 <= shifts <= 4:
+            if not _whole(shifts) or not 0 <= shifts <= 4:
                 raise ConfigError(f"{where}.band_shifts: expected an integer in [0, 4], "
                                   f"got {shifts!r}")
             if self.radii is None and self.rows is None:

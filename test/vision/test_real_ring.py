@@ -14,7 +14,12 @@ from anglenav_ros.common.errors import ConfigError, ImageError
 from anglenav_ros.vision.annotate import annotate_frame
 from anglenav_ros.vision.camera import CatadioptricCamera
 from anglenav_ros.vision.colour import ColourModel, learn_contrasted_model
-from anglenav_ros.vision.ring_calibration import auto_radii, find_lens_centre, find_mirror_rim
+from anglenav_ros.vision.ring_calibration import (
+    auto_radii,
+    find_lens_centre,
+    find_mirror_rim,
+    is_compact,
+)
 from anglenav_ros.vision.tracker import BlobTracker, TrackerConfig, default_config_path
 from anglenav_ros.vision.tracker_config import LandmarkSettings
 
@@ -191,18 +196,25 @@ def test_per_landmark_settings_round_trip_and_are_checked(tmp_path) -> None:
                          ({"radii": [250.0, 333.0], "band_shifts": 1.5}, "band_shifts"),
                          ({"radii": [250.0, 333.0], "band_shifts": 5}, "band_shifts"),
                          ({"radii": [250.0, 333.0], "band_shifts": True}, "band_shifts"),
+                         ({"radii": [250.0, 333.0], "band_shifts": math.nan}, "band_shifts"),
+                         ({"radii": [250.0, 333.0], "band_shifts": math.inf}, "band_shifts"),
+                         ({"max_gap_px": math.nan}, "max_gap_px"),
                          ({"band_shifts": 1}, "own band")):
         with pytest.raises(ConfigError, match=message):
             _ring_config(**bad)
 
 
-def _ball_scene(ball_radius: float, band_shifts: int | None) -> dict[str, object]:
-    """A ring ball of L1's colour at ``ball_radius`` px, its band 150-190 px, tracked.
+def _ball_scene(ball_radius: float, band_shifts: int | None, bar: bool = False,
+                **landmark: object) -> dict[str, object]:
+    """A ring ball of L1's colour at ``ball_radius`` px, bearing 40 deg, tracked.
 
-    Returns what the tracker reported for L1 (None when missing) and its candidates.
+    Its band is 150-190 px.  ``bar``: an arc of the colour too, 200-225 px from the
+    centre and 25-55 deg, beside the ball.  Returns what the tracker reported for L1
+    (None when missing), its candidates and the moved bands built ((label, copy)).
     """
-    config = _ring_config(radii=[150.0, 190.0], band_vote=0.3, max_gap_px=3,
-                          min_aspect=0.3, max_aspect=3.0, band_shifts=band_shifts)
+    config = _ring_config(**{"radii": [150.0, 190.0], "band_vote": 0.3, "max_gap_px": 3,
+                             "min_aspect": 0.3, "max_aspect": 3.0,
+                             "band_shifts": band_shifts, **landmark})
     r, g = config.models[0].chromaticity
     bgr = tuple(int(round(200.0 * c / max(r, g, 1.0 - r - g))) for c in (1.0 - r - g, g, r))
     image = np.full((711, 791, 3), 90, np.uint8)  # grey: no landmark's colour
@@ -210,10 +222,13 @@ def _ball_scene(ball_radius: float, band_shifts: int | None) -> dict[str, object
     centre = (int(round(401.0 + ball_radius * math.cos(bearing))),
               int(round(373.0 - ball_radius * math.sin(bearing))))
     cv2.circle(image, centre, 15, bgr, -1)
+    if bar:
+        for radius in range(200, 226):
+            cv2.ellipse(image, (401, 373), (radius, radius), 0.0, -55.0, -25.0, bgr, 2)
     tracker = BlobTracker(config)
     found = tracker.process(image).get("L1")
     return {"found": found, "candidates": [c for c in tracker.last_candidates if c.label == 1],
-            "windows": sorted(tracker.windows)}
+            "moved_bands": sorted(tracker.moved_bands)}
 
 
 def test_a_ball_off_its_band_is_found_on_the_band_moved() -> None:
@@ -224,16 +239,48 @@ def test_a_ball_off_its_band_is_found_on_the_band_moved() -> None:
     """
     assert _ball_scene(210.0, None)["found"] is None
     moved = _ball_scene(210.0, 1)
-    assert moved["windows"] == [(1, 1), (1, 2)]
-    assert [c.window for c in moved["candidates"]] == [1]  # rows toward the rim
+    assert moved["moved_bands"] == [(1, 1), (1, 2)]
+    assert [c.moved for c in moved["candidates"]] == [1]  # rows toward the rim
     found = moved["found"]
     assert found is not None and abs(math.degrees(found.bearing) - 40.0) < 0.5
     across = _ball_scene(190.0, 1)
     assert len(across["candidates"]) == 1 and across["found"] is not None
     assert abs(math.degrees(across["found"].bearing) - 40.0) < 0.5
-    # Only moved bands that fit the ring: twice outward (230-270 px) is window 3; twice
-    # inward (70-110 px) would pass r_inner (100 px), so there is no window 4.
-    assert _ball_scene(210.0, 2)["windows"] == [(1, 1), (1, 2), (1, 3)]
+    # Only moved bands that fit the ring: twice outward (230-270 px) is copy 3; twice
+    # inward (70-110 px) would pass r_inner (100 px), so there is no copy 4.
+    assert _ball_scene(210.0, 2)["moved_bands"] == [(1, 1), (1, 2), (1, 3)]
+
+
+def test_a_moved_band_blob_of_the_wrong_width_does_not_replace_the_ball() -> None:
+    """The ball on its band (170-200 px) beside a 30 deg arc on the band moved outward.
+
+    The arc's blob overlaps the ball's and scores better, but is wider than the 14 deg
+    the landmark may be: it is not taken, and the ball stays found.
+    """
+    scene = _ball_scene(185.0, 1, bar=True, max_width_deg=14.0)
+    found = scene["found"]
+    assert found is not None and abs(math.degrees(found.bearing) - 40.0) < 0.5
+    assert [c.moved for c in scene["candidates"]] == [0]
+    # Without the width limit the arc's blob replaces the ball's, as the better one.
+    wide = _ball_scene(185.0, 1, bar=True)
+    assert [c.moved for c in wide["candidates"]] == [1]
+
+
+@pytest.mark.parametrize(("shape", "compact"), [
+    ("disc", True), ("disc across the seam", True), ("arc", False), ("radial streak", False)])
+def test_compact_landmarks_are_round_on_the_ring(shape: str, compact: bool) -> None:
+    """A ball is compact; a goal (wide arc) and a post seen on a ring (radial) are not."""
+    camera = CatadioptricCamera(cx=200, cy=200, r_inner=20, r_outer=190)
+    mask = np.zeros((400, 400), np.uint8)
+    if shape == "disc":
+        cv2.circle(mask, (320, 140), 14, 1, -1)
+    elif shape == "disc across the seam":  # bearing 180 deg: angles either side of pi
+        cv2.circle(mask, (60, 200), 14, 1, -1)
+    elif shape == "arc":
+        cv2.ellipse(mask, (200, 200), (150, 150), 0.0, 20.0, 60.0, 1, 24)
+    else:
+        cv2.line(mask, (200, 60), (200, 180), 1, 10)
+    assert is_compact(camera, mask.astype(bool)) is compact
 
 
 def test_old_config_format_still_loads_with_old_behaviour() -> None:
