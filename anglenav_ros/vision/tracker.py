@@ -187,12 +187,12 @@ class BlobTracker:
         return None
 
     def _moved_bands(self, bands: list[tuple[float, float] | None]
-                      ) -> dict[tuple[int, int], BandDetector]:
+                     ) -> dict[tuple[int, int], BandDetector]:
         """A detector per moved copy of a band, for landmarks with ``band_shifts``.
 
         Copies ``i`` band lengths toward the panorama's top (copy ``2 i - 1``) and
-        bottom (``2 i``) that lie inside the panorama; each has the band's vote and gap
-        and returns that landmark's candidates only.
+        bottom (``2 i``) that lie inside the panorama; each has the band's vote, gap and
+        edge windows and returns that landmark's candidates only.
         """
         config, height = self.config, self.panorama_camera.height
         labels = len(config.landmark_ids)
@@ -290,7 +290,7 @@ class BlobTracker:
         return out
 
     def _with_moved_bands(self, candidates: list[Candidate], panorama: np.ndarray
-                      ) -> list[Candidate]:
+                          ) -> list[Candidate]:
         """The band's candidates with the moved bands' ones added.
 
         A moved band's blob must have its landmark's width.  Of overlapping blobs of one
