@@ -412,13 +412,8 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
             search.append(LandmarkSettings(ident))
         elif isinstance(camera, CatadioptricCamera):
             band, vote = landmark_radii(camera, pixels[ident])
-            # A ball rolls: its band is searched moved nearer and farther too, where a
-            # moved copy fits the ring.
-            length = band[1] - band[0]
-            fits = band[0] - length >= camera.r_inner - 1e-6 \
-                or band[1] + length <= camera.r_outer + 1e-6
-            shifts = COMPACT_BAND_SHIFTS if fits and is_compact(camera, pixels[ident]) \
-                else None
+            # A ball rolls: its band is searched moved nearer and farther too.
+            shifts = COMPACT_BAND_SHIFTS if is_compact(camera, pixels[ident]) else None
             search.append(LandmarkSettings(ident, radii=band, band_vote=vote,
                                            band_shifts=shifts))
         else:
@@ -434,6 +429,11 @@ def calibrate(args: argparse.Namespace, image: np.ndarray
     config = TrackerConfig(landmark_ids=tuple(ids), models=tuple(models), camera=camera,
                            detection=detection, tracking=base.tracking, search=tuple(search))
     config = learned_limits(config, image, pixels)
+    # band_shifts only where a moved band fits the ring (the tracker builds those).
+    moved = {k for k, _ in BlobTracker(config).moved_bands}
+    config = replace(config, search=tuple(
+        s if k in moved or s.band_shifts is None else replace(s, band_shifts=None)
+        for k, s in enumerate(config.search, start=1)))
     offset = _forward_offset(args, config, image)
     config = replace(config, camera=replace(config.camera, offset=offset))
     config = TrackerConfig.from_dict(config.to_dict(), "calibrated config")

@@ -244,6 +244,10 @@ def test_real_ring_ball_rolled_nearer_is_found_on_its_band_moved(ring_calibratio
     replace(config, search=tuple(replace(s, band_shifts=None) for s in config.search)
             ).to_yaml(fixed)
     assert "O" not in _track(tmp_path, fixed, ["frame09.jpg"])[0]["landmarks"]
+    # Frame08's ball band (116-280 px on a ring of 101-334 px) has no moved copy that
+    # fits the ring: no band_shifts is written for it.
+    config08 = TrackerConfig.from_yaml(ring_calibration("frame08.jpg")[0])
+    assert config08.landmark("O").band_shifts is None
 
 
 def test_real_ring_handedness_and_forward_axis(ring_calibration, tmp_path) -> None:
