@@ -59,6 +59,7 @@ __all__ = [
     "BandDetector",
     "find_runs",
     "measure_shape",
+    "run_columns",
     "strip_row_indices",
     "subpixel_edges",
 ]
@@ -156,6 +157,13 @@ class Shape:
     bottom: int
     fill: float
     aspect: float
+
+
+def run_columns(start: int, end: int, width: int) -> NDArray[np.bool_]:
+    """A ``width``-long mask of run ``start``-``end``'s columns (``end`` may pass the seam)."""
+    cols = np.zeros(width, bool)
+    cols[np.arange(start, end + 1) % width] = True
+    return cols
 
 
 def band_rows_between(camera: CylindricalCamera, band: tuple[float, float],
@@ -542,8 +550,7 @@ class BandDetector:
         out = list(found)
         for k in self.far_labels:
             for s, e in far_runs[k - 1]:
-                cols = np.zeros(w, bool)
-                cols[np.arange(s, e + 1) % w] = True
+                cols = run_columns(s, e, w)
                 over = [run for run in out if run[0] == k and not run[3]
                         and cols[np.arange(run[1], run[2] + 1) % w].any()]
                 held = all(cols[np.arange(r[1], r[2] + 1) % w].all() for r in over)

@@ -53,7 +53,13 @@ import numpy as np
 from anglenav_ros.common.errors import ImageError
 from anglenav_ros.nav.angles import wrap_angle
 from anglenav_ros.vision.annotate import draw_detections
-from anglenav_ros.vision.blobs import FAR_END_REPLACE, FAR_END_VOTE, BandDetector, Candidate
+from anglenav_ros.vision.blobs import (
+    FAR_END_REPLACE,
+    FAR_END_VOTE,
+    BandDetector,
+    Candidate,
+    run_columns,
+)
 from anglenav_ros.vision.camera import CatadioptricCamera
 from anglenav_ros.vision.colour import ColourClassifier
 from anglenav_ros.vision.exposure import normalise_exposure
@@ -525,6 +531,5 @@ class BlobTracker:
 
 def _overlap(a: Candidate, b: Candidate, width: int) -> bool:
     """Whether two runs share a panorama column (runs may cross the seam)."""
-    cols = np.zeros(width, bool)
-    cols[np.arange(a.start, a.end + 1) % width] = True
-    return bool(cols[np.arange(b.start, b.end + 1) % width].any())
+    return bool((run_columns(a.start, a.end, width) & run_columns(b.start, b.end, width))
+                .any())
